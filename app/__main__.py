@@ -1,0 +1,7 @@
+"""`python -m app` is `vcreature`."""
+
+import sys
+
+from app.cli import main
+
+sys.exit(main())

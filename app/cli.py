@@ -1,0 +1,116 @@
+"""The `vcreature` command."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from app.settings import SettingsError
+
+DEMO = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "demo.toml"
+
+
+class Progress:
+    """A one-line progress bar on a terminal (nothing when output is not a terminal)."""
+
+    def __init__(self, total: float, stream: object = sys.stderr) -> None:
+        self.total = total
+        self.stream = stream
+        self.enabled = total > 3.0 and getattr(stream, "isatty", lambda: False)()
+        self.shown = -1
+
+    def update(self, done: float) -> None:
+        """Redraw when the percentage changes."""
+        if not self.enabled:
+            return
+        percent = int(100 * done / self.total)
+        if percent != self.shown:
+            self.shown = percent
+            bar = "#" * (percent // 4)
+            self.stream.write(f"\r[{bar:<25}] {percent:3d}%  t={done:6.2f}s")  # type: ignore[attr-defined]
+            self.stream.flush()  # type: ignore[attr-defined]
+
+    def close(self) -> None:
+        """End the line."""
+        if self.enabled:
+            self.stream.write("\n")  # type: ignore[attr-defined]
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    """Run a scenario headless, writing a JSONL trace."""
+    from app.headless import configure, play
+    from app.scenario import load_scenario
+    from app.trace import trace_line, write_line
+
+    scenario = load_scenario(Path(args.file))
+    config = configure(scenario, args.profile, args.seed)
+    out = Path(args.trace)
+    if out.is_dir():
+        raise SettingsError(str(out), "", "is a directory; --trace needs a file path")
+    if not out.parent.exists():
+        raise SettingsError(str(out), "", f"its folder {out.parent} does not exist")
+    progress = Progress(scenario.duration)
+    with out.open("w", encoding="utf-8") as handle:
+        for runtime, snapshot in play(scenario, config):
+            write_line(handle, trace_line(snapshot, runtime.world.creature))
+            progress.update(snapshot.state.t)
+    progress.close()
+    return 0
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    """Run the demo scenario headless and print what the creature attends to."""
+    from app.headless import configure, play
+    from app.scenario import load_scenario
+
+    scenario = load_scenario(Path(args.scenario) if args.scenario else DEMO)
+    config = configure(scenario, args.profile, args.seed)
+    last = None
+    for _runtime, snapshot in play(scenario, config):
+        d = snapshot.thought.decision
+        now = (d.focus, d.rules)
+        if now != last:
+            error = snapshot.thought.gaze_error_deg
+            where = f"{error:5.1f} deg off" if error is not None else ""
+            kind = f"({d.focus_kind}{', ' + d.focus_part if d.focus_part else ''})" if d.focus else ""
+            print(f"t={snapshot.state.t:6.2f}s  focus: {d.focus or 'nothing'} {kind}  "
+                  f"rules: {', '.join(d.rules) or '-'}  {where}", flush=True)
+            last = now
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: parse the command line and run; bad input exits with code 2."""
+    parser = argparse.ArgumentParser(prog="vcreature", description="A creature that notices you.")
+    sub = parser.add_subparsers(dest="command", required=True)
+    p = sub.add_parser("scenario", help="run a scenario headless and write a JSONL trace")
+    p.add_argument("file")
+    p.add_argument("--trace", required=True, help="output JSONL file, one line per control tick")
+    p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
+    p.add_argument("--seed", type=int)
+    p.set_defaults(func=cmd_scenario)
+    p = sub.add_parser("run", help="run the creature (headless demo until the window lands)")
+    p.add_argument("--scenario", help="scenario file (default: config/scenarios/demo.toml)")
+    p.add_argument("--profile")
+    p.add_argument("--seed", type=int)
+    p.set_defaults(func=cmd_run)
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SettingsError as error:
+        print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    except Exception as error:  # noqa: BLE001 - scenario events that cannot happen
+        from app.scenario import ScenarioError
+
+        if isinstance(error, ScenarioError):
+            print(f"vcreature: {error}", file=sys.stderr)
+            return 2
+        raise
+
+
+if __name__ == "__main__":
+    sys.exit(main())

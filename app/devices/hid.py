@@ -1,0 +1,434 @@
+"""HID devices over hidapi: a small Transport interface, the hidapi transport, a replay
+transport of recorded reports for tests, the `HidDevice` that turns reports into readings,
+and the enumeration behind `vcreature devices`.
+
+On Linux, hidapi talks to /dev/hidraw*, which only root may open until a udev rule hands the
+device to the logged-in user; opening without it gives a message naming the shipped rule.
+"""
+
+from __future__ import annotations
+
+import abc
+import math
+import os
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from app.devices.base import IDENTITY_QUAT, Device, DeviceDisconnected, DeviceError, DeviceReading, DeviceSpec
+from app.devices.profiles import Profile, match_profile
+from app.devices.reports import ReportCounter, build_reports, input_table, parse_report
+from app.rotations import quat_multiply, rotvec_to_quat
+
+UDEV_RULE = Path(__file__).resolve().parents[2] / "packaging" / "udev" / "70-vcreature-hid.rules"
+READ_SIZE = 64            # bytes asked of each hidapi read: more than any report here
+MAX_REPORTS_PER_POLL = 32  # a poll drains at most this many queued reports
+
+
+class DevicePermissionError(DeviceError):
+    """The OS refuses to open the device node (on Linux: no udev rule for it)."""
+
+
+def permission_advice(node: str) -> str:
+    """How to let the logged-in user open a HID device node without root."""
+    if not sys.platform.startswith("linux"):
+        return f"cannot open {node}: permission denied"
+    return (f"cannot open {node}: permission denied. Install the udev rule shipped in {UDEV_RULE}: "
+            f"sudo cp {UDEV_RULE} /etc/udev/rules.d/ && sudo udevadm control --reload-rules && "
+            "sudo udevadm trigger, then unplug and replug the device (the rule gives the logged-in "
+            "user access with TAG+=\"uaccess\"; no need to run vcreature as root)")
+
+
+class Transport(abc.ABC):
+    """Bytes in and out of one device; `read` never blocks."""
+
+    description: str = "device"
+
+    @abc.abstractmethod
+    def open(self) -> None:
+        """Open the device; DeviceError (DevicePermissionError with advice) if it cannot be."""
+
+    @abc.abstractmethod
+    def close(self) -> None:
+        """Close the device; safe when it is not open."""
+
+    @abc.abstractmethod
+    def read(self) -> bytes | None:
+        """The next pending report, or None; DeviceDisconnected if the device went away."""
+
+    @abc.abstractmethod
+    def write(self, data: bytes) -> None:
+        """Send one output report (byte 0 is its id); DeviceDisconnected if the device went away."""
+
+
+def _hid() -> Any:
+    import hid  # imported on use: the app runs without hidapi when no device is wanted
+
+    return hid
+
+
+class HidTransport(Transport):
+    """hidapi, finding the device by vendor/product id (and serial) on every open, so a
+    replugged device that came back under another /dev/hidraw* is found again."""
+
+    def __init__(self, vendor_id: int, product_id: int, serial: str | None = None,
+                 enumerate_fn: Callable[[int, int], list[dict[str, Any]]] | None = None) -> None:
+        self.vendor_id, self.product_id, self.serial = vendor_id, product_id, serial
+        self._enumerate = enumerate_fn
+        self._device: Any = None
+        self.description = f"{vendor_id:04x}:{product_id:04x}"
+
+    def _find(self) -> dict[str, Any]:
+        enumerate_fn = self._enumerate or _hid().enumerate
+        found = [d for d in enumerate_fn(self.vendor_id, self.product_id)
+                 if self.serial is None or d.get("serial_number") == self.serial]
+        if not found:
+            raise DeviceDisconnected(f"{self.description} is not connected")
+        # Composite devices list several interfaces: prefer the multi-axis controller usage.
+        found.sort(key=lambda d: (d.get("usage_page"), d.get("usage")) != (1, 8))
+        return found[0]
+
+    def open(self) -> None:
+        """Open the first matching device non-blocking."""
+        self.close()
+        info = self._find()
+        path = info["path"]
+        node = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
+        device = _hid().device()
+        try:
+            device.open_path(path)
+            device.set_nonblocking(1)
+        except OSError as error:
+            device.close()
+            if node.startswith("/dev/") and os.path.exists(node) and not os.access(node, os.R_OK | os.W_OK):
+                raise DevicePermissionError(permission_advice(node)) from None
+            raise DeviceError(f"cannot open {node} ({self.description}): {error}") from None
+        self._device = device
+        self.description = f"{self.description} at {node}"
+
+    def close(self) -> None:
+        """Release the hidapi handle."""
+        if self._device is not None:
+            try:
+                self._device.close()
+            finally:
+                self._device = None
+
+    def read(self) -> bytes | None:
+        """One pending report without waiting."""
+        if self._device is None:
+            raise DeviceDisconnected(f"{self.description} is not open")
+        try:
+            data = self._device.read(READ_SIZE)
+        except (OSError, ValueError) as error:
+            raise DeviceDisconnected(f"{self.description}: read failed ({error})") from None
+        return bytes(data) if data else None
+
+    def write(self, data: bytes) -> None:
+        """One output report."""
+        if self._device is None:
+            raise DeviceDisconnected(f"{self.description} is not open")
+        try:
+            written = self._device.write(data)
+        except (OSError, ValueError) as error:
+            raise DeviceDisconnected(f"{self.description}: write failed ({error})") from None
+        if written < 0:
+            raise DeviceDisconnected(f"{self.description}: write failed")
+
+
+UNPLUG = "unplug"
+"""In a ReplayTransport script: the device goes away here (reads raise, opens fail a while)."""
+
+
+class ReplayTransport(Transport):
+    """Plays back recorded reports: each read gives the next script item.
+
+    Items are report bytes, None (nothing pending on that read) or UNPLUG: the read raises
+    DeviceDisconnected and the next `fail_opens` opens fail, after which the script resumes.
+    When the script runs out reads give None.  Written reports are kept in `written`.
+    """
+
+    def __init__(self, script: Iterable[bytes | None | str], fail_opens: int = 2) -> None:
+        self.script = list(script)
+        self.fail_opens = fail_opens
+        self.position = 0
+        self.is_open = False
+        self.unplugged = False
+        self._failures_left = 0
+        self.opens = 0
+        self.written: list[bytes] = []
+        self.description = "replay"
+
+    @staticmethod
+    def from_lines(lines: Iterable[str], fail_opens: int = 2) -> ReplayTransport:
+        """A replay from `RecordingTransport.lines()` text: 'seconds hex' per line, or 'unplug'."""
+        script: list[bytes | None | str] = []
+        for line in lines:
+            parts = line.split()
+            if not parts or parts[0].startswith("#"):
+                continue
+            script.append(UNPLUG if parts[-1] == UNPLUG else bytes.fromhex(parts[-1]))
+        return ReplayTransport(script, fail_opens)
+
+    def open(self) -> None:
+        """Opens unless the device is 'unplugged' and still has failed opens to give."""
+        if self.unplugged:
+            if self._failures_left > 0:
+                self._failures_left -= 1
+                raise DeviceDisconnected("replay: device is unplugged")
+            self.unplugged = False
+        self.is_open = True
+        self.opens += 1
+
+    def close(self) -> None:
+        """Closes."""
+        self.is_open = False
+
+    def read(self) -> bytes | None:
+        """The next scripted report."""
+        if not self.is_open:
+            raise DeviceDisconnected("replay: not open")
+        if self.position >= len(self.script):
+            return None
+        item = self.script[self.position]
+        self.position += 1
+        if item == UNPLUG:
+            self.is_open, self.unplugged, self._failures_left = False, True, self.fail_opens
+            raise DeviceDisconnected("replay: device unplugged")
+        return item  # type: ignore[return-value]
+
+    def write(self, data: bytes) -> None:
+        """Keeps the report."""
+        if not self.is_open:
+            raise DeviceDisconnected("replay: not open")
+        self.written.append(bytes(data))
+
+
+class RecordingTransport(Transport):
+    """Wraps a transport and records every report read, for a ReplayTransport later."""
+
+    def __init__(self, inner: Transport, clock: Callable[[], float] = time.monotonic) -> None:
+        self.inner, self.clock = inner, clock
+        self.records: list[tuple[float, bytes | str]] = []
+        self.description = f"recording {inner.description}"
+
+    def open(self) -> None:
+        """Opens the wrapped transport."""
+        self.inner.open()
+
+    def close(self) -> None:
+        """Closes the wrapped transport."""
+        self.inner.close()
+
+    def read(self) -> bytes | None:
+        """Reads and records."""
+        try:
+            data = self.inner.read()
+        except DeviceDisconnected:
+            self.records.append((self.clock(), UNPLUG))
+            raise
+        if data is not None:
+            self.records.append((self.clock(), data))
+        return data
+
+    def write(self, data: bytes) -> None:
+        """Writes through."""
+        self.inner.write(data)
+
+    def lines(self) -> list[str]:
+        """'seconds hex' per recorded report (seconds from the first), as `from_lines` reads."""
+        if not self.records:
+            return []
+        t0 = self.records[0][0]
+        return [f"{t - t0:.6f} {d if isinstance(d, str) else d.hex()}" for t, d in self.records]
+
+
+def _deadband(value: np.ndarray, band: float) -> np.ndarray:
+    """Zero inside the band, rescaled outside it so full deflection still reaches 1."""
+    magnitude = np.maximum(np.abs(value) - band, 0.0) / (1.0 - band)
+    return np.sign(value) * magnitude
+
+
+class HidDevice(Device):
+    """A device described by a profile, over a transport: reports in, readings and wrenches out.
+
+    For a SpaceMouse the cap's deflection becomes a pose as the profile's [spacemouse] table
+    says (rate: integrated velocity kept inside the workspace radius; position: deflection is
+    position).  A haptic device's position is used as reported, its velocity differentiated
+    and low-pass filtered (`velocity_cutoff_hz`).
+    """
+
+    def __init__(self, profile: Profile, transport: Transport,
+                 clock: Callable[[], float] = time.monotonic, velocity_cutoff_hz: float = 40.0) -> None:
+        self.profile, self.transport, self.clock = profile, transport, clock
+        self._spec = profile.spec
+        self._table = input_table(profile)
+        self.counter = ReportCounter()
+        self.velocity_cutoff_hz = velocity_cutoff_hz
+        self._reset()
+
+    def _reset(self) -> None:
+        self._values: dict[str, float] = {}
+        self._position = np.zeros(3)
+        self._orientation = np.array(IDENTITY_QUAT)
+        self._velocity = np.zeros(3)
+        self._last_time: float | None = None
+        self._seen = False
+        self._open = False
+
+    @property
+    def spec(self) -> DeviceSpec:
+        """From the profile."""
+        return self._spec
+
+    def open(self) -> None:
+        """Open the transport and start from the workspace centre."""
+        self.transport.open()
+        self._reset()
+        self._open = True
+
+    def close(self) -> None:
+        """Close the transport."""
+        self._open = False
+        self.transport.close()
+
+    def _vector(self, group: str, default: Sequence[float]) -> np.ndarray:
+        return np.array([self._values.get(f"{group}.{a}", d) for a, d in zip("xyz", default, strict=True)])
+
+    def poll(self) -> DeviceReading | None:
+        """Drain pending reports and give the pose they make (None if nothing new for a haptic)."""
+        fresh = False
+        for _ in range(MAX_REPORTS_PER_POLL):
+            data = self.transport.read()
+            if data is None:
+                break
+            values = parse_report(data, self._table, self.counter)
+            if values is not None:
+                self._values.update(values)
+                fresh = True
+        self._seen = self._seen or fresh
+        now = self.clock()
+        dt = 0.0 if self._last_time is None else min(max(now - self._last_time, 0.0), 0.05)
+        self._last_time = now
+        settings = self.profile.spacemouse
+        if settings is not None:
+            self._spacemouse_step(dt, settings.mode, settings.deadband)
+        elif fresh:
+            self._haptic_step(dt)
+        else:
+            return None
+        return DeviceReading.make(self._position, self._orientation, self._velocity,
+                                  int(self._values.get("buttons", 0)), now)
+
+    def _spacemouse_step(self, dt: float, mode: str, band: float) -> None:
+        settings = self.profile.spacemouse
+        assert settings is not None
+        radius = self._spec.workspace_radius
+        move = _deadband(self._vector("position", (0.0, 0.0, 0.0)), band)
+        turn = _deadband(self._vector("rotation", (0.0, 0.0, 0.0)), band)
+        if mode == "rate":
+            before = self._position
+            after = before + settings.speed * move * dt
+            distance = float(np.linalg.norm(after))
+            if distance > radius:
+                after = after * (radius / distance)
+            self._velocity = (after - before) / dt if dt > 0 else np.zeros(3)
+            self._position = after
+            step = rotvec_to_quat(settings.turn_speed * turn * dt)
+            q = quat_multiply(step, self._orientation)
+            self._orientation = q / np.linalg.norm(q)
+        else:
+            after = np.clip(move, -1.0, 1.0) * radius
+            self._velocity = (after - self._position) / dt if dt > 0 else np.zeros(3)
+            self._position = after
+            self._orientation = rotvec_to_quat(np.clip(turn, -1.0, 1.0) * settings.max_angle)
+
+    def _haptic_step(self, dt: float) -> None:
+        position = self._vector("position", self._position)
+        if dt > 0:
+            alpha = 1.0 - math.exp(-2.0 * math.pi * self.velocity_cutoff_hz * dt)
+            raw = (position - self._position) / dt
+            self._velocity = self._velocity + alpha * (raw - self._velocity)
+        self._position = position
+        if self.profile.input.orientation is not None:
+            q = np.array([self._values.get(f"orientation.{a}", d) for a, d in zip("xyzw", IDENTITY_QUAT, strict=True)])
+            norm = float(np.linalg.norm(q))
+            if norm > 1e-6:
+                self._orientation = q / norm
+        elif self.profile.input.rotation is not None:
+            self._orientation = rotvec_to_quat(self._vector("rotation", (0.0, 0.0, 0.0)))
+
+    def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
+        """Write the profile's output reports (nothing for a device without output)."""
+        if not self._open:
+            return
+        for report in build_reports(force, torque, self.profile):
+            self.transport.write(report)
+
+
+def open_hid_device(profile: Profile, serial: str | None = None) -> HidDevice:
+    """A HidDevice for a profile over hidapi (not yet opened); for the device loop's child."""
+    return HidDevice(profile, HidTransport(profile.vendor_id, profile.product_id, serial))
+
+
+@dataclass(frozen=True)
+class DeviceRow:
+    """One connected HID interface, and the profile that describes it (None: no profile)."""
+
+    vendor_id: int
+    product_id: int
+    path: str
+    product: str
+    manufacturer: str
+    serial: str
+    interface: int
+    profile: str | None
+    accessible: bool | None  # can this user open it? None where that cannot be told
+
+    @property
+    def ids(self) -> str:
+        """'vvvv:pppp'."""
+        return f"{self.vendor_id:04x}:{self.product_id:04x}"
+
+
+def list_devices(profiles: tuple[Profile, ...], only_known: bool = False,
+                 enumerate_fn: Callable[[], list[dict[str, Any]]] | None = None) -> list[DeviceRow]:
+    """Connected HID interfaces with the matching profile's name, known devices first."""
+    try:
+        infos = (enumerate_fn or _hid().enumerate)()
+    except ImportError as error:
+        raise DeviceError(f"hidapi is not installed ({error}); pip install hidapi") from None
+    rows = []
+    for info in infos:
+        path = info.get("path", b"")
+        node = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
+        profile = match_profile(info.get("vendor_id", 0), info.get("product_id", 0), profiles)
+        if only_known and profile is None:
+            continue
+        accessible = os.access(node, os.R_OK | os.W_OK) if node.startswith("/dev/") else None
+        rows.append(DeviceRow(int(info.get("vendor_id", 0)), int(info.get("product_id", 0)), node,
+                              info.get("product_string") or "", info.get("manufacturer_string") or "",
+                              info.get("serial_number") or "", int(info.get("interface_number", -1)),
+                              profile.name if profile else None, accessible))
+    rows.sort(key=lambda r: (r.profile is None, r.ids, r.path))
+    return rows
+
+
+def format_rows(rows: list[DeviceRow]) -> str:
+    """A table for the terminal, with the udev advice when a known device cannot be opened."""
+    if not rows:
+        return "no HID devices found (the mouse will drive the hand)"
+    lines = [f"{'ids':<10} {'profile':<22} {'access':<7} {'path':<22} product"]
+    for row in rows:
+        access = {True: "ok", False: "denied", None: "?"}[row.accessible]
+        name = f"{row.manufacturer} {row.product}".strip()
+        lines.append(f"{row.ids:<10} {row.profile or '-':<22} {access:<7} {row.path:<22} {name}")
+    if any(row.profile and row.accessible is False for row in rows):
+        denied = next(row for row in rows if row.profile and row.accessible is False)
+        lines.append(permission_advice(denied.path))
+    return "\n".join(lines)

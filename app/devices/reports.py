@@ -1,0 +1,133 @@
+"""HID report parsing and building as pure functions: bytes + profile -> values, wrench -> bytes.
+
+A report that cannot be read (too short for its fields, an id the profile does not know, a
+value that is not finite after scaling) is dropped and counted in a `ReportCounter`; parsing
+never raises, whatever bytes arrive.  Parsed values are flat names ("position.x",
+"rotation.z", "orientation.w", "buttons") because one device may spread a vector over
+several reports; `HidDevice` keeps the latest of each.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from app.devices.profiles import TYPES, Profile, WrenchLayout, input_fields, type_size
+
+
+@dataclass
+class ReportCounter:
+    """How many reports were parsed, and how many were dropped for each reason."""
+
+    parsed: int = 0
+    short: int = 0
+    unknown: int = 0
+    non_finite: int = 0
+
+    @property
+    def dropped(self) -> int:
+        """Reports dropped for any reason."""
+        return self.short + self.unknown + self.non_finite
+
+
+@dataclass(frozen=True)
+class Slot:
+    """One value to read: its name, where it is, how it is stored, and raw-to-value factor."""
+
+    name: str
+    offset: int
+    fmt: str
+    size: int
+    factor: float
+    integer: bool = False
+
+
+@dataclass(frozen=True)
+class InputTable:
+    """A profile's input layout compiled for fast parsing: slots per report id."""
+
+    slots: dict[int, tuple[Slot, ...]] = field(default_factory=dict)
+    min_length: dict[int, int] = field(default_factory=dict)
+    unnumbered: bool = False
+
+
+def input_table(profile: Profile) -> InputTable:
+    """Compile a profile's input layout (once per device, not per report)."""
+    slots: dict[int, list[Slot]] = {}
+    for key, spec in input_fields(profile.input):
+        name = key.removeprefix("input.")
+        if name == "buttons":
+            slot = Slot(name, spec.offset, TYPES[spec.type], type_size(spec.type), 1.0, integer=True)
+        else:
+            factor = spec.scale * spec.sign  # type: ignore[union-attr]
+            slot = Slot(name, spec.offset, TYPES[spec.type], type_size(spec.type), factor)
+        slots.setdefault(spec.report, []).append(slot)
+    lengths = {rid: max(s.offset + s.size for s in group) for rid, group in slots.items()}
+    return InputTable({rid: tuple(group) for rid, group in slots.items()}, lengths, 0 in slots)
+
+
+def parse_report(data: bytes, table: InputTable, counter: ReportCounter) -> dict[str, float] | None:
+    """The values in one report, or None (counted) if it is malformed; never raises."""
+    if not data:
+        counter.short += 1
+        return None
+    report = 0 if table.unnumbered else data[0]
+    slots = table.slots.get(report)
+    if slots is None:
+        counter.unknown += 1
+        return None
+    if len(data) < table.min_length[report]:
+        counter.short += 1
+        return None
+    values: dict[str, float] = {}
+    for slot in slots:
+        (raw,) = struct.unpack_from(slot.fmt, data, slot.offset)
+        if slot.integer:
+            values[slot.name] = int(raw)
+            continue
+        value = raw * slot.factor
+        if not math.isfinite(value):
+            counter.non_finite += 1
+            return None
+        values[slot.name] = value
+    counter.parsed += 1
+    return values
+
+
+_LIMITS = {fmt: (-(2 ** (8 * struct.calcsize(fmt) - 1)), 2 ** (8 * struct.calcsize(fmt) - 1) - 1)
+           for fmt in set(TYPES.values()) if fmt[-1] in "bhi"}
+_LIMITS.update({fmt: (0, 2 ** (8 * struct.calcsize(fmt)) - 1) for fmt in set(TYPES.values()) if fmt[-1] in "BHI"})
+
+
+def _encode(value: float, fmt: str) -> float | int:
+    """A value fit for `fmt`: non-finite becomes 0 (no force), integers saturate at the type's range."""
+    if not math.isfinite(value):
+        return 0
+    if fmt in _LIMITS:
+        low, high = _LIMITS[fmt]
+        return int(min(max(round(value), low), high))
+    return max(min(value, 3.0e38), -3.0e38)
+
+
+def build_reports(force: np.ndarray, torque: np.ndarray, profile: Profile) -> tuple[bytes, ...]:
+    """The output reports carrying a force (N) and torque (N m); () for a device without output.
+
+    Force and torque sharing a report id go in one buffer.  Values are saturated to the field
+    type, and anything non-finite is sent as zero.
+    """
+    parts: list[tuple[WrenchLayout, np.ndarray]] = []
+    if profile.output.force is not None:
+        parts.append((profile.output.force, np.asarray(force, dtype=float)))
+    if profile.output.torque is not None:
+        parts.append((profile.output.torque, np.asarray(torque, dtype=float)))
+    buffers: dict[int, bytearray] = {}
+    for layout, vector in parts:
+        buffer = buffers.setdefault(layout.report, bytearray(layout.length))
+        buffer[0] = layout.report
+        fmt = TYPES[layout.type]
+        for offset, value in zip(layout.offsets, vector[:3], strict=True):
+            struct.pack_into(fmt, buffer, offset, _encode(float(value) * layout.scale, fmt))
+    return tuple(bytes(b) for b in buffers.values())

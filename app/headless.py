@@ -1,0 +1,46 @@
+"""Headless runs: a scenario played as fast as the machine allows, tick by tick."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator
+from dataclasses import replace
+from pathlib import Path
+
+from app.config import Config, load_config
+from app.runtime import Runtime, Snapshot
+from app.scenario import Scenario, ScenarioDriver, load_scenario
+
+
+def configure(scenario: Scenario, profile: str | None = None, seed: int | None = None) -> Config:
+    """The config a scenario runs with: profile (CLI over file), `[set]`, then the seed."""
+    config = load_config(profile or scenario.profile)
+    if scenario.set:
+        config = config.with_overrides(scenario.set, f"{scenario.source} [set]")
+    chosen = seed if seed is not None else scenario.seed
+    return replace(config, seed=chosen) if chosen is not None else config
+
+
+def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot]]:
+    """Yield the runtime and its snapshot at t=0 and after every control tick to the end."""
+    driver = ScenarioDriver(scenario, config.pointer.start)
+    runtime = Runtime(config, scenario.objects, driver)
+    try:
+        start = driver.target(0.0)
+        runtime.world.set_pointer_target(start)
+        runtime.physics.resetBasePositionAndOrientation(runtime.world.pointer.body_id, list(start), [0, 0, 0, 1])
+        ticks = round(scenario.duration / config.physics.control_dt)
+        for _ in range(ticks):
+            yield runtime, runtime.tick()
+    finally:
+        runtime.close()
+
+
+def run_file(path: Path, profile: str | None = None, seed: int | None = None,
+             on_tick: Callable[[Runtime, Snapshot], None] | None = None) -> Scenario:
+    """Load and play a scenario file, calling `on_tick` after every tick."""
+    scenario = load_scenario(path)
+    config = configure(scenario, profile, seed)
+    for runtime, snapshot in play(scenario, config):
+        if on_tick is not None:
+            on_tick(runtime, snapshot)
+    return scenario

@@ -1,0 +1,1 @@
+"""Motion controllers: gaze, reaching and posture, realised by IK and PD torques."""

@@ -1,0 +1,213 @@
+"""The body controller: gaze, reaching and posture together, through one IK and PD torques.
+
+Each control tick: the controllers give end-effector targets (palm positions, the head's
+angular velocity, the eyes' angles); damped least squares IK over the creature's own
+Jacobian turns them into joint velocities, with a null-space pull of the joint reference
+towards the rest pose (posture); the reference integrates those velocities; PD torques with
+gravity feed-forward pull the body towards the reference.  Because the reference is
+separate from the measured pose, a push bends the body and the PD spring brings it back.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.config import Config
+from app.mind import Decision
+from app.physics import GRAVITY
+from app.motion.gaze import Gaze, GazeCommand
+from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
+from app.motion.reach import Reach
+from app.rotations import quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
+from app.world.body import Creature
+from app.world.state import WorldState
+
+#: The reference never runs more than this far ahead of the measured pose (rad), so a body
+#: part held down by the player does not wind up a huge spring.
+MAX_LEAD = np.radians(35.0)
+#: IK weight of the trunk joints relative to the arm's: the trunk helps only a little.
+TRUNK_WEIGHT = 0.3
+ARM_PARTS = ("upper_arm", "lower_arm", "hand")
+TRUNK_PARTS = ("abdomen", "chest")
+HEAD_PARTS = ("neck", "head")
+
+
+@dataclass(frozen=True)
+class MotionReport:
+    """What the controllers are doing, for traces and visual aids."""
+
+    gaze_mode: str
+    gaze_target: np.ndarray | None
+    reach_targets: dict[str, np.ndarray]
+    palms: dict[str, np.ndarray]
+
+
+def _group(name: str) -> str:
+    """Joint group of a part name: 'upper_arm_left' -> 'upper_arm'."""
+    return name.removesuffix("_left").removesuffix("_right")
+
+
+class BodyController:
+    """Holds the joint reference and the controllers' state; outputs torques and eye targets."""
+
+    def __init__(self, creature: Creature, config: Config) -> None:
+        self.creature = creature
+        self.config = config
+        self.dt = config.physics.control_dt
+        self.table = dof_table(creature)
+        self.gaze = Gaze(creature, config.gaze, self.dt)
+        self.reach = Reach(creature, config.reach)
+        self.body_joints = [j for j in creature.joints if j.kind != "eye"]
+        self.ball = [j for j in self.body_joints if j.kind == "ball"]
+        self.hinge = [j for j in self.body_joints if j.kind == "hinge"]
+        self.ref = {j.name: (np.array([0.0, 0.0, 0.0, 1.0]) if j.kind == "ball" else np.zeros(1))
+                    for j in self.body_joints}
+        self.masses = np.concatenate([[0.0], creature.link_mass])
+        self.kp, self.kd = self._gains()
+        by_name = {p.name: p for p in creature.parts}
+        self.limit = {j.name: np.radians(max(by_name[j.name].swing_deg, by_name[j.name].twist_deg))
+                      for j in self.ball}
+        self.range = {j.name: np.radians(by_name[j.name].range_deg) for j in self.hinge}
+        ndof = creature.ndof
+        self.eye_dofs = np.zeros(ndof, dtype=bool)
+        for j in creature.joints:
+            if j.kind == "eye":
+                self.eye_dofs[j.dof] = True
+        self.arm_weight = {h: self._weights(h) for h in ("left", "right")}
+        self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
+        self.head_row = creature.part_link["head"] + 1
+
+    def _mask(self, pick: object) -> np.ndarray:
+        mask = np.zeros(self.creature.ndof)
+        for j in self.body_joints:
+            if pick(j.name):  # type: ignore[operator]
+                mask[j.dof] = 1.0
+        return mask
+
+    def _weights(self, hand: str) -> np.ndarray:
+        arm = self._mask(lambda n: _group(n) in ARM_PARTS and n.endswith(hand))
+        trunk = self._mask(lambda n: _group(n) in TRUNK_PARTS)
+        return arm + TRUNK_WEIGHT * trunk
+
+    def _gains(self) -> tuple[np.ndarray, np.ndarray]:
+        """PD gains per DOF: each DOF's rest inertia about its own axis (subtree as one rigid
+        body) times its joint's natural frequency squared, so every joint rings alike."""
+        cr, act = self.creature, self.config.actuation
+        com = np.zeros((len(self.masses), 3))
+        inertia = np.zeros((len(self.masses), 3))
+        inertia[1:] = cr.link_inertia
+        for part in cr.parts:
+            com[cr.part_link[part.name] + 1] = part.com()
+        at = {p.name: np.asarray(p.at) for p in cr.parts}
+        kp = np.zeros(cr.ndof)
+        kd = np.zeros(cr.ndof)
+        for j in self.body_joints:
+            omega = 2.0 * np.pi * act.frequency_hz[_group(j.name)]
+            for k, axis in enumerate(j.axes):
+                d = j.dof.start + k
+                moved = self.table.moves[:, d]
+                lever = com[moved] - at[j.name]
+                off_axis = np.sum(lever**2, axis=1) - (lever @ axis) ** 2
+                about = float(np.sum(self.masses[moved] * off_axis + inertia[moved] @ (axis**2)))
+                kp[d] = about * omega**2
+                kd[d] = 2.0 * act.damping_ratio * about * omega
+        return kp, kd
+
+    # ------------------------------------------------------------------------------------
+    def update(self, t: float, state: WorldState, decision: Decision) -> tuple[list[list[float]], GazeCommand, MotionReport]:
+        """One control tick: torques per pybullet joint, the eye command, and a report."""
+        axes, origins = dof_axes(state, self.table)
+        look_at = decision.target if decision.look else None
+        gaze = self.gaze.update(t, state, look_at)
+        reaching = self.reach.update(t, state, decision.target if decision.reach else None)
+        palms = self.reach.palms(state)
+
+        rows, errors, weights = [], [], []
+        if reaching:
+            hand_rows = np.asarray([self.reach.palm_rows[h] for h in reaching])
+            points = np.asarray([palms[h] for h in reaching])
+            lin, _ = jacobian(state, self.table, hand_rows, points, axes, origins)
+            for k, hand in enumerate(reaching):
+                want, velocity = reaching[hand]
+                rows.append(lin[k] * self.arm_weight[hand])
+                errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
+        if gaze.head_omega is not None:
+            _, rot = jacobian(state, self.table, np.asarray([self.head_row]),
+                              state.frame_pos[[self.head_row]], axes, origins)
+            rows.append(rot[0] * self.head_mask)
+            errors.append(gaze.head_omega)
+        rest_pull = self._rest_error() * -self.config.ik.null_space_gain
+        if rows:
+            jac = np.concatenate(rows, axis=0)
+            err = np.concatenate(errors)
+            lam2 = self.config.ik.damping**2
+            solve = jac.T @ np.linalg.solve(jac @ jac.T + lam2 * np.eye(len(err)), np.eye(len(err)))
+            qdot = solve @ err + (np.eye(len(rest_pull)) - solve @ jac) @ rest_pull
+        else:
+            qdot = rest_pull
+        qdot[self.eye_dofs] = 0.0
+        step = qdot * self.dt
+        limit = np.radians(self.config.ik.max_step_deg)
+        biggest = float(np.max(np.abs(step))) if len(step) else 0.0
+        if biggest > limit:
+            step *= limit / biggest
+        self._integrate(step, state)
+        torques = self._torques(state, step / self.dt, axes, origins)
+        report = MotionReport(gaze.mode, look_at, {h: reaching[h][0] for h in reaching}, palms)
+        return torques, gaze, report
+
+    def joint_damping(self) -> dict[int, float]:
+        """Per pybullet joint, the PD's damping (N m s/rad), which pybullet applies inside
+        every physics step: damping held over a 20 ms control tick would be unstable."""
+        return {j.links[0]: float(np.min(self.kd[j.dof])) for j in self.body_joints}
+
+    def _rest_error(self) -> np.ndarray:
+        """Per-DOF displacement of the reference from rest (rotation vectors, angles)."""
+        err = np.zeros(self.creature.ndof)
+        for j in self.body_joints:
+            ref = self.ref[j.name]
+            err[j.dof] = quat_to_rotvec(ref) if j.kind == "ball" else ref
+        return err
+
+    def _integrate(self, step: np.ndarray, state: WorldState) -> None:
+        """Advance the reference by the IK step, within joint limits and near the measured pose."""
+        for j, measured in zip(self.creature.joints, state.joint_pos, strict=True):
+            if j.kind == "eye":
+                continue
+            if j.kind == "ball":
+                ref = quat_multiply(self.ref[j.name], rotvec_to_quat(step[j.dof]))
+                vec = quat_to_rotvec(ref)
+                norm = float(np.linalg.norm(vec))
+                if norm > self.limit[j.name]:
+                    vec *= self.limit[j.name] / norm
+                lead = quat_to_rotvec(quat_multiply(quat_conjugate(measured), rotvec_to_quat(vec)))
+                lead_norm = float(np.linalg.norm(lead))
+                if lead_norm > MAX_LEAD:
+                    vec = quat_to_rotvec(quat_multiply(measured, rotvec_to_quat(lead * MAX_LEAD / lead_norm)))
+                self.ref[j.name] = rotvec_to_quat(vec)
+            else:
+                low, high = self.range[j.name]
+                ref = np.clip(self.ref[j.name] + step[j.dof], low, high)
+                self.ref[j.name] = np.clip(ref, measured - MAX_LEAD, measured + MAX_LEAD)
+
+    def _torques(self, state: WorldState, qdot_ref: np.ndarray, axes: np.ndarray,
+                 origins: np.ndarray) -> list[list[float]]:
+        """PD spring towards the reference, the reference velocity's damping feed-forward and
+        gravity feed-forward, per body joint (the -kd * qdot part acts inside the physics step)."""
+        act = self.config.actuation
+        gravity = gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
+        gravity *= act.gravity_compensation
+        out: list[list[float]] = []
+        for j, q, qd in zip(self.creature.joints, state.joint_pos, state.joint_vel, strict=True):
+            if j.kind == "eye":
+                continue
+            if j.kind == "ball":
+                error = quat_to_rotvec(quat_multiply(quat_conjugate(q), self.ref[j.name]))
+            else:
+                error = self.ref[j.name] - q
+            tau = self.kp[j.dof] * error + self.kd[j.dof] * qdot_ref[j.dof] + gravity[j.dof]
+            out.append(np.clip(tau, -act.max_torque, act.max_torque).tolist())
+        return out
+

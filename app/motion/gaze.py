@@ -1,0 +1,119 @@
+"""Eye movement controller: the eyes lead with saccades and smooth pursuit, the head follows.
+
+Eye angles are solved geometrically in the head's frame (yaw about z, then pitch about y)
+for each eye, so the eyes converge on the target.  A new target farther than
+`saccade_above_deg` from where the eyes point waits `saccade_latency`, then the eyes jump
+along a minimum-jerk profile whose duration follows the main sequence; below
+`pursuit_below_deg` they track the target smoothly.  The head joins shifts beyond
+`head_join_deg` by asking the IK for an angular velocity of the head.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.config import GazeConfig
+from app.motion.trajectory import min_jerk
+from app.rotations import angle_between, unit
+from app.world.body import Creature
+from app.world.state import WorldState
+
+#: The head stops turning when the eyes are within this angle of the target (rad): the eyes
+#: take the last few degrees, as people do.
+HEAD_RESIDUAL = np.radians(4.0)
+
+
+@dataclass(frozen=True)
+class GazeCommand:
+    """Eye servo angles and rates (4,): yaw_l, pitch_l, yaw_r, pitch_r; head angular velocity (3,)."""
+
+    angles: np.ndarray
+    rates: np.ndarray
+    head_omega: np.ndarray | None
+    mode: str
+
+
+class Gaze:
+    """Keeps the eyes' saccade/pursuit state between control ticks."""
+
+    def __init__(self, creature: Creature, config: GazeConfig, control_dt: float) -> None:
+        self.config = config
+        self.dt = control_dt
+        self.head_row = creature.part_link["head"] + 1
+        self.eye_rows = [creature.part_link[n] + 1 for n in ("eye_left", "eye_right")]
+        limits = [creature.parts[[p.name for p in creature.parts].index(n)] for n in ("eye_left", "eye_right")]
+        self.limits = np.radians([[p.yaw_deg, p.pitch_deg] for p in limits]).reshape(4)
+        self.command = np.zeros(4)
+        self.mode = "rest"
+        self.saccade_from = np.zeros(4)
+        self.saccade_start = 0.0
+        self.saccade_duration = 0.0
+        self.wait_until = 0.0
+        self.unseen_since = 0.0
+        self.head_engaged = False
+
+    def angles_for(self, state: WorldState, target: np.ndarray) -> np.ndarray:
+        """Eye angles (4,) that point both eyes at the target, within their range."""
+        rot = state.frame_rot[self.head_row]
+        out = []
+        for row in self.eye_rows:
+            d = rot.T @ (target - state.frame_pos[row])
+            out += [np.arctan2(d[1], d[0]), np.arctan2(-d[2], np.hypot(d[0], d[1]))]
+        return np.clip(np.asarray(out), -self.limits, self.limits)
+
+    def error(self, state: WorldState, target: np.ndarray) -> float:
+        """Angle (rad) between the eyes' mean gaze and the direction to the target."""
+        pos = state.frame_pos[self.eye_rows].mean(axis=0)
+        gaze = unit(state.frame_rot[self.eye_rows][:, :, 0].sum(axis=0))
+        return float(angle_between(gaze, target - pos))
+
+    def update(self, t: float, state: WorldState, target: np.ndarray | None) -> GazeCommand:
+        """Advance the eyes one control tick towards `target` (None: nothing to look at)."""
+        cfg = self.config
+        previous = self.command.copy()
+        if target is None:
+            self.head_engaged = False
+            if t - self.unseen_since > cfg.rest_after:
+                self.command += (np.zeros(4) - self.command) * min(1.0, 3.0 * self.dt)
+                self.mode = "rest"
+            return GazeCommand(self.command.copy(), (self.command - previous) / self.dt, None, self.mode)
+        self.unseen_since = t
+        desired = self.angles_for(state, target)
+        shift = float(np.max(np.abs(desired - self.command)))
+        if self.mode in ("rest", "pursuit") and shift > np.radians(cfg.saccade_above_deg):
+            self.mode, self.wait_until = "waiting", t + cfg.saccade_latency
+        elif self.mode == "rest":
+            self.mode = "pursuit"
+        if self.mode == "waiting" and t >= self.wait_until - 1e-9:
+            amplitude = np.degrees(shift)
+            duration = cfg.saccade_base + cfg.saccade_per_deg * amplitude
+            duration = max(duration, 1.875 * amplitude / cfg.peak_speed_deg)
+            self.mode, self.saccade_from = "saccade", self.command.copy()
+            self.saccade_start, self.saccade_duration = t, duration
+        if self.mode == "saccade":
+            s = (t + self.dt - self.saccade_start) / self.saccade_duration
+            fraction, _ = min_jerk(s)
+            self.command = self.saccade_from + (desired - self.saccade_from) * fraction
+            if s >= 1.0:
+                self.mode = "pursuit"
+        elif self.mode == "pursuit":
+            self.command = desired
+        return GazeCommand(self.command.copy(), (self.command - previous) / self.dt,
+                           self._head(state, target), self.mode)
+
+    def _head(self, state: WorldState, target: np.ndarray) -> np.ndarray | None:
+        """Angular velocity (3,) asked of the head, or None while the eyes manage alone."""
+        rot = state.frame_rot[self.head_row]
+        forward = rot[:, 0]
+        eyes = state.frame_pos[self.eye_rows].mean(axis=0)
+        to_target = target - eyes
+        angle = float(angle_between(forward, to_target))
+        if angle > np.radians(self.config.head_join_deg):
+            self.head_engaged = True
+        if not self.head_engaged or angle < HEAD_RESIDUAL:
+            self.head_engaged = self.head_engaged and angle >= HEAD_RESIDUAL
+            return None
+        axis = unit(np.cross(forward, to_target))
+        return axis * self.config.head_gain * (angle - HEAD_RESIDUAL) * self.config.head_share

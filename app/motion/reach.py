@@ -1,0 +1,94 @@
+"""Reaching movement controller: minimum-jerk paths of the palms towards the focus.
+
+The nearer hand reaches (both when the target is near the midline).  A path is planned
+from the palm's current position to a point `grasp_offset` short of the target, clamped to
+the arm's length; it is re-planned from the current state when the target moves by more
+than `replan_distance`, and not while the target moves faster than `wait_speed`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.config import ReachConfig
+from app.motion.trajectory import min_jerk
+from app.world.body import Creature
+from app.world.state import WorldState
+
+HANDS = ("left", "right")
+#: Targets closer than this to the midline (|y|, m) are reached with both hands.
+BOTH_HANDS_WITHIN = 0.07
+
+
+@dataclass
+class Plan:
+    """One hand's minimum-jerk path."""
+
+    start: np.ndarray
+    delta: np.ndarray
+    t0: float
+    duration: float
+    aim: np.ndarray
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Desired palm position and velocity (3,) at time t."""
+        fraction, rate = min_jerk((t - self.t0) / self.duration)
+        return self.start + self.delta * fraction, self.delta * rate / self.duration
+
+
+class Reach:
+    """Keeps each hand's plan between control ticks."""
+
+    def __init__(self, creature: Creature, config: ReachConfig) -> None:
+        self.config = config
+        self.palm_rows = {h: creature.part_link[f"hand_{h}"] + 1 for h in HANDS}
+        self.shoulder_rows = {h: creature.part_link[f"upper_arm_{h}"] + 1 for h in HANDS}
+        self.plans: dict[str, Plan] = {}
+        self.last_target: np.ndarray | None = None
+        self.last_t = 0.0
+
+    def palms(self, state: WorldState) -> dict[str, np.ndarray]:
+        """Palm centres (3,) of both hands."""
+        return {h: state.link_com[r] for h, r in self.palm_rows.items()}
+
+    def update(self, t: float, state: WorldState, target: np.ndarray | None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Desired (position, velocity) per reaching hand; empty when not reaching."""
+        if target is None:
+            self.plans.clear()
+            self.last_target = None
+            return {}
+        speed = 0.0
+        if self.last_target is not None and t > self.last_t:
+            speed = float(np.linalg.norm(target - self.last_target) / (t - self.last_t))
+        self.last_target, self.last_t = target.copy(), t
+        shoulders = {h: state.frame_pos[r] for h, r in self.shoulder_rows.items()}
+        if abs(target[1]) < BOTH_HANDS_WITHIN:
+            hands = HANDS
+        else:
+            hands = ("left",) if target[1] > 0 else ("right",)
+        for hand in [h for h in self.plans if h not in hands]:
+            del self.plans[hand]
+        palms = self.palms(state)
+        out = {}
+        for hand in hands:
+            aim = self._aim(shoulders[hand], target)
+            plan = self.plans.get(hand)
+            moved = plan is None or np.linalg.norm(aim - plan.aim) > self.config.replan_distance
+            if moved and (plan is None or speed <= self.config.wait_speed):
+                start = palms[hand]
+                delta = aim - start
+                duration = self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))
+                plan = self.plans[hand] = Plan(start, delta, t, duration, aim)
+            assert plan is not None
+            out[hand] = plan.at(t)
+        return out
+
+    def _aim(self, shoulder: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The point the palm goes to: short of the target, within the arm's length."""
+        offset = target - shoulder
+        distance = float(np.linalg.norm(offset))
+        direction = offset / max(distance, 1e-9)
+        reach = min(distance - self.config.grasp_offset, self.config.max_distance)
+        return shoulder + direction * max(reach, 0.0)

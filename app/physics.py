@@ -1,0 +1,59 @@
+"""The one owner of the pybullet client: a DIRECT-mode connection wrapped in a small object.
+
+Whoever needs the simulation is handed a `Physics`; nothing reaches pybullet through a global
+client.  pybullet's functions are reached as methods (``physics.getBasePositionAndOrientation``)
+with this client's id bound, so code reads like pybullet's own documentation.
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import Any
+
+import pybullet
+
+#: Gravity along z (m/s^2); the creature's gravity compensation uses the same number.
+GRAVITY = -9.81
+
+
+class Physics:
+    """A pybullet DIRECT client with a fixed time step.
+
+    Functions are bound once on first use and cached, so a call costs what pybullet's own
+    call costs plus one attribute lookup.
+    """
+
+    def __init__(self, dt: float, solver_iterations: int, gravity: float = GRAVITY) -> None:
+        self.dt = dt
+        self.client = pybullet.connect(pybullet.DIRECT)
+        if self.client < 0:
+            raise RuntimeError("pybullet could not start a DIRECT-mode simulation")
+        self.setPhysicsEngineParameter(
+            fixedTimeStep=dt, numSolverIterations=solver_iterations, numSubSteps=0,
+            deterministicOverlappingPairs=1,
+        )
+        self.setGravity(0.0, 0.0, gravity)
+        self.gravity = gravity
+
+    def __getattr__(self, name: str) -> Any:
+        function = getattr(pybullet, name)
+        if callable(function):
+            function = functools.partial(function, physicsClientId=self.__dict__["client"])
+        self.__dict__[name] = function
+        return function
+
+    def step(self) -> None:
+        """Advance the simulation by one fixed step of `dt` seconds."""
+        self.stepSimulation()
+
+    def close(self) -> None:
+        """Disconnect; safe to call twice."""
+        if self.__dict__.get("client", -1) >= 0:
+            pybullet.disconnect(physicsClientId=self.client)
+            self.__dict__["client"] = -1
+
+    def __enter__(self) -> Physics:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()

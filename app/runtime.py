@@ -1,0 +1,124 @@
+"""The one owner of time: fixed physics steps, control ticks every `control_steps` steps.
+
+`Runtime` builds the physics client, the world and the agent, and is the only caller of
+`physics.step()`.  Inputs (a scenario, a mouse, a device) are `Driver`s called once per
+control tick before the physics advances; everyone else reads `snapshot`.  `advance` turns
+wall time into whole control ticks with a catch-up cap, for windows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any, Protocol
+
+import numpy as np
+
+from app.agent import Agent, Thought
+from app.config import Config, ObjectSpec
+from app.physics import Physics
+from app.world.body import BodySpec, load_body_spec
+from app.world.scene import World
+from app.world.state import WorldState
+
+
+class Clock:
+    """Simulated time as a whole number of physics steps (never the wall clock)."""
+
+    def __init__(self, dt: float, control_steps: int) -> None:
+        if control_steps < 1 or int(control_steps) != control_steps:
+            raise ValueError("the control period must be a whole number of physics steps")
+        self.dt = dt
+        self.control_steps = control_steps
+        self.step = 0
+
+    @property
+    def t(self) -> float:
+        """Seconds since the start."""
+        return self.step * self.dt
+
+    @property
+    def control_dt(self) -> float:
+        """Seconds per control tick."""
+        return self.dt * self.control_steps
+
+
+class Driver(Protocol):
+    """Feeds input into the world once per control tick, at simulated time t."""
+
+    def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
+        """Move the hand, apply due events; return dotted config keys to change now."""
+        ...
+
+
+class NoInput:
+    """The null driver: nobody is at the exhibit."""
+
+    def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
+        """Do nothing."""
+        return {}
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The latest world state and what the creature made of it: what renderers read."""
+
+    state: WorldState
+    thought: Thought
+
+
+class Runtime:
+    """Physics, world and agent, advanced in fixed steps by one clock."""
+
+    def __init__(self, config: Config, objects: Sequence[ObjectSpec] | None = None,
+                 driver: Driver | None = None, body: BodySpec | None = None) -> None:
+        self.config = config
+        self.clock = Clock(config.physics.dt, config.physics.control_steps)
+        self.rng = np.random.default_rng(config.seed)
+        self.physics = Physics(config.physics.dt, config.physics.solver_iterations)
+        self.world = World(self.physics, config, body or load_body_spec(), objects)
+        self.agent = Agent(self.world.creature, config)
+        self.world.set_joint_damping(self.agent.body.joint_damping())
+        self.driver: Driver = driver or NoInput()
+        self._wall_debt = 0.0
+        self.snapshot = self._think()
+
+    def _think(self) -> Snapshot:
+        state = self.world.read_state(self.clock.t, self.clock.step)
+        thought, command = self.agent.tick(state)
+        self.world.set_torques(command.torques)
+        self.world.set_eye_targets(command.eye_angles, command.eye_rates)
+        return Snapshot(state, thought)
+
+    def tick(self) -> Snapshot:
+        """One control period: input, `control_steps` physics steps, then senses to motion."""
+        changes = self.driver.before_tick(self.clock.t, self.world, self.rng)
+        if changes:
+            self.reconfigure(changes, f"setting at t={self.clock.t:.3f}")
+        for _ in range(self.clock.control_steps):
+            self.world.before_step()
+            self.physics.step()
+            self.clock.step += 1
+        self.snapshot = self._think()
+        return self.snapshot
+
+    def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
+        """Change tuning keys live (attention, mind, gaze, reach, vision, touch)."""
+        self.config = self.config.with_overrides(changes, source)
+        self.world.config = self.config
+        self.agent.reconfigure(self.config)
+
+    def advance(self, wall_seconds: float) -> int:
+        """Run as many control ticks as `wall_seconds` of real time owe, at most the cap;
+        returns how many ran.  Time beyond the cap is dropped, not run in slow motion later."""
+        self._wall_debt += max(wall_seconds, 0.0)
+        cap = max(1, self.config.physics.max_catch_up_steps // self.clock.control_steps)
+        ticks = min(int(self._wall_debt / self.clock.control_dt), cap)
+        self._wall_debt = min(self._wall_debt - ticks * self.clock.control_dt, self.clock.control_dt)
+        for _ in range(ticks):
+            self.tick()
+        return ticks
+
+    def close(self) -> None:
+        """Release the physics client."""
+        self.physics.close()

@@ -1,0 +1,1 @@
+"""The creature's senses: vision (Eq. 1, 3) and touch (Eq. 2), read from a WorldState."""

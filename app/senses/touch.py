@@ -1,0 +1,117 @@
+"""Touch, Eq. 2: every contact on the creature's bodies, with a real pressure.
+
+Pressure is the contact's normal force over an estimated contact area.  For a single contact
+point the area comes from Hertz contact between the two surfaces' local radii (a box edge or
+corner has the small `edge_radius`, a face is flat, spheres and capsules their radius), so a
+sharp edge presses harder than a broad push of the same force.  Several points of one pair
+(a face lying on a face) spread the force over the patch they span.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.config import TouchConfig
+from app.rotations import quat_to_matrix
+from app.world.body import Creature, Shape
+from app.world.state import WorldState
+
+#: Poisson's ratio of skin and apples, both nearly incompressible.
+POISSON = 0.45
+#: Radius standing in for a flat face in Hertz's formula: a patch no wider than a hand.
+FLAT_RADIUS = 0.05
+#: How close to a box face a point must be to lie on it (m).
+ON_FACE = 2e-3
+
+
+@dataclass(frozen=True)
+class TouchPercept:
+    """T of Eq. 2: one row per touching pair (creature part, other body).
+
+    pressure, force (M,); position (M, 3) contact centre on the skin (world frame);
+    other_pos (M, 3) the toucher's position r(s_other) (world frame); local (M, 3)
+    q(s_vc)^-1 (r(s_other) - r(s_vc)), the toucher in the touched part's coordinates.
+    """
+
+    parts: tuple[str, ...]
+    others: tuple[str, ...]
+    labels: tuple[str, ...]
+    pressure: np.ndarray
+    force: np.ndarray
+    position: np.ndarray
+    other_pos: np.ndarray
+    local: np.ndarray
+
+
+def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> float:
+    """Curvature radius of a shape's surface at a point given in the shape's link frame."""
+    if shape.kind in ("sphere", "capsule"):
+        return shape.radius
+    rot = quat_to_matrix(np.asarray(shape.orientation))
+    p = rot.T @ (point_local - np.asarray(shape.offset))
+    near = np.abs(np.abs(p) - np.asarray(shape.half_extents)) < ON_FACE
+    return edge_radius if int(near.sum()) >= 2 else np.inf
+
+
+def hertz_area(force: float, r1: float, r2: float, e1: float, e2: float) -> float:
+    """Contact area (m^2) of two elastic bodies of radii r1, r2 (inf = flat) pressed by force."""
+    curvature = (0.0 if np.isinf(r1) else 1.0 / r1) + (0.0 if np.isinf(r2) else 1.0 / r2)
+    radius = min(1.0 / curvature, FLAT_RADIUS) if curvature > 0 else FLAT_RADIUS
+    modulus = 1.0 / ((1 - POISSON**2) / e1 + (1 - POISSON**2) / e2)
+    a = (3.0 * force * radius / (4.0 * modulus)) ** (1.0 / 3.0)
+    return float(np.pi * a * a)
+
+
+def spanned_area(points: np.ndarray, normal: np.ndarray) -> float:
+    """Area (m^2) of the polygon that contact points (K, 3) span across a normal (3,)."""
+    if len(points) < 3:
+        return 0.0
+    u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
+    u /= np.linalg.norm(u)
+    v = np.cross(normal, u)
+    flat = np.stack([(points - points.mean(0)) @ u, (points - points.mean(0)) @ v], axis=1)
+    order = np.argsort(np.arctan2(flat[:, 1], flat[:, 0]))
+    x, y = flat[order, 0], flat[order, 1]
+    return float(0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1))))
+
+
+def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPercept:
+    """Group the contacts on the creature by (part, other) and estimate each pair's pressure."""
+    groups: dict[tuple[str, str], list] = defaultdict(list)
+    for contact in state.contacts:
+        groups[(contact.part, contact.other)].append(contact)
+    edge = creature.spec.edge_radius
+    skin = creature.spec.skin_modulus
+    parts, others, labels = [], [], []
+    pressure, force, position, other_pos, local = [], [], [], [], []
+    for (part, other), contacts in groups.items():
+        row = creature.part_link[part] + 1
+        rot, origin = state.frame_rot[row], state.frame_pos[row]
+        oi = state.index(other)
+        other_rot = quat_to_matrix(state.obj_orn[oi])
+        total = sum(c.force for c in contacts)
+        points = np.asarray([c.position for c in contacts])
+        weights = np.asarray([c.force for c in contacts]) / total
+        centre = weights @ points
+        strongest = max(contacts, key=lambda c: c.force)
+        r_skin = local_radius(creature.shapes[part], rot.T @ (strongest.position - origin), edge)
+        r_other = local_radius(state.obj_shapes[oi],
+                               other_rot.T @ (strongest.other_position - state.obj_pos[oi]), edge)
+        area = max(hertz_area(total, r_skin, r_other, skin, config.object_modulus),
+                   spanned_area(points, strongest.normal))
+        parts.append(part)
+        others.append(other)
+        labels.append(strongest.label)
+        pressure.append(total / area)
+        force.append(total)
+        position.append(centre)
+        other_pos.append(state.obj_pos[oi])
+        local.append(rot.T @ (state.obj_pos[oi] - origin))
+    def rows(values: list) -> np.ndarray:
+        return np.asarray(values, dtype=float).reshape(len(values), 3)
+
+    return TouchPercept(tuple(parts), tuple(others), tuple(labels), np.asarray(pressure, float),
+                        np.asarray(force, float), rows(position), rows(other_pos), rows(local))

@@ -1,0 +1,75 @@
+"""Trace lines: one JSON object per control tick, in the creature frame (metres, degrees)."""
+
+from __future__ import annotations
+
+import json
+from typing import IO, Any
+
+import numpy as np
+
+from app.rotations import quat_to_rotvec
+from app.runtime import Snapshot
+from app.world.body import Creature
+
+#: Decimal places kept in traces: 0.1 mm, far below anything a person sees, and stable text.
+DIGITS = 5
+
+
+def _vec(v: np.ndarray) -> list[float]:
+    return [round(float(x), DIGITS) for x in v]
+
+
+def _num(x: float) -> float:
+    return round(float(x), DIGITS)
+
+
+def bend_degrees(snapshot: Snapshot, creature: Creature) -> dict[str, float]:
+    """Each body joint's rotation away from rest, in degrees."""
+    out = {}
+    for joint, q in zip(creature.joints, snapshot.state.joint_pos, strict=True):
+        if joint.kind == "eye":
+            continue
+        angle = np.linalg.norm(quat_to_rotvec(q)) if joint.kind == "ball" else abs(q[0])
+        out[joint.name] = round(float(np.degrees(angle)), 3)
+    return out
+
+
+def trace_line(snapshot: Snapshot, creature: Creature) -> dict[str, Any]:
+    """Everything a test or a researcher reads about one tick."""
+    state, thought = snapshot.state, snapshot.thought
+    att, decision = thought.attention, thought.decision
+    focus = att.focus
+    return {
+        "t": _num(state.t),
+        "focus": decision.focus if focus >= 0 else None,
+        "focus_kind": att.kinds[focus] if focus >= 0 else None,
+        "focus_part": decision.focus_part,
+        "a_bot": _num(att.a_bot[focus]) if focus >= 0 else None,
+        "a_top": _num(att.a_top[focus]) if focus >= 0 else None,
+        "rules": list(decision.rules),
+        "gaze": _vec(thought.visual.eyes.gaze),
+        "gaze_error_deg": None if thought.gaze_error_deg is None else round(thought.gaze_error_deg, 3),
+        "gaze_mode": thought.gaze.mode,
+        "hands": {h: _vec(p) for h, p in thought.motion.palms.items()},
+        "reach_targets": {h: _vec(p) for h, p in thought.motion.reach_targets.items()},
+        "pointer": _vec(state.position("pointer")),
+        "held": state.held,
+        "objects": {n: _vec(p) for n, p, label in zip(state.names, state.obj_pos, state.labels, strict=True)
+                    if label not in ("pointer", "table")},
+        "items": [
+            {"name": att.names[i], "kind": att.kinds[i], "part": att.parts[i] or None,
+             "a_bot": _num(att.a_bot[i]), "a_top": _num(att.a_top[i])}
+            for i in range(len(att.names))
+        ],
+        "contacts": [
+            {"part": p, "other": o, "force": _num(f), "pressure": round(float(pr), 1)}
+            for p, o, f, pr in zip(thought.touch.parts, thought.touch.others, thought.touch.force,
+                                   thought.touch.pressure, strict=True)
+        ],
+        "bend": bend_degrees(snapshot, creature),
+    }
+
+
+def write_line(handle: IO[str], line: dict[str, Any]) -> None:
+    """One compact JSON line."""
+    handle.write(json.dumps(line, separators=(",", ":")) + "\n")

@@ -1,0 +1,328 @@
+"""The simulated world: the creature on its stand, the table, the apples and the player's hand.
+
+`World` owns every pybullet body.  Inputs reach it as the hand's target (`set_pointer_target`),
+grasps, spawns and removals; the motion layer reaches it as joint torques and eye servo
+targets.  Once per physics step the runtime calls `before_step`, which applies the hand's
+spring-damper coupling and re-applies the held joint torques (pybullet clears them after
+each step).  Once per control tick it calls `read_state`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.config import Config, ObjectSpec
+from app.physics import Physics
+from app.rotations import quat_to_matrix
+from app.world.body import BodySpec, Creature, Shape, build_creature
+from app.world.state import ContactReading, WorldState
+
+POINTER = "pointer"
+
+
+class GrabError(Exception):
+    """A grasp was asked for that the hand cannot make."""
+
+
+@dataclass(frozen=True)
+class Thing:
+    """An environment body the creature may sense."""
+
+    name: str
+    label: str
+    body_id: int
+    radius: float
+    shape: Shape
+
+
+class World:
+    """Builds the scene in a `Physics` and is the only writer of its bodies."""
+
+    def __init__(self, physics: Physics, config: Config, body: BodySpec,
+                 objects: Sequence[ObjectSpec] | None = None) -> None:
+        self.physics = physics
+        self.config = config
+        scene = config.scene
+        self._things: list[Thing] = []
+        self._by_name: dict[str, Thing] = {}
+        self._by_id: dict[int, Thing] = {}
+        self.creature: Creature = build_creature(physics, body)
+        self._keep_awake(self.creature.body_id)
+        # The room: a floor and the creature's stand are scenery, not sensed objects.
+        self.floor_id = self._static_box((0.0, 0.0, scene.floor - 0.05), (3.0, 3.0, 0.05))
+        waist = body.parts[0]
+        stand_top = waist.com()[2] - waist.half_extents[2]
+        stand_half = (0.12, 0.14, (stand_top - scene.floor) / 2.0)
+        self.stand_id = self._static_box(
+            (float(waist.com()[0]), 0.0, scene.floor + stand_half[2]), stand_half)
+        self.physics.setCollisionFilterPair(self.stand_id, self.creature.body_id, -1, -1, 0)
+        for link in range(self.physics.getNumJoints(self.creature.body_id)):
+            self.physics.setCollisionFilterPair(self.stand_id, self.creature.body_id, -1, link, 0)
+        x0, x1 = scene.table_x
+        y0, y1 = scene.table_y
+        half = ((x1 - x0) / 2.0, (y1 - y0) / 2.0, scene.table_thickness / 2.0)
+        center = ((x0 + x1) / 2.0, (y0 + y1) / 2.0, scene.table_top - half[2])
+        self.table = self._add_thing("table", "table", self._static_box(center, half), 0.0, half)
+        pc = config.pointer
+        shape = physics.createCollisionShape(physics.GEOM_SPHERE, radius=pc.radius)
+        pointer_id = physics.createMultiBody(pc.mass, shape, -1, list(pc.start))
+        physics.changeDynamics(pointer_id, -1, lateralFriction=1.0, linearDamping=0.0,
+                               angularDamping=0.0, restitution=0.0)
+        self._keep_awake(pointer_id)
+        self.pointer = self._add_thing(POINTER, POINTER, pointer_id, pc.radius)
+        self._stiffness = pc.stiffness
+        self._damping = 2.0 * pc.damping_ratio * math.sqrt(pc.stiffness * pc.mass)
+        self._target = list(pc.start)
+        self._target_vel = [0.0, 0.0, 0.0]
+        self._force = [0.0, 0.0, 0.0]
+        self._held: Thing | None = None
+        self._grasp: int | None = None
+        body_joints = [j for j in self.creature.joints if j.kind != "eye"]
+        self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
+        self._torque_links = [j.links[0] for j in body_joints]
+        for spec in objects if objects is not None else scene.objects:
+            self.spawn(spec.label, spec.position, spec.velocity, spec.name)
+
+    # -- building ---------------------------------------------------------------------------
+    def _keep_awake(self, body_id: int) -> None:
+        for link in range(-1, self.physics.getNumJoints(body_id)):
+            self.physics.changeDynamics(body_id, link,
+                                        activationState=self.physics.ACTIVATION_STATE_DISABLE_SLEEPING)
+
+    def _static_box(self, center: Sequence[float], half: Sequence[float]) -> int:
+        shape = self.physics.createCollisionShape(self.physics.GEOM_BOX, halfExtents=list(half))
+        body = self.physics.createMultiBody(0.0, shape, -1, list(center))
+        self.physics.changeDynamics(body, -1, lateralFriction=0.8, restitution=0.1)
+        return body
+
+    def _add_thing(self, name: str, label: str, body_id: int, radius: float,
+                   half_extents: Sequence[float] | None = None) -> Thing:
+        kind = "box" if half_extents is not None else "sphere"
+        extents = tuple(half_extents) if half_extents is not None else (0.0, 0.0, 0.0)
+        shape = Shape(kind, radius, extents, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0))  # type: ignore[arg-type]
+        thing = Thing(name, label, body_id, radius, shape)
+        self._things.append(thing)
+        self._by_name[name] = thing
+        self._by_id[body_id] = thing
+        return thing
+
+    def unique_name(self, label: str) -> str:
+        """`label` if free, else `label-2`, `label-3`, ..."""
+        if label not in self._by_name:
+            return label
+        n = 2
+        while f"{label}-{n}" in self._by_name:
+            n += 1
+        return f"{label}-{n}"
+
+    def spawn(self, label: str, position: Sequence[float],
+              velocity: Sequence[float] = (0.0, 0.0, 0.0), name: str | None = None) -> str:
+        """Add an object of a configured kind; returns its unique name."""
+        kinds = self.config.scene.kinds
+        if label not in kinds:
+            raise KeyError(f"unknown label {label!r}; known: {', '.join(kinds)}")
+        if name is not None and name in self._by_name:
+            raise KeyError(f"an object named {name!r} already exists")
+        kind = kinds[label]
+        name = name or self.unique_name(label)
+        shape = self.physics.createCollisionShape(self.physics.GEOM_SPHERE, radius=kind.radius)
+        body = self.physics.createMultiBody(kind.mass, shape, -1, list(position))
+        self.physics.changeDynamics(body, -1, lateralFriction=kind.friction,
+                                    rollingFriction=kind.rolling_friction,
+                                    spinningFriction=kind.rolling_friction, restitution=0.2)
+        self.physics.resetBaseVelocity(body, list(velocity), [0.0, 0.0, 0.0])
+        self._keep_awake(body)
+        self._add_thing(name, label, body, kind.radius)
+        return name
+
+    def remove(self, name: str) -> None:
+        """Take an object out of the world (releasing it first if the hand holds it)."""
+        thing = self._by_name.get(name)
+        if thing is None or thing.label in (POINTER, "table"):
+            raise KeyError(f"no removable object named {name!r}")
+        if self._held is thing:
+            self.release()
+        self.physics.removeBody(thing.body_id)
+        self._things.remove(thing)
+        del self._by_name[name], self._by_id[thing.body_id]
+
+    # -- inputs ----------------------------------------------------------------------------
+    @property
+    def object_names(self) -> tuple[str, ...]:
+        """Names of the sensed environment bodies, in row order."""
+        return tuple(t.name for t in self._things)
+
+    def thing(self, name: str) -> Thing:
+        """The named environment body."""
+        return self._by_name[name]
+
+    def set_pointer_target(self, position: Sequence[float],
+                           velocity: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        """Where the input wants the hand (and how fast that point moves)."""
+        self._target = [float(v) for v in position]
+        self._target_vel = [float(v) for v in velocity]
+
+    def gap(self, name: str) -> float:
+        """Distance between the surfaces of the hand and the named object (m)."""
+        thing = self._by_name[name]
+        a = np.asarray(self.physics.getBasePositionAndOrientation(self.pointer.body_id)[0])
+        b = np.asarray(self.physics.getBasePositionAndOrientation(thing.body_id)[0])
+        return float(np.linalg.norm(a - b) - self.pointer.radius - thing.radius)
+
+    def grab(self, name: str) -> None:
+        """Grasp an object within `pointer.grab_gap` of the hand, holding it where it is."""
+        thing = self._by_name.get(name)
+        if thing is None or thing.label in (POINTER, "table"):
+            raise GrabError(f"there is no object named {name!r} to grab")
+        gap = self.gap(name)
+        if gap > self.config.pointer.grab_gap:
+            raise GrabError(f"{name!r} is {gap:.3f} m from the hand; a grasp needs at most "
+                            f"{self.config.pointer.grab_gap:.3f} m")
+        self.release()
+        ph = self.physics
+        hand_pos, hand_orn = ph.getBasePositionAndOrientation(self.pointer.body_id)
+        obj_pos, obj_orn = ph.getBasePositionAndOrientation(thing.body_id)
+        inv_pos, inv_orn = ph.invertTransform(hand_pos, hand_orn)
+        rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
+        self._grasp = ph.createConstraint(self.pointer.body_id, -1, thing.body_id, -1,
+                                          ph.JOINT_FIXED, [0, 0, 0], rel_pos, [0, 0, 0],
+                                          parentFrameOrientation=rel_orn)
+        ph.changeConstraint(self._grasp, maxForce=self.config.pointer.grab_max_force)
+        ph.setCollisionFilterPair(self.pointer.body_id, thing.body_id, -1, -1, 0)
+        self._held = thing
+
+    def release(self) -> None:
+        """Let go of whatever the hand holds; it keeps its velocity (a throw)."""
+        if self._grasp is not None and self._held is not None:
+            self.physics.removeConstraint(self._grasp)
+            self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, 1)
+        self._grasp, self._held = None, None
+
+    @property
+    def held(self) -> str | None:
+        """Name of the object in the hand, if any."""
+        return self._held.name if self._held else None
+
+    # -- motion outputs --------------------------------------------------------------------
+    def set_torques(self, torques: list[list[float]]) -> None:
+        """Joint torques held until the next call: one list per body joint (eyes are servoed)."""
+        self._torques = torques
+
+    def set_joint_damping(self, damping: dict[int, float]) -> None:
+        """Joint damping (N m s/rad) per pybullet joint, applied by pybullet every step."""
+        for link, value in damping.items():
+            self.physics.changeDynamics(self.creature.body_id, link, jointDamping=value)
+
+    def set_eye_targets(self, angles: Sequence[float], rates: Sequence[float]) -> None:
+        """Servo the four eye hinges (yaw_l, pitch_l, yaw_r, pitch_r) to angles (rad)."""
+        gaze = self.config.gaze
+        links = [link for j in self.creature.joints if j.kind == "eye" for link in j.links]
+        self.physics.setJointMotorControlArray(
+            self.creature.body_id, links, self.physics.POSITION_CONTROL,
+            targetPositions=list(angles), targetVelocities=list(rates),
+            positionGains=[gaze.eye_motor_gain] * 4, velocityGains=[1.0] * 4,
+            forces=[gaze.eye_motor_force] * 4)
+
+    # -- per physics step ------------------------------------------------------------------
+    def before_step(self) -> None:
+        """Apply the hand's coupling force and the held joint torques for the coming step."""
+        ph = self.physics
+        pid = self.pointer.body_id
+        (px, py, pz), orn = ph.getBasePositionAndOrientation(pid)
+        (vx, vy, vz), (wx, wy, wz) = ph.getBaseVelocity(pid)
+        k, c = self._stiffness, self._damping
+        t, tv = self._target, self._target_vel
+        fx = k * (t[0] - px) + c * (tv[0] - vx)
+        fy = k * (t[1] - py) + c * (tv[1] - vy)
+        fz = k * (t[2] - pz) + c * (tv[2] - vz)
+        norm = math.sqrt(fx * fx + fy * fy + fz * fz)
+        cap = self.config.pointer.max_force
+        if norm > cap:
+            s = cap / norm
+            fx, fy, fz = fx * s, fy * s, fz * s
+        self._force = [fx, fy, fz]
+        held_mass = self.config.pointer.mass
+        if self._held is not None:
+            held_mass += self.config.scene.kinds[self._held.label].mass
+        lift = -ph.gravity * held_mass
+        ph.applyExternalForce(pid, -1, [fx, fy, fz + lift], [px, py, pz], ph.WORLD_FRAME)
+        # Keep the hand upright: a weak rotational spring-damper towards the identity.
+        x, y, z, w = orn
+        if w < 0.0:
+            x, y, z, w = -x, -y, -z, -w
+        kr = self.config.pointer.rot_stiffness
+        cr = 2.0 * math.sqrt(kr * 1e-4)
+        ph.applyExternalTorque(pid, -1, [-2 * kr * x - cr * wx, -2 * kr * y - cr * wy,
+                                         -2 * kr * z - cr * wz], ph.WORLD_FRAME)
+        ph.setJointMotorControlMultiDofArray(self.creature.body_id, self._torque_links,
+                                             ph.TORQUE_CONTROL, forces=self._torques)
+
+    # -- per control tick ------------------------------------------------------------------
+    def read_state(self, t: float, step: int) -> WorldState:
+        """Everything senses, motion and rendering need, read from the simulation once."""
+        ph = self.physics
+        cr = self.creature
+        things = self._things
+        n = len(things)
+        pos = np.empty((n, 3))
+        orn = np.empty((n, 4))
+        vel = np.empty((n, 3))
+        ang = np.empty((n, 3))
+        for i, thing in enumerate(things):
+            p, o = ph.getBasePositionAndOrientation(thing.body_id)
+            v, w = ph.getBaseVelocity(thing.body_id)
+            pos[i], orn[i], vel[i], ang[i] = p, o, v, w
+        nl = len(cr.link_parent)
+        links = ph.getLinkStates(cr.body_id, list(range(nl)), computeLinkVelocity=1,
+                                 computeForwardKinematics=1)
+        base_pos, base_orn = ph.getBasePositionAndOrientation(cr.body_id)
+        com = np.empty((nl + 1, 3))
+        frame = np.empty((nl + 1, 3))
+        quat = np.empty((nl + 1, 4))
+        lin = np.zeros((nl + 1, 3))
+        angv = np.zeros((nl + 1, 3))
+        com[0], frame[0], quat[0] = base_pos, base_pos, base_orn
+        for i, ls in enumerate(links, start=1):
+            com[i], quat[i], frame[i], lin[i], angv[i] = ls[0], ls[5], ls[4], ls[6], ls[7]
+        joint_states = ph.getJointStatesMultiDof(cr.body_id, list(cr.motor_links))
+        jpos, jvel = [], []
+        cursor = 0
+        for joint in cr.joints:
+            if joint.kind == "ball":
+                s = joint_states[cursor]
+                jpos.append(np.asarray(s[0]))
+                jvel.append(np.asarray(s[1]))
+                cursor += 1
+            else:
+                group = joint_states[cursor:cursor + len(joint.links)]
+                jpos.append(np.asarray([g[0][0] for g in group]))
+                jvel.append(np.asarray([g[1][0] for g in group]))
+                cursor += len(joint.links)
+        contacts = []
+        min_force = self.config.touch.min_force
+        for c in ph.getContactPoints(bodyA=cr.body_id):
+            other = self._by_id.get(c[2])
+            if other is None or c[9] < min_force:
+                continue
+            link = c[3]
+            contacts.append(ContactReading(
+                part=cr.link_part.get(link, "waist"), link=link, other=other.name,
+                label=other.label, position=np.asarray(c[5]),
+                normal=np.asarray(c[7]), force=float(c[9]),
+                other_position=np.asarray(c[6])))
+        return WorldState(
+            t=t, step=step,
+            names=tuple(th.name for th in things), labels=tuple(th.label for th in things),
+            obj_pos=pos, obj_orn=orn, obj_vel=vel, obj_angvel=ang,
+            obj_radius=np.asarray([th.radius for th in things]),
+            obj_shapes=tuple(th.shape for th in things),
+            link_com=com, frame_pos=frame, frame_rot=quat_to_matrix(quat),
+            lin_vel=lin, ang_vel=angv,
+            joint_pos=tuple(jpos), joint_vel=tuple(jvel), contacts=tuple(contacts),
+            pointer_target=np.asarray(self._target), pointer_force=np.asarray(self._force),
+            held=self.held,
+        )

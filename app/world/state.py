@@ -1,0 +1,74 @@
+"""What the world looks like at one instant: the data that senses, motion and rendering read.
+
+A `WorldState` is read from the simulation once per control tick and never changes; the
+renderer draws from the latest one, so nothing outside the runtime touches pybullet.
+Link arrays are indexed by pybullet link index + 1 (row 0 is the fixed waist).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.world.body import Shape
+
+
+@dataclass(frozen=True)
+class ContactReading:
+    """One contact point on the creature's body, as the simulator reports it."""
+
+    part: str              # the creature's body part touched
+    link: int              # its pybullet link index (-1: waist)
+    other: str             # name of the touching environment object
+    label: str             # its label ("pointer", "redapple", ...)
+    position: np.ndarray   # (3,) contact point on the creature's surface, world frame
+    normal: np.ndarray     # (3,) unit normal, pointing from the other body into the creature
+    force: float           # N: normal force
+    other_position: np.ndarray  # (3,) contact point on the other body's surface, world frame
+
+
+@dataclass(frozen=True)
+class WorldState:
+    """The simulation at time `t`: creature links and joints, environment objects, contacts.
+
+    Environment arrays are aligned with `names`/`labels`:
+    obj_pos, obj_vel, obj_angvel (N, 3); obj_orn (N, 4) quaternions (x, y, z, w);
+    obj_radius (N,) the bounding radius of each object; obj_shapes their collision shapes.
+    Creature arrays: link_com, frame_pos, lin_vel, ang_vel (L+1, 3); frame_rot (L+1, 3, 3).
+    joint_pos: per joint a quaternion (4,) for ball joints or angles for hinges/eyes
+    (see `Creature.joints`), flattened into one tuple of arrays; joint_vel likewise (3,), (1,) or (2,).
+    """
+
+    t: float
+    step: int
+    names: tuple[str, ...]
+    labels: tuple[str, ...]
+    obj_pos: np.ndarray
+    obj_orn: np.ndarray
+    obj_vel: np.ndarray
+    obj_angvel: np.ndarray
+    obj_radius: np.ndarray
+    obj_shapes: tuple[Shape, ...]
+    link_com: np.ndarray
+    frame_pos: np.ndarray
+    frame_rot: np.ndarray
+    lin_vel: np.ndarray
+    ang_vel: np.ndarray
+    joint_pos: tuple[np.ndarray, ...]
+    joint_vel: tuple[np.ndarray, ...]
+    contacts: tuple[ContactReading, ...]
+    pointer_target: np.ndarray  # (3,) where the input wants the hand
+    pointer_force: np.ndarray   # (3,) coupling force on the hand (the device gets minus this)
+    held: str | None            # the object the hand is holding, if any
+
+    def index(self, name: str) -> int:
+        """Row of the named environment object (KeyError if it is not in the world)."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise KeyError(name) from None
+
+    def position(self, name: str) -> np.ndarray:
+        """Position (3,) of the named environment object."""
+        return self.obj_pos[self.index(name)]
