@@ -18,6 +18,7 @@ from app.physics import Physics
 from app.render import meshes
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable
+from app.render.offscreen import Offscreen, read_png, render_png
 from app.world.body import load_body_spec
 from app.world.scene import World
 from app.world.state import WorldState
@@ -59,10 +60,8 @@ def state(world: World) -> WorldState:
 
 
 @pytest.fixture(scope="module")
-def off(world: World) -> Iterator[object]:
+def off(world: World) -> Iterator[Offscreen]:
     """One offscreen renderer for the module (skips where no OpenGL 3.3 context exists)."""
-    from app.render.offscreen import Offscreen
-
     try:
         renderer = Offscreen(world.creature, world.config, SIZE, samples=0)
     except RenderUnavailable as exc:
@@ -72,9 +71,9 @@ def off(world: World) -> Iterator[object]:
 
 
 @pytest.fixture(scope="module")
-def image(off: object, state: WorldState) -> np.ndarray:
+def image(off: Offscreen, state: WorldState) -> np.ndarray:
     """The exhibit view of the rest state, (H, W, 3) uint8."""
-    return off.render(state)  # type: ignore[attr-defined]
+    return off.render(state)
 
 
 def camera() -> Camera:
@@ -160,7 +159,7 @@ def pupil_centre(img: np.ndarray, head: np.ndarray) -> np.ndarray:
     return np.array([cols.mean() + col - radius, rows.mean() + row - radius])
 
 
-def test_pupils_follow_the_eye_joints(world: World, off: object) -> None:
+def test_pupils_follow_the_eye_joints(world: World, off: Offscreen) -> None:
     """Turning the eye hinges moves the pupils in the image: yaw left to image right, pitch down."""
     head_row = world.creature.part_link["head"] + 1
     centres = {}
@@ -169,8 +168,9 @@ def test_pupils_follow_the_eye_joints(world: World, off: object) -> None:
                                 ("down", 0.0, 0.4)):
             set_pose(world, yaw, pitch)
             st = world.read_state(1.0, 2000)
-            head = st.frame_pos[head_row] + st.frame_rot[head_row] @ np.asarray(world.creature.shapes["head"].offset)
-            centres[key] = pupil_centre(off.render(st), head)  # type: ignore[attr-defined]
+            offset = np.asarray(world.creature.shapes["head"].offset)
+            head = st.frame_pos[head_row] + st.frame_rot[head_row] @ offset
+            centres[key] = pupil_centre(off.render(st), head)
     finally:
         set_pose(world)
     assert centres["left"][0] > centres["rest"][0] + 1.5
@@ -178,31 +178,29 @@ def test_pupils_follow_the_eye_joints(world: World, off: object) -> None:
     assert centres["down"][1] > centres["rest"][1] + 1.0
 
 
-def test_aids_draw_over_the_scene(off: object, state: WorldState, image: np.ndarray) -> None:
+def test_aids_draw_over_the_scene(off: Offscreen, state: WorldState, image: np.ndarray) -> None:
     """Aids change the frame; the focus outline puts highlight yellow around the red apple."""
     aids = Aids(fov_cone=True, gaze_ray=True, gaze_target=tuple(state.position("redapple")), focus="redapple",
                 contacts=(((0.3, 0.0, -0.3), 1e4),), reach_targets=((0.5, 0.1, -0.2),))
-    with_aids = off.render(state, aids=aids)  # type: ignore[attr-defined]
+    with_aids = off.render(state, aids=aids)
     assert np.abs(with_aids.astype(int) - image.astype(int)).sum(axis=2).astype(bool).mean() > 0.01
     col, row = camera().project(state.position("redapple")[None], SIZE)[0]
     patch = with_aids[int(row) - 25:int(row) + 25, int(col) - 25:int(col) + 25].astype(int)
     yellow = (patch[..., 0] > 200) & (patch[..., 1] > 170) & (patch[..., 2] < 90)
     assert yellow.sum() > 20
-    default = off.render(state, aids=Aids())  # type: ignore[attr-defined]
+    default = off.render(state, aids=Aids())
     assert np.array_equal(default, image)
 
 
-def test_orbit_camera_renders_the_creature(off: object, state: WorldState) -> None:
+def test_orbit_camera_renders_the_creature(off: Offscreen, state: WorldState) -> None:
     """The operator's orbit view from the side still shows the creature."""
     cam = OrbitCamera(yaw=60.0, pitch=15.0, distance=1.8).camera(SIZE[0] / SIZE[1])
-    img = off.render(state, camera=cam)  # type: ignore[attr-defined]
+    img = off.render(state, camera=cam)
     assert creature_mask(img).mean() > 0.02
 
 
-def test_render_png_roundtrip(tmp_path: Path, world: World, state: WorldState, off: object) -> None:
+def test_render_png_roundtrip(tmp_path: Path, world: World, state: WorldState, off: Offscreen) -> None:
     """render_png writes a PNG that reads back at the asked size with the scene in it."""
-    from app.render.offscreen import read_png, render_png
-
     path = render_png(state, world.creature, world.config, tmp_path / "frame.png", size=(160, 90))
     img = read_png(path)
     assert img.shape == (90, 160, 3)
@@ -239,11 +237,11 @@ def test_missing_context_is_a_clear_error(monkeypatch: pytest.MonkeyPatch) -> No
     assert "OpenGL 3.3" in str(info.value)
 
 
-def test_bad_shader_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, world: World, off: object) -> None:
+def test_bad_shader_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, world: World, off: Offscreen) -> None:
     """A shader the driver refuses: RenderUnavailable, not a moderngl traceback."""
     from app.render import renderer
 
     monkeypatch.setattr(renderer, "SCENE_FS", "#version 330\nvoid main() { this is not glsl }\n")
     config: Config = world.config
     with pytest.raises(RenderUnavailable, match="vcreature scenario"):
-        renderer.Renderer(off.ctx, world.creature, config)  # type: ignore[attr-defined]
+        renderer.Renderer(off.ctx, world.creature, config)

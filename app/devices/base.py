@@ -90,7 +90,7 @@ class Device(abc.ABC):
     def poll(self) -> DeviceReading | None:
         """The latest reading, or None when nothing new arrived; DeviceDisconnected if it is gone."""
 
-    def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
+    def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:  # noqa: B027 - no-op default
         """Command force (N) and torque (N m) in the device frame; a no-op without has_force."""
 
     def __enter__(self) -> Device:

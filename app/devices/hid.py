@@ -356,7 +356,8 @@ class HidDevice(Device):
             self._velocity = self._velocity + alpha * (raw - self._velocity)
         self._position = position
         if self.profile.input.orientation is not None:
-            q = np.array([self._values.get(f"orientation.{a}", d) for a, d in zip("xyzw", IDENTITY_QUAT, strict=True)])
+            q = np.array([self._values.get(f"orientation.{a}", d)
+                          for a, d in zip("xyzw", IDENTITY_QUAT, strict=True)])
             norm = float(np.linalg.norm(q))
             if norm > 1e-6:
                 self._orientation = q / norm
@@ -432,3 +433,20 @@ def format_rows(rows: list[DeviceRow]) -> str:
         denied = next(row for row in rows if row.profile and row.accessible is False)
         lines.append(permission_advice(denied.path))
     return "\n".join(lines)
+
+
+def udev_rules(profiles: tuple[Profile, ...]) -> str:
+    """The udev rules giving the logged-in user (uaccess, not everyone) each real profile's hidraw node."""
+    lines = ["# vcreature: let the logged-in user open these HID devices (hidraw) without root.",
+             "# Install: sudo cp 70-vcreature-hid.rules /etc/udev/rules.d/ && sudo udevadm control "
+             "--reload-rules && sudo udevadm trigger",
+             "# The number 70 orders it before 73-seat-late.rules, which applies the uaccess tag.",
+             "# uaccess gives the seat's current user access and nobody else's (the node is not made",
+             "# world-writable).  Example profiles are left out: their ids belong to no product."]
+    for profile in sorted(profiles, key=lambda p: (p.vendor_id, p.product_id)):
+        if profile.example:
+            continue
+        lines.append(f"# {profile.title or profile.name}")
+        lines.append(f'KERNEL=="hidraw*", ATTRS{{idVendor}}=="{profile.vendor_id:04x}", '
+                     f'ATTRS{{idProduct}}=="{profile.product_id:04x}", TAG+="uaccess"')
+    return "\n".join(lines) + "\n"

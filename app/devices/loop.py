@@ -147,14 +147,14 @@ class DeviceSample:
 class LoopCore:
     """One device-loop tick: reconnect if needed, poll, couple, filter, send."""
 
-    def __init__(self, device: Device, workspace: Workspace = Workspace(),
-                 coupling: CouplingSettings = CouplingSettings(), safety: SafetySettings = SafetySettings(),
+    def __init__(self, device: Device, workspace: Workspace | None = None,
+                 coupling: CouplingSettings | None = None, safety: SafetySettings | None = None,
                  reopen_every: float = 0.5) -> None:
         self.device = device
         self.spec = device.spec
-        self.workspace = workspace
-        self.coupling = Coupling(coupling, workspace, self.spec)
-        self.safety = SafetyFilter(self.spec, safety)
+        self.workspace = workspace or Workspace()
+        self.coupling = Coupling(coupling or CouplingSettings(), self.workspace, self.spec)
+        self.safety = SafetyFilter(self.spec, safety or SafetySettings())
         self.reopen_every = reopen_every
         self.connected = False
         self.reading: DeviceReading | None = None
@@ -200,7 +200,8 @@ class LoopCore:
                 return
             try:
                 self.device.open()
-            except DeviceError as error:
+            except Exception as error:  # noqa: BLE001 - not there yet, or no permission: retry later
+                self.errors += not isinstance(error, DeviceError)
                 self.last_error = str(error)
                 self.next_open = now + self.reopen_every
                 return
@@ -309,7 +310,8 @@ def _publish(out: SeqBlock, core: LoopCore, iterations: int, overruns: int, stat
         "started": 1.0, "connected": float(core.connected), "has_reading": float(reading is not None),
         "force": core.force, "reason": float(REASONS.index(core.safety.reason)), "level": core.safety.level,
         "iterations": iterations, "overruns": overruns, "reconnects": core.reconnects, "errors": core.errors,
-        "parsed": counter.parsed if counter else 0, "dropped": counter.dropped if counter else 0,
+        "parsed": counter.parsed if counter is not None else 0,
+        "dropped": counter.dropped if counter is not None else 0,
         "stopped": float(stopped), **stats,
     }
     if reading is not None:
@@ -329,11 +331,12 @@ class DeviceLoop:
     `sample.target` (else fall back to the mouse); at exit `loop.stop()`.
     """
 
-    def __init__(self, choice: DeviceChoice, workspace: Workspace = Workspace(),
-                 coupling: CouplingSettings = CouplingSettings(), safety: SafetySettings = SafetySettings(),
-                 settings: LoopSettings = LoopSettings(), start_method: str = "spawn") -> None:
-        self.choice, self.workspace, self.coupling, self.safety = choice, workspace, coupling, safety
-        self.settings = settings
+    def __init__(self, choice: DeviceChoice, workspace: Workspace | None = None,
+                 coupling: CouplingSettings | None = None, safety: SafetySettings | None = None,
+                 settings: LoopSettings | None = None, start_method: str = "spawn") -> None:
+        self.choice, self.workspace = choice, workspace or Workspace()
+        self.coupling, self.safety = coupling or CouplingSettings(), safety or SafetySettings()
+        self.settings = settings or LoopSettings()
         self._context = mp.get_context(start_method)
         self._out = SeqBlock(OUT, self._context.RawArray("d", OUT.size + 1))
         self._state = SeqBlock(STATE, self._context.RawArray("d", STATE.size + 1))
@@ -382,8 +385,8 @@ class DeviceLoop:
         scalar = lambda name: float(get(data, name)[0])  # noqa: E731
         reading = None
         if scalar("has_reading"):
-            reading = DeviceReading.make(get(data, "position"), get(data, "orientation"), get(data, "velocity"),
-                                         int(scalar("buttons")), scalar("timestamp"))
+            reading = DeviceReading.make(get(data, "position"), get(data, "orientation"),
+                                         get(data, "velocity"), int(scalar("buttons")), scalar("timestamp"))
         stats = LoopStats(int(scalar("iterations")), scalar("rate_hz"), scalar("period_p50"),
                           scalar("period_p99"), scalar("period_max"), scalar("age_p50"), scalar("age_p99"),
                           int(scalar("overruns")), int(scalar("parsed")), int(scalar("dropped")),

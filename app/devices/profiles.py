@@ -254,7 +254,8 @@ def load_profiles(directory: Path = PROFILE_DIR) -> tuple[Profile, ...]:
     for path in sorted(directory.glob("*.toml")):
         profile = load_profile(path)
         if profile.name in seen:
-            raise SettingsError(str(path), "name", f"{profile.name!r} is already used by {seen[profile.name]}")
+            raise SettingsError(str(path), "name",
+                                f"{profile.name!r} is already used by {seen[profile.name]}")
         seen[profile.name] = str(path)
         profiles.append(profile)
     return tuple(profiles)

@@ -97,9 +97,12 @@ def parse_report(data: bytes, table: InputTable, counter: ReportCounter) -> dict
     return values
 
 
-_LIMITS = {fmt: (-(2 ** (8 * struct.calcsize(fmt) - 1)), 2 ** (8 * struct.calcsize(fmt) - 1) - 1)
-           for fmt in set(TYPES.values()) if fmt[-1] in "bhi"}
-_LIMITS.update({fmt: (0, 2 ** (8 * struct.calcsize(fmt)) - 1) for fmt in set(TYPES.values()) if fmt[-1] in "BHI"})
+def _range(fmt: str) -> tuple[int, int]:
+    bits = 8 * struct.calcsize(fmt)
+    return (-(2 ** (bits - 1)), 2 ** (bits - 1) - 1) if fmt[-1] in "bhi" else (0, 2**bits - 1)
+
+
+_LIMITS = {fmt: _range(fmt) for fmt in set(TYPES.values()) if fmt[-1] in "bhiBHI"}
 
 
 def _encode(value: float, fmt: str) -> float | int:

@@ -16,7 +16,7 @@ import numpy as np
 
 from app.config import GazeConfig
 from app.motion.trajectory import min_jerk
-from app.rotations import angle_between, unit
+from app.rotations import angle_between, quat_to_matrix, rotvec_to_quat, unit
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -55,8 +55,11 @@ class Gaze:
         self.head_engaged = False
 
     def angles_for(self, state: WorldState, target: np.ndarray) -> np.ndarray:
-        """Eye angles (4,) that point both eyes at the target, within their range."""
-        rot = state.frame_rot[self.head_row]
+        """Eye angles (4,) that point both eyes at the target, within their range.  The head
+        keeps turning while the servo holds these angles for a tick, so they are solved for the
+        head's pose half a tick ahead (a feed-forward like the vestibulo-ocular reflex)."""
+        turn = quat_to_matrix(rotvec_to_quat(state.ang_vel[self.head_row] * self.dt / 2.0))
+        rot = turn @ state.frame_rot[self.head_row]
         out = []
         for row in self.eye_rows:
             d = rot.T @ (target - state.frame_pos[row])

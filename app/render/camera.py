@@ -18,7 +18,8 @@ EXHIBIT_TARGET = (0.1, 0.0, -0.2)
 EXHIBIT_FOV_DEG = 40.0
 
 
-def look_at(eye: Sequence[float], target: Sequence[float], up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
+def look_at(eye: Sequence[float], target: Sequence[float],
+            up: Sequence[float] = (0.0, 0.0, 1.0)) -> np.ndarray:
     """View matrix (4, 4) float32 of a camera at `eye` looking at `target` with `up` roughly up."""
     e, t, u = (np.asarray(v, dtype=np.float64) for v in (eye, target, up))
     f = t - e

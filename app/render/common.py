@@ -6,7 +6,10 @@ on a machine without moderngl or a GPU.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+
+import numpy as np
 
 from app.world.state import WorldState
 
@@ -67,4 +70,9 @@ class Aids:
 def contact_marks(state: WorldState) -> tuple[tuple[Point, float], ...]:
     """(point, normal force in N) for every contact in the state: `Aids.contacts` input for when
     no pressure is computed (then set `pressure_full` in newtons)."""
-    return tuple((tuple(map(float, c.position)), float(c.force)) for c in state.contacts)  # type: ignore[misc]
+    return tuple((as_point(c.position), float(c.force)) for c in state.contacts)
+
+
+def as_point(v: Sequence[float] | np.ndarray) -> Point:
+    """A (3,) sequence as a plain (x, y, z) or (r, g, b) tuple of floats."""
+    return (float(v[0]), float(v[1]), float(v[2]))

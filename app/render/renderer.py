@@ -12,7 +12,7 @@ rays, a focus highlight, contact markers sized by pressure and reach targets.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import moderngl
@@ -21,13 +21,13 @@ import numpy as np
 from app.config import Config
 from app.render import meshes
 from app.render.camera import Camera, look_at, orthographic
-from app.render.common import PALETTE, Aids, Palette, Point, RenderUnavailable, contact_marks
+from app.render.common import PALETTE, Aids, Palette, Point, RenderUnavailable, as_point, contact_marks
 from app.render.shaders import BACKDROP_FS, BACKDROP_VS, DEPTH_FS, DEPTH_VS, SCENE_FS, SCENE_VS
 from app.rotations import quat_to_matrix
 from app.world.body import Creature, Shape
 from app.world.state import WorldState
 
-__all__ = ["Aids", "Palette", "PALETTE", "Renderer", "RenderUnavailable", "contact_marks"]
+__all__ = ["PALETTE", "Aids", "Palette", "RenderUnavailable", "Renderer", "contact_marks"]
 
 MODE_LIT, MODE_UNLIT, MODE_EYE, MODE_FACE, MODE_FLOOR = 0, 1, 2, 3, 4
 
@@ -79,8 +79,8 @@ class _GpuMesh:
             obj.release()
 
 
-def _pose(pos: Sequence[float] | np.ndarray, rot: np.ndarray | None = None, scale: float | Sequence[float] = 1.0
-          ) -> np.ndarray:
+def _pose(pos: Sequence[float] | np.ndarray, rot: np.ndarray | None = None,
+          scale: float | Sequence[float] = 1.0) -> np.ndarray:
     """Model matrix (4, 4) float64 = translate(pos (3,)) @ rot (3, 3) @ scale (scalar or (3,))."""
     m = np.eye(4)
     r = np.eye(3) if rot is None else np.asarray(rot, dtype=float)
@@ -137,10 +137,10 @@ class Renderer:
                            for part in creature.parts}
 
     # -- meshes ----------------------------------------------------------------------------
-    def _mesh(self, key: str, build: object) -> str:
+    def _mesh(self, key: str, build: Callable[[], meshes.Mesh]) -> str:
         """Upload the mesh `build()` under `key` once; returns the key."""
         if key not in self._meshes:
-            self._meshes[key] = _GpuMesh(self.ctx, build(), self.scene, self.depth)  # type: ignore[operator]
+            self._meshes[key] = _GpuMesh(self.ctx, build(), self.scene, self.depth)
         return key
 
     def _shape_mesh(self, shape: Shape, name: str) -> str:
@@ -152,7 +152,7 @@ class Renderer:
             return self._mesh(key, lambda: meshes.capsule(shape.radius, shape.length))
         h = tuple(float(v) for v in shape.half_extents)
         key = f"box:{h}"
-        return self._mesh(key, lambda: meshes.rounded_box(h, 0.6 * min(h)))
+        return self._mesh(key, lambda: meshes.rounded_box(h, min(0.9 * min(h), 0.045)))
 
     def mesh_triangles(self) -> dict[str, int]:
         """Triangle count of every uploaded mesh (for checks and budgets)."""
@@ -219,7 +219,7 @@ class Renderer:
             elif part.name == "head":
                 mode = MODE_FACE
             items.append(_Item(self._part_mesh[part.name], link @ local @ _pose((0, 0, 0), None, scale),
-                               tuple(part.color), mode, size=size, spec=spec,  # type: ignore[arg-type]
+                               as_point(part.color), mode, size=size, spec=spec,
                                shininess=shin, rim=rim, name=part.name))
         return items
 
@@ -237,14 +237,14 @@ class Renderer:
                 items.append(_Item(key, _pose(pos, rot, radius), self.palette.pointer, size=radius,
                                    spec=0.45, shininess=30.0, rim=0.3, name=name))
             else:
-                color = tuple(kinds[label].color) if label in kinds else (0.7, 0.7, 0.7)
+                color = as_point(kinds[label].color) if label in kinds else (0.7, 0.7, 0.7)
                 if "apple" in label:
                     key = self._mesh("apple", meshes.apple)
                     spec, shin = 0.55, 40.0
                 else:
                     key = self._mesh("sphere", meshes.sphere)
                     spec, shin = 0.3, 24.0
-                items.append(_Item(key, _pose(pos, rot, radius), color, size=radius,  # type: ignore[arg-type]
+                items.append(_Item(key, _pose(pos, rot, radius), color, size=radius,
                                    spec=spec, shininess=shin, name=name))
         return items
 
@@ -287,7 +287,10 @@ class Renderer:
         self._set(prog, "u_fog_range", (2.5, 5.5))
         self._set(prog, "u_shadow", 0)
         self.shadow_tex.use(location=0)
-        for item in items:
+        # Near to far, floor last, so depth testing skips hidden fragments early.
+        eye = np.asarray(camera.eye, dtype=float)
+        order = sorted(items, key=lambda it: (it.mode == MODE_FLOOR, float(np.linalg.norm(it.model[:3, 3] - eye))))
+        for item in order:
             self._draw(item)
         if aids is not None:
             self._draw_aids(state, aids, items)
@@ -364,8 +367,8 @@ class Renderer:
             p = np.asarray(point, dtype=float)
             level = float(np.clip(pressure / max(aids.pressure_full, 1e-9), 0.0, 1.0))
             radius = 0.006 + 0.018 * math.sqrt(level)
-            color = tuple(np.asarray(pal.contact_low) * (1 - level) + np.asarray(pal.contact_high) * level)
-            self._draw(self._unlit(ball, _pose(p, None, radius), color, 0.9))  # type: ignore[arg-type]
+            color = as_point(np.asarray(pal.contact_low) * (1 - level) + np.asarray(pal.contact_high) * level)
+            self._draw(self._unlit(ball, _pose(p, None, radius), color, 0.9))
         for point in aids.reach_targets:
             p = np.asarray(point, dtype=float)
             self._draw(self._unlit(ball, _pose(p, None, 0.012), pal.reach, 0.9))
@@ -410,7 +413,8 @@ class Renderer:
         for mesh in self._meshes.values():
             mesh.release()
         self._meshes.clear()
-        for obj in (self.backdrop_vao, self.shadow_fbo, self.shadow_tex, self.scene, self.depth, self.backdrop):
+        for obj in (self.backdrop_vao, self.shadow_fbo, self.shadow_tex, self.scene, self.depth,
+                    self.backdrop):
             obj.release()
 
 

@@ -66,11 +66,13 @@ float shadow_at(vec3 world, vec3 n) {
     vec3 p = lp.xyz / lp.w * 0.5 + 0.5;
     if (p.x <= 0.0 || p.x >= 1.0 || p.y <= 0.0 || p.y >= 1.0 || p.z >= 1.0) return 1.0;
     vec2 texel = 1.0 / vec2(textureSize(u_shadow, 0));
-    float s = 0.0;
-    for (int i = -1; i <= 1; i++)
-        for (int j = -1; j <= 1; j++)
-            s += texture(u_shadow, vec3(p.xy + vec2(i, j) * texel * 1.2, p.z - 0.0015));
-    return s / 9.0;
+    // Four bilinear comparison taps: a soft 4x4 texel filter for the price of four lookups.
+    float z = p.z - 0.0015;
+    float s = texture(u_shadow, vec3(p.xy + vec2(-0.75, -0.75) * texel, z))
+            + texture(u_shadow, vec3(p.xy + vec2(0.75, -0.75) * texel, z))
+            + texture(u_shadow, vec3(p.xy + vec2(-0.75, 0.75) * texel, z))
+            + texture(u_shadow, vec3(p.xy + vec2(0.75, 0.75) * texel, z));
+    return s * 0.25;
 }
 
 void main() {

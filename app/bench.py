@@ -1,0 +1,86 @@
+"""`make bench`: the headless core's figures, each a ratio or rate measured in one run.
+
+- real-time factor of the full loop (physics + senses + attention + AI + controllers) with
+  the creature, 3 apples and the hand;
+- cost of everything that is not pybullet's stepSimulation, over the bare step of the same
+  scene in the same run;
+- senses + attention + AI for 200 sensed objects, as a share of one control period.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from app.attention import attend
+from app.config import ObjectSpec, load_config
+from app.runtime import Runtime
+from app.senses.touch import feel
+from app.senses.vision import see
+
+
+def _scene() -> tuple[ObjectSpec, ...]:
+    return (ObjectSpec("redapple", (0.40, 0.15, -0.26)), ObjectSpec("greenapple", (0.40, -0.15, -0.26)),
+            ObjectSpec("redapple", (0.55, 0.0, -0.26)))
+
+
+def full_loop(seconds: float = 10.0) -> tuple[float, float]:
+    """(real-time factor, non-step overhead / bare step) over `seconds` simulated."""
+    config = load_config()
+    runtime = Runtime(config, _scene())
+    ticks = int(seconds / config.physics.control_dt)
+    for _ in range(25):  # settle
+        runtime.tick()
+    step_time = 0.0
+    physics = runtime.physics
+    original = physics.step
+
+    def timed_step() -> None:
+        nonlocal step_time
+        t0 = time.perf_counter()
+        original()
+        step_time += time.perf_counter() - t0
+
+    physics.step = timed_step  # type: ignore[method-assign]
+    start = time.perf_counter()
+    for _ in range(ticks):
+        runtime.tick()
+    wall = time.perf_counter() - start
+    runtime.close()
+    return seconds / wall, (wall - step_time) / step_time
+
+
+def senses_share(n_objects: int = 200) -> float:
+    """Senses + attention + AI time for n objects, over one control period."""
+    config = load_config()
+    rng = np.random.default_rng(0)
+    objects = tuple(ObjectSpec("greenapple", (float(rng.uniform(0.15, 0.75)), float(rng.uniform(-0.45, 0.45)),
+                                              float(rng.uniform(-0.25, 0.3)))) for _ in range(n_objects))
+    runtime = Runtime(config, objects)
+    agent = runtime.agent
+    samples = []
+    for _ in range(30):
+        runtime.tick()
+        t0 = time.perf_counter()
+        state = runtime.world.read_state(runtime.clock.t, runtime.clock.step)
+        visual = see(state, agent.creature, config.vision)
+        touch = feel(state, agent.creature, config.touch)
+        attention = attend(visual, touch, config.attention, agent.mind.interests, None)
+        agent.mind.decide(attention)
+        samples.append(time.perf_counter() - t0)
+    runtime.close()
+    return float(np.median(samples)) / config.physics.control_dt
+
+
+def main() -> None:
+    """Print the figures with their targets."""
+    rtf, overhead = full_loop()
+    share = senses_share()
+    print(f"full headless loop real-time factor: {rtf:6.2f}x   (target >= 2x)")
+    print(f"non-step cost / bare step:           {overhead:6.3f}    (target <= 0.35)")
+    print(f"senses+attention+AI, 200 objects:    {100 * share:6.2f}% of a control period (target <= 10%)")
+
+
+if __name__ == "__main__":
+    main()

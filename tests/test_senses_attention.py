@@ -1,0 +1,77 @@
+"""Senses, attention and rules, each tested alone on a real simulated world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from app.attention import attend
+from app.config import load_config
+from app.mind import Mind
+from app.runtime import Runtime
+from app.senses.touch import hertz_area
+from app.senses.vision import see
+
+
+@pytest.fixture(scope="module")
+def runtime() -> Runtime:
+    rt = Runtime(load_config())
+    yield rt
+    rt.close()
+
+
+def test_vision_sees_the_table_apples_but_nothing_behind(runtime: Runtime) -> None:
+    world = runtime.world
+    world.spawn("greenapple", (-0.6, 0.0, 0.1), name="behind")
+    state = world.read_state(0.0, 0)
+    percept = see(state, world.creature, runtime.config.vision)
+    assert {"redapple", "greenapple"} <= set(percept.names)
+    assert "behind" not in percept.names
+    narrow = see(state, world.creature, runtime.config.vision.__class__(fov_deg=5.0, max_range=3.0))
+    assert "redapple" not in narrow.names  # 37 degrees off the straight-ahead gaze
+    world.remove("behind")
+
+
+def test_moving_object_draws_bottom_up_attention(runtime: Runtime) -> None:
+    world = runtime.world
+    state = world.read_state(0.0, 0)
+    percept = see(state, world.creature, runtime.config.vision)
+    still = attend(percept, _no_touch(runtime), runtime.config.attention, {}, None)
+    assert np.allclose(still.a_bot, 0.0, atol=1e-3)
+    i = percept.names.index("greenapple")
+    moving_vel = percept.vel.copy()
+    moving_vel[i] = [0.0, 0.5, 0.0]  # sideways across the view: translational flow
+    moving = attend(percept.__class__(percept.eyes, percept.names, percept.labels, percept.pos, percept.orn,
+                                      moving_vel, percept.angvel), _no_touch(runtime),
+                    runtime.config.attention, {}, None)
+    assert moving.names[moving.focus] == "greenapple"
+    assert moving.a_bot[moving.focus] > runtime.config.mind.t_look
+
+
+def test_rules_reach_for_red_but_only_look_at_green() -> None:
+    config = load_config("paper")
+    mind = Mind(config.mind, config.attention)
+    from app.attention import AttentionState
+
+    def state(label: str, a_bot: float) -> AttentionState:
+        return AttentionState((label,), ("visual",), ("",), (label,), np.array([a_bot]),
+                              np.array([config.attention.top_down[label]]), np.zeros((1, 3)), 0)
+
+    assert mind.decide(state("redapple", 0.0)).rules == ("look", "reach")
+    assert mind.decide(state("pointer", 0.0)).rules == ("look", "reach")
+    assert mind.decide(state("greenapple", 0.1)).rules == ("look",)
+    assert mind.decide(state("greenapple", 0.0)).rules == ()
+
+
+def test_sharp_edge_presses_harder_than_a_broad_push() -> None:
+    force, skin, other = 5.0, 2e5, 1e6
+    edge = force / hertz_area(force, 0.004, np.inf, skin, other)
+    broad = force / hertz_area(force, np.inf, np.inf, skin, other)
+    assert edge > 3 * broad
+
+
+def _no_touch(runtime: Runtime):  # noqa: ANN202
+    from app.senses.touch import feel
+
+    return feel(runtime.world.read_state(0.0, 0).__class__(**{
+        **runtime.world.read_state(0.0, 0).__dict__, "contacts": ()}), runtime.world.creature, runtime.config.touch)
