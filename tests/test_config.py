@@ -5,10 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from conftest import vcreature
 
 from app.config import load_config
 from app.settings import SettingsError
-from conftest import vcreature
 
 
 def test_paper_profile_holds_table_1() -> None:
@@ -50,7 +50,8 @@ def test_bad_profile_file_exits_2_with_one_message(tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(("text", "words"), [
-    ('name = "x"\nduration = 1.0\n[[events]]\nt = 0.5\ngrab = "redapple"\nrelease = true\n', ["events[0]", "exactly one"]),
+    ('name = "x"\nduration = 1.0\n[[events]]\nt = 0.5\ngrab = "redapple"\nrelease = true\n',
+     ["events[0]", "exactly one"]),
     ('name = "x"\nduration = 1.0\n[[events]]\nt = 0.5\npointer = [1, 2]\n', ["events[0].pointer", "3"]),
     ('name = "x"\nduration = "long"\n', ["duration"]),
     ('name = "x"\nduration = 1.0\n[[events]]\nt = 0.5\nmarker = "a"\n[[events]]\nt = 0.1\nmarker = "b"\n',

@@ -105,7 +105,7 @@ class HidTransport(Transport):
             device.set_nonblocking(1)
         except OSError as error:
             device.close()
-            if node.startswith("/dev/") and os.path.exists(node) and not os.access(node, os.R_OK | os.W_OK):
+            if os.path.exists(node) and not os.access(node, os.R_OK | os.W_OK):
                 raise DevicePermissionError(permission_advice(node)) from None
             raise DeviceError(f"cannot open {node} ({self.description}): {error}") from None
         self._device = device
@@ -411,7 +411,7 @@ def list_devices(profiles: tuple[Profile, ...], only_known: bool = False,
         profile = match_profile(info.get("vendor_id", 0), info.get("product_id", 0), profiles)
         if only_known and profile is None:
             continue
-        accessible = os.access(node, os.R_OK | os.W_OK) if node.startswith("/dev/") else None
+        accessible = os.access(node, os.R_OK | os.W_OK) if os.path.exists(node) else None
         rows.append(DeviceRow(int(info.get("vendor_id", 0)), int(info.get("product_id", 0)), node,
                               info.get("product_string") or "", info.get("manufacturer_string") or "",
                               info.get("serial_number") or "", int(info.get("interface_number", -1)),

@@ -221,7 +221,7 @@ def _check(profile: Profile, source: str) -> None:
         for i, offset in enumerate(wrench.offsets):
             if offset < first or offset + size > wrench.length:
                 raise SettingsError(source, f"output.{name}.offsets[{i}]",
-                                    f"expected {first} to {wrench.length - size} for a {wrench.type} "
+                                    f"expected {first} to {wrench.length - size} for type {wrench.type} "
                                     f"in a {wrench.length}-byte report, got {offset}")
     if out.force is not None:
         if profile.limits.max_force <= 0 or profile.limits.max_stiffness <= 0:

@@ -16,10 +16,10 @@ import numpy as np
 
 from app.config import Config
 from app.mind import Decision
-from app.physics import GRAVITY
 from app.motion.gaze import Gaze, GazeCommand
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
 from app.motion.reach import Reach
+from app.physics import GRAVITY
 from app.rotations import quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
 from app.world.body import Creature
 from app.world.state import WorldState
@@ -116,7 +116,8 @@ class BodyController:
         return kp, kd
 
     # ------------------------------------------------------------------------------------
-    def update(self, t: float, state: WorldState, decision: Decision) -> tuple[list[list[float]], GazeCommand, MotionReport]:
+    def update(self, t: float, state: WorldState,
+               decision: Decision) -> tuple[list[list[float]], GazeCommand, MotionReport]:
         """One control tick: torques per pybullet joint, the eye command, and a report."""
         axes, origins = dof_axes(state, self.table)
         look_at = decision.target if decision.look else None
@@ -124,7 +125,8 @@ class BodyController:
         reaching = self.reach.update(t, state, decision.target if decision.reach else None)
         palms = self.reach.palms(state)
 
-        rows, errors, weights = [], [], []
+        rows: list[np.ndarray] = []
+        errors: list[np.ndarray] = []
         if reaching:
             hand_rows = np.asarray([self.reach.palm_rows[h] for h in reaching])
             points = np.asarray([palms[h] for h in reaching])
@@ -200,7 +202,7 @@ class BodyController:
         gravity = gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
         gravity *= act.gravity_compensation
         out: list[list[float]] = []
-        for j, q, qd in zip(self.creature.joints, state.joint_pos, state.joint_vel, strict=True):
+        for j, q in zip(self.creature.joints, state.joint_pos, strict=True):
             if j.kind == "eye":
                 continue
             if j.kind == "ball":

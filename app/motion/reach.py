@@ -53,7 +53,8 @@ class Reach:
         """Palm centres (3,) of both hands."""
         return {h: state.link_com[r] for h, r in self.palm_rows.items()}
 
-    def update(self, t: float, state: WorldState, target: np.ndarray | None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    def update(self, t: float, state: WorldState,
+               target: np.ndarray | None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Desired (position, velocity) per reaching hand; empty when not reaching."""
         if target is None:
             self.plans.clear()

@@ -65,6 +65,17 @@ def merge(*meshes: Mesh) -> Mesh:
     )
 
 
+def transform(mesh: Mesh, rotation: np.ndarray | None = None, offset: tuple[float, float, float] = (0, 0, 0),
+              scale: float | tuple[float, float, float] = 1.0) -> Mesh:
+    """The mesh scaled (scalar or (3,)), then rotated by `rotation` (3, 3), then moved by `offset` (3,)."""
+    r = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
+    s = np.broadcast_to(np.asarray(scale, dtype=float), (3,))
+    pos = (mesh.positions * s) @ r.T + np.asarray(offset, dtype=float)
+    normals = (mesh.normals / s) @ r.T
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    return Mesh(pos.astype(np.float32), normals.astype(np.float32), mesh.colors, mesh.tint, mesh.indices)
+
+
 def _grid_indices(rows: int, cols: int) -> np.ndarray:
     """Triangles (2*rows*cols, 3) of a (rows+1) x (cols+1) vertex grid, row-major."""
     r, c = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
@@ -163,6 +174,18 @@ def cylinder(radius: float = 1.0, length: float = 1.0, segments: int = 16,
     return merge(side, *caps)
 
 
+def torus(major: float, minor: float, segments: int = 20, sides: int = 8,
+          color: tuple[float, float, float] | None = None) -> Mesh:
+    """Torus about local z: a tube of radius `minor` around a circle of radius `major`."""
+    u = np.linspace(0.0, 2.0 * np.pi, segments + 1)
+    v = np.linspace(0.0, 2.0 * np.pi, sides + 1)
+    uu, vv = np.meshgrid(u, v, indexing="ij")
+    centre = np.stack([np.cos(uu), np.sin(uu), np.zeros_like(uu)], -1)
+    n = centre * np.cos(vv)[..., None] + np.array([0.0, 0.0, 1.0]) * np.sin(vv)[..., None]
+    pos = centre * major + n * minor
+    return _mesh(pos.reshape(-1, 3), n.reshape(-1, 3), _grid_indices(segments, sides), color)
+
+
 def cone(segments: int = 32) -> Mesh:
     """Open cone with its apex at the origin and its unit-radius rim at z = 1 (for the view cone)."""
     phi = np.linspace(0.0, 2.0 * np.pi, segments + 1)
@@ -201,16 +224,10 @@ def apple(radius: float = 1.0) -> Mesh:
     top = float(pos[:, 2].max())
     dimple = 0.9 * 0.78 * radius
     stem = cylinder(0.07 * radius, 0.42 * radius, segments=8, color=STEM_COLOR)
-    tilt = _rot_x(0.25)
-    stem_p = stem.positions @ tilt.T + np.array([0.0, 0.0, dimple + 0.2 * radius])
-    stem = Mesh(stem_p.astype(np.float32), (stem.normals @ tilt.T).astype(np.float32),
-                stem.colors, stem.tint, stem.indices)
+    stem = transform(stem, _rot_x(0.25), (0.0, 0.0, dimple + 0.2 * radius))
     leaf = _leaf(0.45 * radius, 0.2 * radius)
     # Leaf sprouts from the stem's side, tipped up and out.
-    rot = _rot_z(0.6) @ _rot_y(-0.45)
-    leaf_p = leaf.positions @ rot.T + np.array([0.02 * radius, 0.0, max(top, dimple + 0.3 * radius)])
-    leaf = Mesh(leaf_p.astype(np.float32), (leaf.normals @ rot.T).astype(np.float32),
-                leaf.colors, leaf.tint, leaf.indices)
+    leaf = transform(leaf, _rot_z(0.6) @ _rot_y(-0.45), (0.02 * radius, 0.0, max(top, dimple + 0.3 * radius)))
     return merge(body, stem, leaf)
 
 

@@ -289,7 +289,8 @@ class Renderer:
         self.shadow_tex.use(location=0)
         # Near to far, floor last, so depth testing skips hidden fragments early.
         eye = np.asarray(camera.eye, dtype=float)
-        order = sorted(items, key=lambda it: (it.mode == MODE_FLOOR, float(np.linalg.norm(it.model[:3, 3] - eye))))
+        order = sorted(items, key=lambda it: (it.mode == MODE_FLOOR,
+                                              float(np.linalg.norm(it.model[:3, 3] - eye))))
         for item in order:
             self._draw(item)
         if aids is not None:
@@ -419,19 +420,14 @@ class Renderer:
 
 
 def _hand_mesh() -> meshes.Mesh:
-    """The player's hand in units of its radius: a round mitten with a thumb and four knuckles
-    curled towards the creature (-x), so it reads as a friendly glove from the player's side."""
-    palm = meshes.sphere(1.0, 20, 12)
-    palm = meshes.Mesh(palm.positions * np.array([1.0, 1.0, 0.9], np.float32), palm.normals, palm.colors,
-                       palm.tint, palm.indices)
-    parts = [palm]
-    bump = meshes.sphere(1.0, 12, 8)
-
-    def place(centre: Sequence[float], radius: float) -> meshes.Mesh:
-        return meshes.Mesh((bump.positions * radius + np.asarray(centre, np.float32)).astype(np.float32),
-                           bump.normals, bump.colors, bump.tint, bump.indices)
-
-    parts.append(place((0.05, -0.80, -0.12), 0.40))  # thumb on the player's left (-y): a right hand
-    for y in (-0.42, -0.14, 0.14, 0.42):  # knuckles along the top, towards the creature
-        parts.append(place((-0.35, y, 0.62), 0.30))
+    """The player's hand in units of its radius: a round mitten with a thumb, four knuckles curled
+    towards the creature (-x) and a white cuff facing the player, a friendly glove seen from behind."""
+    parts = [meshes.transform(meshes.sphere(1.0, 16, 10), scale=(1.0, 1.0, 0.9))]
+    bump = meshes.sphere(1.0, 10, 6)
+    parts.append(meshes.transform(bump, None, (0.05, -0.80, -0.12), 0.40))  # thumb on the player's left
+    for y in (-0.42, -0.14, 0.14, 0.42):
+        parts.append(meshes.transform(bump, None, (-0.35, y, 0.62), 0.30))
+    cuff = meshes.torus(0.62, 0.17, 16, 6, color=(0.96, 0.96, 0.94))
+    z_to_x = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+    parts.append(meshes.transform(cuff, z_to_x, (0.72, 0.0, -0.05)))
     return meshes.merge(*parts)

@@ -1,0 +1,231 @@
+"""HID devices over a replay of real report bytes; the hidapi transport against a stand-in."""
+
+from __future__ import annotations
+
+import struct
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pytest
+
+from app.devices import hid as hidmod
+from app.devices.base import DeviceDisconnected, DeviceError
+from app.devices.choice import MOUSE_CHOICE, SIMULATED_CHOICE, choose_device
+from app.devices.coupling import CouplingState
+from app.devices.hid import (
+    UNPLUG,
+    DevicePermissionError,
+    HidDevice,
+    HidTransport,
+    RecordingTransport,
+    ReplayTransport,
+    format_rows,
+    list_devices,
+)
+from app.devices.loop import LoopCore
+from app.devices.profiles import PROFILE_DIR, load_profile, load_profiles
+from app.devices.safety import SafetySettings
+
+OLD = load_profile(PROFILE_DIR / "spacenavigator.toml")
+HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
+
+
+class Clock:
+    """A clock the test moves by hand."""
+
+    def __init__(self) -> None:
+        self.t = 100.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def move(x: int, y: int, z: int) -> bytes:
+    return struct.pack("<Bhhh", 1, x, y, z)
+
+
+def handle(x_mm: float, buttons: int = 0) -> bytes:
+    return struct.pack("<B3f4fB", 1, x_mm, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, buttons)
+
+
+def test_spacemouse_rate_mode_integrates_and_stops() -> None:
+    """Full +x deflection moves the hand at `speed`; push-down (raw +z) moves it down; release stops."""
+    clock = Clock()
+    replay = ReplayTransport([move(350, 0, 350), None, None] + [None] * 10 + [move(0, 0, 0)])
+    device = HidDevice(OLD, replay, clock)
+    device.open()
+    assert device.poll() is not None  # first poll: the reading at the centre
+    for _ in range(10):
+        clock.t += 0.01
+        reading = device.poll()
+    assert reading is not None
+    speed = OLD.spacemouse.speed
+    assert reading.position[0] == pytest.approx(speed * 0.1, rel=0.02)
+    assert reading.position[2] == pytest.approx(-speed * 0.1, rel=0.02)
+    assert reading.velocity[0] == pytest.approx(speed, rel=0.02)
+    for _ in range(5):
+        clock.t += 0.01
+        reading = device.poll()
+    assert np.allclose(reading.velocity, 0.0)
+    held = reading.position.copy()
+    clock.t += 0.01
+    assert np.allclose(device.poll().position, held)
+
+
+def test_spacemouse_stays_in_workspace_and_reads_buttons() -> None:
+    clock = Clock()
+    device = HidDevice(OLD, ReplayTransport([move(350, 0, 0), bytes([3, 0b01])]), clock)
+    device.open()
+    for _ in range(200):
+        clock.t += 0.01
+        reading = device.poll()
+    assert np.linalg.norm(reading.position) == pytest.approx(OLD.limits.workspace_radius)
+    assert reading.buttons == 1
+
+
+def test_spacemouse_position_mode() -> None:
+    """Position mode: half deflection puts the hand at half the workspace radius."""
+    profile = replace(OLD, spacemouse=replace(OLD.spacemouse, mode="position", deadband=0.0))
+    device = HidDevice(profile, ReplayTransport([move(175, 0, 0)]), Clock())
+    device.open()
+    assert device.poll().position[0] == pytest.approx(0.5 * OLD.limits.workspace_radius, rel=0.01)
+
+
+def test_haptic_device_reading_velocity_and_force_out() -> None:
+    clock = Clock()
+    replay = ReplayTransport([handle(0.0), None, handle(1.0, buttons=4), None])
+    device = HidDevice(HAPTIC, replay, clock)
+    device.open()
+    assert device.poll().position[0] == 0.0
+    clock.t += 0.001
+    reading = device.poll()
+    assert reading.position[0] == pytest.approx(0.001) and reading.buttons == 4
+    assert reading.velocity[0] > 0.0
+    clock.t += 0.001
+    assert device.poll() is None  # nothing new from a haptic device
+    device.set_wrench(np.array([0.5, 0.0, -1.0]), np.zeros(3))
+    assert replay.written[-1] == struct.pack("<Bhhh", 2, 500, 0, -1000)
+
+
+def test_disconnect_and_reconnect_through_the_loop() -> None:
+    """The replay stops (unplug), the loop zeroes force and reopens until the device is back."""
+    clock = Clock()
+    script = [handle(0.0), None] * 5 + [UNPLUG] + [handle(0.0), None] * 50
+    replay = ReplayTransport(script, fail_opens=3)
+    core = LoopCore(HidDevice(HAPTIC, replay, clock), safety=SafetySettings(ramp_time=0.0, engage_hold=0.0),
+                    reopen_every=0.1)
+    state = lambda: CouplingState(np.array([-0.001, 0, 0]), np.zeros(3), 0.0, clock.t)  # noqa: E731
+    for _ in range(5):
+        core.step(clock.t, state())
+        clock.t += 0.001
+    assert core.connected and core.force[0] < 0.0  # the pointer was held back in -x: so is the device
+    core.step(clock.t, state())
+    assert not core.connected and np.all(core.force == 0.0) and core.safety.reason == "disconnected"
+    assert "unplugged" in core.last_error
+    for _ in range(3):  # three failed reopens, one per reopen period
+        clock.t += 0.1
+        core.step(clock.t, state())
+        assert not core.connected
+    clock.t += 0.1
+    core.step(clock.t, state())
+    assert core.connected and core.reconnects == 1 and replay.opens == 2
+    assert core.safety.engaged  # engage_hold 0: re-engaged at once under the small force
+    assert core.force[0] < 0.0 and replay.written[-1] != struct.pack("<Bhhh", 2, 0, 0, 0)
+
+
+class FakeHid:
+    """Stands in for the hidapi module: one device node that the user may not open."""
+
+    def __init__(self, infos: list[dict[str, Any]], fail: bool = True) -> None:
+        self.infos, self.fail = infos, fail
+
+    def enumerate(self, vendor_id: int = 0, product_id: int = 0) -> list[dict[str, Any]]:
+        return [i for i in self.infos if vendor_id in (0, i["vendor_id"]) and product_id in (0, i["product_id"])]
+
+    def device(self) -> Any:
+        fake = self
+
+        class Handle:
+            def open_path(self, path: bytes) -> None:
+                if fake.fail:
+                    raise OSError("open failed")
+
+            def set_nonblocking(self, flag: int) -> None:
+                pass
+
+            def read(self, size: int) -> list[int]:
+                raise OSError("read error")
+
+            def write(self, data: bytes) -> int:
+                return -1
+
+            def close(self) -> None:
+                pass
+
+        return Handle()
+
+
+INFO = {"path": b"/dev/hidraw7", "vendor_id": 0x046D, "product_id": 0xC626, "product_string": "SpaceNavigator",
+        "manufacturer_string": "3Dconnexion", "serial_number": "", "interface_number": 0,
+        "usage_page": 1, "usage": 8}
+
+
+def test_permission_error_names_the_udev_rule(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(hidmod, "_hid", lambda: FakeHid([INFO]))
+    monkeypatch.setattr(hidmod.os.path, "exists", lambda p: True)
+    monkeypatch.setattr(hidmod.os, "access", lambda p, mode: False)
+    monkeypatch.setattr(hidmod.sys, "platform", "linux")
+    with pytest.raises(DevicePermissionError) as caught:
+        HidTransport(0x046D, 0xC626).open()
+    message = str(caught.value)
+    assert "/dev/hidraw7" in message and "packaging/udev/70-vcreature-hid.rules" in message
+    assert "udevadm" in message and "/etc/udev/rules.d" in message
+
+
+def test_transport_errors_are_disconnects(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(hidmod, "_hid", lambda: FakeHid([INFO], fail=False))
+    with pytest.raises(DeviceDisconnected, match="not connected"):
+        HidTransport(0x256F, 0xC635).open()
+    transport = HidTransport(0x046D, 0xC626)
+    transport.open()
+    with pytest.raises(DeviceDisconnected):
+        transport.read()
+    with pytest.raises(DeviceDisconnected):
+        transport.write(b"\x02")
+
+
+def test_list_devices_rows_and_table(monkeypatch: pytest.MonkeyPatch) -> None:
+    other = dict(INFO, vendor_id=0x1234, product_id=0x0001, path=b"/dev/hidraw1", product_string="Keyboard")
+    monkeypatch.setattr(hidmod.os.path, "exists", lambda p: True)
+    monkeypatch.setattr(hidmod.os, "access", lambda p, mode: False)
+    rows = list_devices(load_profiles(), enumerate_fn=lambda: [other, INFO])
+    assert [r.profile for r in rows] == ["spacenavigator", None]
+    assert rows[0].ids == "046d:c626" and rows[0].accessible is False
+    table = format_rows(rows)
+    assert "spacenavigator" in table and "denied" in table and "70-vcreature-hid.rules" in table
+    assert list_devices(load_profiles(), only_known=True, enumerate_fn=lambda: [other]) == []
+    assert "mouse" in format_rows([])
+
+
+def test_choose_device() -> None:
+    profiles = load_profiles()
+    assert choose_device("mouse", profiles) is MOUSE_CHOICE and not MOUSE_CHOICE.uses_loop
+    assert choose_device("simulated", profiles) is SIMULATED_CHOICE and SIMULATED_CHOICE.uses_loop
+    assert choose_device("auto", profiles, enumerate_fn=lambda: []) is MOUSE_CHOICE
+    haptic = dict(INFO, vendor_id=0x1209, product_id=0x0001)
+    assert choose_device("auto", profiles, enumerate_fn=lambda: [INFO]).profile.name == "spacenavigator"
+    assert choose_device("auto", profiles, enumerate_fn=lambda: [INFO, haptic]).profile.name == "example-haptic"
+    assert choose_device("spacemouse-compact", profiles).spec.has_rotation
+    with pytest.raises(DeviceError, match="spacenavigator"):
+        choose_device("falcon", profiles)
+
+
+def test_record_and_replay_round_trip() -> None:
+    inner = ReplayTransport([move(1, 2, 3), None, move(4, 5, 6)])
+    recorder = RecordingTransport(inner)
+    recorder.open()
+    got = [recorder.read() for _ in range(3)]
+    replay = ReplayTransport.from_lines(recorder.lines())
+    replay.open()
+    assert [replay.read(), replay.read()] == [g for g in got if g is not None]
