@@ -26,7 +26,8 @@ class AttentionState:
     """Every sensed item with its attention; `focus` indexes the winner (-1: nothing sensed).
 
     names, kinds, parts ("" for visual items), labels: (K,) tuples;
-    a_bot, a_top (K,); target (K, 3) where the item is (the seen body, or the toucher).
+    a_bot, a_top (K,); target (K, 3) where the item is (the seen body, or the toucher);
+    size (K,) the item's bounding radius as seen (0 for touches).
     """
 
     names: tuple[str, ...]
@@ -36,6 +37,7 @@ class AttentionState:
     a_bot: np.ndarray
     a_top: np.ndarray
     target: np.ndarray
+    size: np.ndarray
     focus: int
 
     @property
@@ -75,6 +77,7 @@ def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
     a_bot = np.concatenate([visual_salience(visual, config), config.k_P * touch.pressure])
     a_top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
     target = np.concatenate([visual.pos.reshape(-1, 3), touch.other_pos.reshape(-1, 3)])
+    size = np.concatenate([visual.radius, np.zeros(len(touch.others))])
     focus = -1
     if len(names):
         score = a_bot + a_top
@@ -85,4 +88,4 @@ def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
                     score[i] += config.focus_hysteresis
                     break
         focus = int(np.argmax(score))
-    return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, focus)
+    return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus)

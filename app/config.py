@@ -142,7 +142,7 @@ class PointerConfig:
     stiffness: float = field(metadata=rule(0.0, 1e6, low_open=True))
     damping_ratio: float = field(metadata=rule(0.0, 10.0))
     max_force: float = field(metadata=rule(0.0, 1e4, low_open=True))
-    rot_stiffness: float = field(metadata=rule(0.0, 1e4))
+    rot_damping: float = field(metadata=rule(0.0, 1.0))
     grab_gap: float = field(metadata=rule(0.0, 1.0))
     grab_max_force: float = field(metadata=rule(0.0, 1e4, low_open=True))
     start: tuple[float, ...] = field(metadata=rule(length=3))

@@ -28,6 +28,7 @@ class Decision:
     focus_kind: str | None
     focus_part: str | None
     target: np.ndarray | None  # (3,) where the focused item is
+    target_size: float = 0.0   # its radius (m), so a hand stops at its surface
 
 
 NOTHING = Decision((), False, False, None, None, None, None)
@@ -61,4 +62,5 @@ class Mind:
             focus_kind=attention.kinds[i],
             focus_part=attention.parts[i] or None,
             target=attention.target[i].copy(),
+            target_size=float(attention.size[i]),
         )

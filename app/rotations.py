@@ -11,7 +11,8 @@ import numpy as np
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
-    x, y, z, w = np.moveaxis(np.asarray(q, dtype=float), -1, 0)
+    q = np.asarray(q, dtype=float)
+    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     return np.stack(
         [
             np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
@@ -24,17 +25,14 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a*b of quaternions (..., 4)."""
-    ax, ay, az, aw = np.moveaxis(a, -1, 0)
-    bx, by, bz, bw = np.moveaxis(b, -1, 0)
-    return np.stack(
-        [
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-            aw * bw - ax * bx - ay * by - az * bz,
-        ],
-        -1,
-    )
+    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
+    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
+    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
+    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
+    return out
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
@@ -70,3 +68,22 @@ def unit(v: np.ndarray) -> np.ndarray:
     """Vectors (..., 3) scaled to length 1 (zero vectors stay zero)."""
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     return v / np.where(n > 1e-12, n, 1.0)
+
+
+def clamp_swing_twist(q: np.ndarray, axis: np.ndarray, swing: np.ndarray, twist: np.ndarray) -> np.ndarray:
+    """Limit quaternions (B, 4) to a swing cone and a twist range about unit axes (B, 3).
+
+    q = swing * twist, with twist the rotation about `axis`; each part's angle is clamped
+    (swing (B,) and twist (B,) in radians), which is how ball joints' limits are stated."""
+    q = np.where(q[:, 3:4] < 0.0, -q, q)
+    along = np.sum(q[:, :3] * axis, axis=1)
+    tw = np.concatenate([axis * along[:, None], q[:, 3:4]], axis=1)
+    tw /= np.maximum(np.linalg.norm(tw, axis=1, keepdims=True), 1e-12)
+    sw = quat_multiply(q, quat_conjugate(tw))
+    tw_vec = quat_to_rotvec(tw)
+    sw_vec = quat_to_rotvec(sw)
+    tw_norm = np.linalg.norm(tw_vec, axis=1)
+    sw_norm = np.linalg.norm(sw_vec, axis=1)
+    tw_vec *= (np.minimum(tw_norm, twist) / np.maximum(tw_norm, 1e-12))[:, None]
+    sw_vec *= (np.minimum(sw_norm, swing) / np.maximum(sw_norm, 1e-12))[:, None]
+    return quat_multiply(rotvec_to_quat(sw_vec), rotvec_to_quat(tw_vec))

@@ -25,13 +25,13 @@ def _num(x: float) -> float:
 
 def bend_degrees(snapshot: Snapshot, creature: Creature) -> dict[str, float]:
     """Each body joint's rotation away from rest, in degrees."""
-    out = {}
-    for joint, q in zip(creature.joints, snapshot.state.joint_pos, strict=True):
-        if joint.kind == "eye":
-            continue
-        angle = np.linalg.norm(quat_to_rotvec(q)) if joint.kind == "ball" else abs(q[0])
-        out[joint.name] = round(float(np.degrees(angle)), 3)
-    return out
+    state = snapshot.state
+    ball = np.degrees(np.linalg.norm(quat_to_rotvec(state.ball_q), axis=1))
+    hinge = np.degrees(np.abs(state.hinge_q))
+    names = [j.name for j in creature.joints if j.kind == "ball"] + [j.name for j in creature.joints
+                                                                     if j.kind == "hinge"]
+    angles = dict(zip(names, np.concatenate([ball, hinge]).tolist(), strict=True))
+    return {j.name: round(angles[j.name], 3) for j in creature.joints if j.kind != "eye"}
 
 
 def trace_line(snapshot: Snapshot, creature: Creature) -> dict[str, Any]:

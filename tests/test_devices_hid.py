@@ -141,7 +141,8 @@ class FakeHid:
         self.infos, self.fail = infos, fail
 
     def enumerate(self, vendor_id: int = 0, product_id: int = 0) -> list[dict[str, Any]]:
-        return [i for i in self.infos if vendor_id in (0, i["vendor_id"]) and product_id in (0, i["product_id"])]
+        return [i for i in self.infos
+                if vendor_id in (0, i["vendor_id"]) and product_id in (0, i["product_id"])]
 
     def device(self) -> Any:
         fake = self
@@ -166,9 +167,9 @@ class FakeHid:
         return Handle()
 
 
-INFO = {"path": b"/dev/hidraw7", "vendor_id": 0x046D, "product_id": 0xC626, "product_string": "SpaceNavigator",
-        "manufacturer_string": "3Dconnexion", "serial_number": "", "interface_number": 0,
-        "usage_page": 1, "usage": 8}
+INFO = {"path": b"/dev/hidraw7", "vendor_id": 0x046D, "product_id": 0xC626,
+        "product_string": "SpaceNavigator", "manufacturer_string": "3Dconnexion", "serial_number": "",
+        "interface_number": 0, "usage_page": 1, "usage": 8}
 
 
 def test_permission_error_names_the_udev_rule(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -215,7 +216,8 @@ def test_choose_device() -> None:
     assert choose_device("auto", profiles, enumerate_fn=lambda: []) is MOUSE_CHOICE
     haptic = dict(INFO, vendor_id=0x1209, product_id=0x0001)
     assert choose_device("auto", profiles, enumerate_fn=lambda: [INFO]).profile.name == "spacenavigator"
-    assert choose_device("auto", profiles, enumerate_fn=lambda: [INFO, haptic]).profile.name == "example-haptic"
+    both = choose_device("auto", profiles, enumerate_fn=lambda: [INFO, haptic])
+    assert both.profile.name == "example-haptic"
     assert choose_device("spacemouse-compact", profiles).spec.has_rotation
     with pytest.raises(DeviceError, match="spacenavigator"):
         choose_device("falcon", profiles)
@@ -229,3 +231,20 @@ def test_record_and_replay_round_trip() -> None:
     replay = ReplayTransport.from_lines(recorder.lines())
     replay.open()
     assert [replay.read(), replay.read()] == [g for g in got if g is not None]
+
+
+def test_haptic_velocity_is_per_report_not_per_poll() -> None:
+    """Reports every 2 ms, polls every 1 ms: the handle moving 1 mm per report reads 0.5 m/s."""
+    clock = Clock()
+    script: list[bytes | None] = []
+    for i in range(40):
+        script += [handle(float(i)), None, None]
+    device = HidDevice(HAPTIC, ReplayTransport(script), clock)
+    device.open()
+    readings = []
+    for _ in range(80):
+        readings.append(device.poll())
+        clock.t += 0.001
+    fresh = [r for r in readings if r is not None]
+    assert len(fresh) == 40
+    assert fresh[-1].velocity[0] == pytest.approx(0.5, rel=0.01)

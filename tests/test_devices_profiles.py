@@ -42,7 +42,8 @@ def write(tmp_path: Path, text: str) -> Path:
 def test_shipped_profiles_load_and_declare_what_they_lack() -> None:
     """SpaceMice: position and rotation, no force; the example haptic device takes force."""
     profiles = {p.name: p for p in load_profiles()}
-    assert {"spacenavigator", "spacemouse-compact", "spacemouse-wireless", "example-haptic"} <= set(profiles)
+    shipped = {"spacenavigator", "spacemouse-compact", "spacemouse-wireless", "example-haptic"}
+    assert shipped <= set(profiles)
     for name in ("spacenavigator", "spacemouse-compact", "spacemouse-wireless"):
         spec = profiles[name].spec
         assert spec.has_position and spec.has_rotation and not spec.has_force
@@ -67,7 +68,8 @@ def test_good_profile(tmp_path: Path) -> None:
     ('max_force = 2.0', 'max_force = 2.0\nmax_forse = 3.0', "limits.max_forse", "unknown key"),
     ('type = "int16le", scale = 0.001 }\ny', 'type = "int17", scale = 0.001 }\ny',
      "input.position.x.type", "expected one of"),
-    ('x = { report = 1, offset = 1,', 'x = { report = 1, offset = 0,', "input.position.x.offset", "report id"),
+    ('x = { report = 1, offset = 1,', 'x = { report = 1, offset = 0,',
+     "input.position.x.offset", "report id"),
     ('scale = 0.001 }\nz', 'scale = 0.001, sign = 0 }\nz', "input.position.y.sign", "1 or -1"),
     ('offsets = [1, 3, 5]', 'offsets = [1, 3, 6]', "output.force.offsets[2]", "7-byte report"),
     ('offsets = [1, 3, 5]', 'offsets = [1, 3]', "output.force.offsets", "list of 3"),
@@ -112,6 +114,7 @@ def test_udev_rule_is_shipped_current_and_uses_uaccess() -> None:
     assert text == udev_rules(load_profiles())
     assert "MODE" not in text and 'TAG+="uaccess"' in text
     for profile in load_profiles():
-        present = f'ATTRS{{idVendor}}=="{profile.vendor_id:04x}", ATTRS{{idProduct}}=="{profile.product_id:04x}"'
+        present = (f'ATTRS{{idVendor}}=="{profile.vendor_id:04x}", '
+                   f'ATTRS{{idProduct}}=="{profile.product_id:04x}"')
         assert (present in text) != profile.example
     assert PROFILE_DIR.is_dir()

@@ -21,7 +21,8 @@ def test_old_spacemouse_translation_rotation_and_buttons() -> None:
     """SpaceNavigator: report 1 x/y/z int16 LE, report 2 rx/ry/rz, report 3 the button bits."""
     table, counter = input_table(OLD), ReportCounter()
     move = parse_report(struct.pack("<Bhhh", 1, 350, -100, 200), table, counter)
-    assert move == pytest.approx({"position.x": 350 * FULL, "position.y": 100 * FULL, "position.z": -200 * FULL})
+    assert move == pytest.approx({"position.x": 350 * FULL, "position.y": 100 * FULL,
+                                  "position.z": -200 * FULL})
     turn = parse_report(struct.pack("<Bhhh", 2, -350, 0, 7), table, counter)
     assert turn == pytest.approx({"rotation.x": -350 * FULL, "rotation.y": 0.0, "rotation.z": -7 * FULL})
     assert parse_report(bytes([3, 0b10]), table, counter) == {"buttons": 2}
@@ -40,11 +41,13 @@ def test_new_spacemouse_has_rotation_in_report_one() -> None:
     assert values["rotation.z"] == pytest.approx(60 * FULL)
 
 
-def test_old_models_seven_byte_report_is_short_for_a_new_profile() -> None:
-    """A 7-byte report 1 (an old model) under a new model's profile is dropped as short."""
+def test_reports_of_the_other_protocol_are_dropped() -> None:
+    """A 7-byte report 1 (an old model) under a new model's profile, and a 13-byte one under an
+    old model's, are the wrong length: dropped, not misread."""
     counter = ReportCounter()
     assert parse_report(struct.pack("<Bhhh", 1, 1, 2, 3), input_table(NEW), counter) is None
-    assert counter.short == 1
+    assert parse_report(struct.pack("<Bhhhhhh", 1, 1, 2, 3, 4, 5, 6), input_table(OLD), counter) is None
+    assert counter.bad_length == 2
 
 
 def test_haptic_float_report() -> None:
@@ -59,8 +62,8 @@ def test_haptic_float_report() -> None:
 
 
 @pytest.mark.parametrize("data, reason", [
-    (b"", "short"),
-    (bytes([1, 0, 0]), "short"),
+    (b"", "bad_length"),
+    (bytes([1, 0, 0]), "bad_length"),
     (bytes([9, 0, 0, 0, 0, 0, 0]), "unknown"),
     (struct.pack("<B3f4fB", 1, float("nan"), 0, 0, 0, 0, 0, 1, 0), "non_finite"),
     (struct.pack("<B3f4fB", 1, 0, float("inf"), 0, 0, 0, 0, 1, 0), "non_finite"),

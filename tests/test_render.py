@@ -178,6 +178,31 @@ def test_pupils_follow_the_eye_joints(world: World, off: Offscreen) -> None:
     assert centres["down"][1] > centres["rest"][1] + 1.0
 
 
+def test_bodies_follow_their_links(world: World, off: Offscreen, image: np.ndarray) -> None:
+    """Raising the left arm sideways moves the left hand in the image to where its link now is."""
+    cr = world.creature
+    row = cr.part_link["hand_left"] + 1
+    offset = np.asarray(cr.shapes["hand_left"].offset)
+    try:
+        half = 0.6  # half of a 1.2 rad turn about +x: the arm swings out towards +y
+        world.physics.resetJointStateMultiDof(cr.body_id, cr.joint("upper_arm_left").links[0],
+                                              [np.sin(half), 0.0, 0.0, np.cos(half)], [0.0, 0.0, 0.0])
+        bent = world.read_state(1.0, 2000)
+        img = off.render(bent)
+    finally:
+        set_pose(world)
+    rest = world.read_state(1.0, 2000)
+    old = camera().project((rest.frame_pos[row] + rest.frame_rot[row] @ offset)[None], SIZE)[0]
+    new = camera().project((bent.frame_pos[row] + bent.frame_rot[row] @ offset)[None], SIZE)[0]
+    assert np.linalg.norm(new - old) > 15
+    for col, row_ in (new, old):  # the hand arrived at the new place and left the old one
+        a = img[int(row_) - 2:int(row_) + 3, int(col) - 2:int(col) + 3].astype(int)
+        b = image[int(row_) - 2:int(row_) + 3, int(col) - 2:int(col) + 3].astype(int)
+        assert np.abs(a - b).sum(axis=2).mean() > 40
+    hand = img[int(new[1]) - 2:int(new[1]) + 3, int(new[0]) - 2:int(new[0]) + 3].reshape(-1, 3).astype(int)
+    assert np.all((hand[:, 0] > hand[:, 1]) & (hand[:, 1] > hand[:, 2]))  # warm skin, not table or sky
+
+
 def test_aids_draw_over_the_scene(off: Offscreen, state: WorldState, image: np.ndarray) -> None:
     """Aids change the frame; the focus outline puts highlight yellow around the red apple."""
     aids = Aids(fov_cone=True, gaze_ray=True, gaze_target=tuple(state.position("redapple")), focus="redapple",

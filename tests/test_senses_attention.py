@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -41,8 +43,7 @@ def test_moving_object_draws_bottom_up_attention(runtime: Runtime) -> None:
     i = percept.names.index("greenapple")
     moving_vel = percept.vel.copy()
     moving_vel[i] = [0.0, 0.5, 0.0]  # sideways across the view: translational flow
-    moving = attend(percept.__class__(percept.eyes, percept.names, percept.labels, percept.pos, percept.orn,
-                                      moving_vel, percept.angvel), _no_touch(runtime),
+    moving = attend(replace(percept, vel=moving_vel), _no_touch(runtime),
                     runtime.config.attention, {}, None)
     assert moving.names[moving.focus] == "greenapple"
     assert moving.a_bot[moving.focus] > runtime.config.mind.t_look
@@ -55,7 +56,7 @@ def test_rules_reach_for_red_but_only_look_at_green() -> None:
 
     def state(label: str, a_bot: float) -> AttentionState:
         return AttentionState((label,), ("visual",), ("",), (label,), np.array([a_bot]),
-                              np.array([config.attention.top_down[label]]), np.zeros((1, 3)), 0)
+                              np.array([config.attention.top_down[label]]), np.zeros((1, 3)), np.zeros(1), 0)
 
     assert mind.decide(state("redapple", 0.0)).rules == ("look", "reach")
     assert mind.decide(state("pointer", 0.0)).rules == ("look", "reach")
@@ -73,5 +74,5 @@ def test_sharp_edge_presses_harder_than_a_broad_push() -> None:
 def _no_touch(runtime: Runtime):  # noqa: ANN202
     from app.senses.touch import feel
 
-    return feel(runtime.world.read_state(0.0, 0).__class__(**{
-        **runtime.world.read_state(0.0, 0).__dict__, "contacts": ()}), runtime.world.creature, runtime.config.touch)
+    state = replace(runtime.world.read_state(0.0, 0), contacts=())
+    return feel(state, runtime.world.creature, runtime.config.touch)

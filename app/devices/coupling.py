@@ -72,6 +72,12 @@ class CouplingState:
     paused: bool = False
 
 
+def coupling_for_pointer(stiffness: float, damping_ratio: float, mass: float,
+                         gain: float = 1.0) -> CouplingSettings:
+    """The coupling the simulation's own pointer spring uses (config.pointer), so both sides agree."""
+    return CouplingSettings(stiffness, 2.0 * damping_ratio * (stiffness * mass) ** 0.5, gain)
+
+
 def device_gain(settings: CouplingSettings, workspace: Workspace, spec: DeviceSpec) -> float:
     """The gain on the force sent to the device: as asked, capped by its stiffness (and damping)."""
     gain = min(settings.gain, spec.max_stiffness / (settings.stiffness * workspace.scale))

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 
 from app.devices.base import IDENTITY_QUAT, Device, DeviceDisconnected, DeviceError, DeviceReading, DeviceSpec
-from app.devices.profiles import Profile, match_profile
+from app.devices.profiles import Profile, SpaceMouseSettings, match_profile
 from app.devices.reports import ReportCounter, build_reports, input_table, parse_report
 from app.rotations import quat_multiply, rotvec_to_quat
 
@@ -270,15 +270,11 @@ class HidDevice(Device):
         self._table = input_table(profile)
         self.counter = ReportCounter()
         self.velocity_cutoff_hz = velocity_cutoff_hz
-        self._reset()
-
-    def _reset(self) -> None:
         self._values: dict[str, float] = {}
         self._position = np.zeros(3)
         self._orientation = np.array(IDENTITY_QUAT)
         self._velocity = np.zeros(3)
         self._last_time: float | None = None
-        self._seen = False
         self._open = False
 
     @property
@@ -287,9 +283,11 @@ class HidDevice(Device):
         return self._spec
 
     def open(self) -> None:
-        """Open the transport and start from the workspace centre."""
+        """Open the transport; the pose carries on from before a reconnect, at rest."""
         self.transport.open()
-        self._reset()
+        self._values = {}
+        self._velocity = np.zeros(3)
+        self._last_time = None
         self._open = True
 
     def close(self) -> None:
@@ -311,27 +309,24 @@ class HidDevice(Device):
             if values is not None:
                 self._values.update(values)
                 fresh = True
-        self._seen = self._seen or fresh
-        now = self.clock()
+        settings = self.profile.spacemouse
+        if settings is None and not fresh:
+            return None
+        now = self.clock()  # a SpaceMouse integrates every poll, a haptic pose changes per report
         dt = 0.0 if self._last_time is None else min(max(now - self._last_time, 0.0), 0.05)
         self._last_time = now
-        settings = self.profile.spacemouse
         if settings is not None:
-            self._spacemouse_step(dt, settings.mode, settings.deadband)
-        elif fresh:
-            self._haptic_step(dt)
+            self._spacemouse_step(dt, settings)
         else:
-            return None
+            self._haptic_step(dt)
         return DeviceReading.make(self._position, self._orientation, self._velocity,
                                   int(self._values.get("buttons", 0)), now)
 
-    def _spacemouse_step(self, dt: float, mode: str, band: float) -> None:
-        settings = self.profile.spacemouse
-        assert settings is not None
+    def _spacemouse_step(self, dt: float, settings: SpaceMouseSettings) -> None:
         radius = self._spec.workspace_radius
-        move = _deadband(self._vector("position", (0.0, 0.0, 0.0)), band)
-        turn = _deadband(self._vector("rotation", (0.0, 0.0, 0.0)), band)
-        if mode == "rate":
+        move = _deadband(self._vector("position", (0.0, 0.0, 0.0)), settings.deadband)
+        turn = _deadband(self._vector("rotation", (0.0, 0.0, 0.0)), settings.deadband)
+        if settings.mode == "rate":
             before = self._position
             after = before + settings.speed * move * dt
             distance = float(np.linalg.norm(after))

@@ -41,6 +41,17 @@ class LoopSettings:
     window: int = field(default=2000, metadata=rule(10, 1000000))        # ticks the percentiles cover
 
 
+@dataclass(frozen=True)
+class DeviceSettings:
+    """Everything about the device side a profile of the app may tune (every key has a default);
+    the coupling's spring comes from the pointer's settings (`coupling_for_pointer`)."""
+
+    gain: float = field(default=1.0, metadata=rule(0.0, 10.0))   # asked-for device gain (capped)
+    workspace: Workspace = Workspace()
+    safety: SafetySettings = SafetySettings()
+    loop: LoopSettings = LoopSettings()
+
+
 class Layout:
     """Named fields (name, size) in a flat block of doubles."""
 
@@ -413,3 +424,36 @@ class DeviceLoop:
 
     def __exit__(self, *exc: object) -> None:
         self.stop()
+
+
+def measure(seconds: float = 2.0, choice: DeviceChoice | None = None, settings: LoopSettings | None = None,
+            publish_hz: float = 1000.0) -> LoopStats:
+    """Run the loop for `seconds` with a stand-in simulation publishing a pointer that follows
+    the device at `publish_hz`, and return the loop's timing (a benchmark of this machine)."""
+    from app.devices.choice import SIMULATED_CHOICE
+
+    loop = DeviceLoop(choice or SIMULATED_CHOICE, settings=settings)
+    loop.start()
+    try:
+        end = time.monotonic() + seconds
+        sim_time = 0.0
+        while time.monotonic() < end:
+            sample = loop.latest()
+            target = sample.target if sample is not None else np.zeros(3)
+            loop.publish_state(target, np.zeros(3), sim_time)
+            sim_time += 1.0 / publish_hz
+            time.sleep(1.0 / publish_hz)
+        sample = loop.latest()
+    finally:
+        loop.stop()
+    if sample is None:
+        raise DeviceError("the device loop published nothing")
+    return sample.stats
+
+
+if __name__ == "__main__":
+    stats = measure()
+    print(f"device loop: {stats.rate_hz:.0f} Hz over {stats.iterations} ticks, period p50 "
+          f"{stats.period_p50 * 1e3:.3f} ms, p99 {stats.period_p99 * 1e3:.3f} ms, max "
+          f"{stats.period_max * 1e3:.3f} ms, overruns {stats.overruns}; coupling state age p50 "
+          f"{stats.age_p50 * 1e3:.3f} ms, p99 {stats.age_p99 * 1e3:.3f} ms")

@@ -74,17 +74,28 @@ class ButtonsLayout:
 
 
 @dataclass(frozen=True)
+class ReportLength:
+    """The exact length (bytes, id included) a report must have; others are dropped."""
+
+    report: int = field(metadata=rule(0, 255))
+    length: int = field(metadata=rule(1, 1024))
+
+
+@dataclass(frozen=True)
 class InputLayout:
     """Where the device reports its pose and buttons.
 
     `rotation` is three axes: for a SpaceMouse the cap's twist (rate or position, see
     [spacemouse]); for a haptic device a rotation vector in rad.  `orientation` is a quaternion.
+    `lengths` pins reports to an exact length (a report of another model, sharing the id but
+    not the layout, is then dropped); a report without one needs only to hold its fields.
     """
 
     position: AxesLayout | None = None
     rotation: AxesLayout | None = None
     orientation: QuaternionLayout | None = None
     buttons: ButtonsLayout | None = None
+    lengths: tuple[ReportLength, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -199,6 +210,14 @@ def _check(profile: Profile, source: str) -> None:
     if 0 in reports and len(reports) > 1:
         raise SettingsError(source, "input", "report 0 (unnumbered reports) cannot be mixed with "
                             f"numbered reports, got reports {sorted(reports)}")
+    for i, pinned in enumerate(inp.lengths):
+        need = max((s.offset + type_size(s.type) for _, s in fields if s.report == pinned.report), default=None)
+        if need is None:
+            raise SettingsError(source, f"input.lengths[{i}].report",
+                                f"no input field is in report {pinned.report}")
+        if pinned.length < need:
+            raise SettingsError(source, f"input.lengths[{i}].length",
+                                f"report {pinned.report}'s fields need {need} bytes, got {pinned.length}")
     if inp.position is None and inp.rotation is None and inp.orientation is None:
         raise SettingsError(source, "input", "expected at least one of position, rotation, orientation")
     if inp.rotation is not None and inp.orientation is not None:

@@ -1,6 +1,6 @@
 """HID report parsing and building as pure functions: bytes + profile -> values, wrench -> bytes.
 
-A report that cannot be read (too short for its fields, an id the profile does not know, a
+A report that cannot be read (the wrong length for its fields, an id the profile does not know, a
 value that is not finite after scaling) is dropped and counted in a `ReportCounter`; parsing
 never raises, whatever bytes arrive.  Parsed values are flat names ("position.x",
 "rotation.z", "orientation.w", "buttons") because one device may spread a vector over
@@ -23,14 +23,14 @@ class ReportCounter:
     """How many reports were parsed, and how many were dropped for each reason."""
 
     parsed: int = 0
-    short: int = 0
+    bad_length: int = 0
     unknown: int = 0
     non_finite: int = 0
 
     @property
     def dropped(self) -> int:
         """Reports dropped for any reason."""
-        return self.short + self.unknown + self.non_finite
+        return self.bad_length + self.unknown + self.non_finite
 
 
 @dataclass(frozen=True)
@@ -51,6 +51,7 @@ class InputTable:
 
     slots: dict[int, tuple[Slot, ...]] = field(default_factory=dict)
     min_length: dict[int, int] = field(default_factory=dict)
+    exact_length: dict[int, int] = field(default_factory=dict)
     unnumbered: bool = False
 
 
@@ -66,21 +67,22 @@ def input_table(profile: Profile) -> InputTable:
             slot = Slot(name, spec.offset, TYPES[spec.type], type_size(spec.type), factor)
         slots.setdefault(spec.report, []).append(slot)
     lengths = {rid: max(s.offset + s.size for s in group) for rid, group in slots.items()}
-    return InputTable({rid: tuple(group) for rid, group in slots.items()}, lengths, 0 in slots)
+    exact = {pinned.report: pinned.length for pinned in profile.input.lengths}
+    return InputTable({rid: tuple(group) for rid, group in slots.items()}, lengths, exact, 0 in slots)
 
 
 def parse_report(data: bytes, table: InputTable, counter: ReportCounter) -> dict[str, float] | None:
     """The values in one report, or None (counted) if it is malformed; never raises."""
     if not data:
-        counter.short += 1
+        counter.bad_length += 1
         return None
     report = 0 if table.unnumbered else data[0]
     slots = table.slots.get(report)
     if slots is None:
         counter.unknown += 1
         return None
-    if len(data) < table.min_length[report]:
-        counter.short += 1
+    if len(data) < table.min_length[report] or len(data) != table.exact_length.get(report, len(data)):
+        counter.bad_length += 1
         return None
     values: dict[str, float] = {}
     for slot in slots:

@@ -20,7 +20,7 @@ from app.motion.gaze import Gaze, GazeCommand
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
-from app.rotations import quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
+from app.rotations import clamp_swing_twist, quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -62,14 +62,22 @@ class BodyController:
         self.body_joints = [j for j in creature.joints if j.kind != "eye"]
         self.ball = [j for j in self.body_joints if j.kind == "ball"]
         self.hinge = [j for j in self.body_joints if j.kind == "hinge"]
-        self.ref = {j.name: (np.array([0.0, 0.0, 0.0, 1.0]) if j.kind == "ball" else np.zeros(1))
-                    for j in self.body_joints}
+        self.ball_dofs = np.asarray([np.arange(j.dof.start, j.dof.stop) for j in self.ball])   # (B, 3)
+        self.hinge_dofs = np.asarray([j.dof.start for j in self.hinge])                       # (H,)
+        self.ball_ref = np.tile([0.0, 0.0, 0.0, 1.0], (len(self.ball), 1))                    # (B, 4)
+        self.hinge_ref = np.zeros(len(self.hinge))                                            # (H,)
+        ball_index = {j.name: i for i, j in enumerate(self.ball)}
+        hinge_index = {j.name: i for i, j in enumerate(self.hinge)}
+        self.output_order = [(j.kind == "ball", ball_index.get(j.name, hinge_index.get(j.name, 0)))
+                             for j in self.body_joints]
         self.masses = np.concatenate([[0.0], creature.link_mass])
         self.kp, self.kd = self._gains()
         by_name = {p.name: p for p in creature.parts}
-        self.limit = {j.name: np.radians(max(by_name[j.name].swing_deg, by_name[j.name].twist_deg))
-                      for j in self.ball}
-        self.range = {j.name: np.radians(by_name[j.name].range_deg) for j in self.hinge}
+        self.ball_swing = np.radians([by_name[j.name].swing_deg for j in self.ball])
+        self.ball_twist = np.radians([by_name[j.name].twist_deg for j in self.ball])
+        twist_axes = np.asarray([by_name[j.name].twist_axis for j in self.ball], dtype=float)
+        self.twist_axes = twist_axes / np.linalg.norm(twist_axes, axis=1, keepdims=True)
+        self.hinge_range = np.radians([by_name[j.name].range_deg for j in self.hinge]).reshape(-1, 2)
         ndof = creature.ndof
         self.eye_dofs = np.zeros(ndof, dtype=bool)
         for j in creature.joints:
@@ -122,7 +130,8 @@ class BodyController:
         axes, origins = dof_axes(state, self.table)
         look_at = decision.target if decision.look else None
         gaze = self.gaze.update(t, state, look_at)
-        reaching = self.reach.update(t, state, decision.target if decision.reach else None)
+        reaching = self.reach.update(t, state, decision.target if decision.reach else None,
+                                     decision.target_size)
         palms = self.reach.palms(state)
 
         rows: list[np.ndarray] = []
@@ -168,48 +177,31 @@ class BodyController:
     def _rest_error(self) -> np.ndarray:
         """Per-DOF displacement of the reference from rest (rotation vectors, angles)."""
         err = np.zeros(self.creature.ndof)
-        for j in self.body_joints:
-            ref = self.ref[j.name]
-            err[j.dof] = quat_to_rotvec(ref) if j.kind == "ball" else ref
+        err[self.ball_dofs] = quat_to_rotvec(self.ball_ref)
+        err[self.hinge_dofs] = self.hinge_ref
         return err
 
     def _integrate(self, step: np.ndarray, state: WorldState) -> None:
         """Advance the reference by the IK step, within joint limits and near the measured pose."""
-        for j, measured in zip(self.creature.joints, state.joint_pos, strict=True):
-            if j.kind == "eye":
-                continue
-            if j.kind == "ball":
-                ref = quat_multiply(self.ref[j.name], rotvec_to_quat(step[j.dof]))
-                vec = quat_to_rotvec(ref)
-                norm = float(np.linalg.norm(vec))
-                if norm > self.limit[j.name]:
-                    vec *= self.limit[j.name] / norm
-                lead = quat_to_rotvec(quat_multiply(quat_conjugate(measured), rotvec_to_quat(vec)))
-                lead_norm = float(np.linalg.norm(lead))
-                if lead_norm > MAX_LEAD:
-                    vec = quat_to_rotvec(quat_multiply(measured, rotvec_to_quat(lead * MAX_LEAD / lead_norm)))
-                self.ref[j.name] = rotvec_to_quat(vec)
-            else:
-                low, high = self.range[j.name]
-                ref = np.clip(self.ref[j.name] + step[j.dof], low, high)
-                self.ref[j.name] = np.clip(ref, measured - MAX_LEAD, measured + MAX_LEAD)
+        ref = quat_multiply(self.ball_ref, rotvec_to_quat(step[self.ball_dofs]))
+        vec = quat_to_rotvec(clamp_swing_twist(ref, self.twist_axes, self.ball_swing, self.ball_twist))
+        lead = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), rotvec_to_quat(vec)))
+        lead_norm = np.linalg.norm(lead, axis=1)
+        lead *= (np.minimum(lead_norm, MAX_LEAD) / np.maximum(lead_norm, 1e-12))[:, None]
+        self.ball_ref = quat_multiply(state.ball_q, rotvec_to_quat(lead))
+        hinge = np.clip(self.hinge_ref + step[self.hinge_dofs], self.hinge_range[:, 0], self.hinge_range[:, 1])
+        self.hinge_ref = np.clip(hinge, state.hinge_q - MAX_LEAD, state.hinge_q + MAX_LEAD)
 
     def _torques(self, state: WorldState, qdot_ref: np.ndarray, axes: np.ndarray,
                  origins: np.ndarray) -> list[list[float]]:
         """PD spring towards the reference, the reference velocity's damping feed-forward and
         gravity feed-forward, per body joint (the -kd * qdot part acts inside the physics step)."""
         act = self.config.actuation
-        gravity = gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
-        gravity *= act.gravity_compensation
-        out: list[list[float]] = []
-        for j, q in zip(self.creature.joints, state.joint_pos, strict=True):
-            if j.kind == "eye":
-                continue
-            if j.kind == "ball":
-                error = quat_to_rotvec(quat_multiply(quat_conjugate(q), self.ref[j.name]))
-            else:
-                error = self.ref[j.name] - q
-            tau = self.kp[j.dof] * error + self.kd[j.dof] * qdot_ref[j.dof] + gravity[j.dof]
-            out.append(np.clip(tau, -act.max_torque, act.max_torque).tolist())
-        return out
-
+        feed = self.kd * qdot_ref
+        feed += act.gravity_compensation * gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
+        b, h = self.ball_dofs, self.hinge_dofs
+        ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), self.ball_ref))
+        ball = np.clip(self.kp[b] * ball_error + feed[b], -act.max_torque, act.max_torque).tolist()
+        hinge = np.clip(self.kp[h] * (self.hinge_ref - state.hinge_q) + feed[h],
+                        -act.max_torque, act.max_torque).tolist()
+        return [ball[i] if is_ball else [hinge[i]] for is_ball, i in self.output_order]

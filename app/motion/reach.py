@@ -53,8 +53,8 @@ class Reach:
         """Palm centres (3,) of both hands."""
         return {h: state.link_com[r] for h, r in self.palm_rows.items()}
 
-    def update(self, t: float, state: WorldState,
-               target: np.ndarray | None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    def update(self, t: float, state: WorldState, target: np.ndarray | None,
+               size: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Desired (position, velocity) per reaching hand; empty when not reaching."""
         if target is None:
             self.plans.clear()
@@ -74,7 +74,7 @@ class Reach:
         palms = self.palms(state)
         out = {}
         for hand in hands:
-            aim = self._aim(shoulders[hand], target)
+            aim = self._aim(shoulders[hand], target, size)
             plan = self.plans.get(hand)
             moved = plan is None or np.linalg.norm(aim - plan.aim) > self.config.replan_distance
             if moved and (plan is None or speed <= self.config.wait_speed):
@@ -86,10 +86,10 @@ class Reach:
             out[hand] = plan.at(t)
         return out
 
-    def _aim(self, shoulder: np.ndarray, target: np.ndarray) -> np.ndarray:
-        """The point the palm goes to: short of the target, within the arm's length."""
+    def _aim(self, shoulder: np.ndarray, target: np.ndarray, size: float) -> np.ndarray:
+        """The point the palm goes to: short of the target's surface, within the arm's length."""
         offset = target - shoulder
         distance = float(np.linalg.norm(offset))
         direction = offset / max(distance, 1e-9)
-        reach = min(distance - self.config.grasp_offset, self.config.max_distance)
+        reach = min(distance - size - self.config.grasp_offset, self.config.max_distance)
         return shoulder + direction * max(reach, 0.0)

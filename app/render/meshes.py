@@ -225,9 +225,10 @@ def apple(radius: float = 1.0) -> Mesh:
     dimple = 0.9 * 0.78 * radius
     stem = cylinder(0.07 * radius, 0.42 * radius, segments=8, color=STEM_COLOR)
     stem = transform(stem, _rot_x(0.25), (0.0, 0.0, dimple + 0.2 * radius))
-    leaf = _leaf(0.45 * radius, 0.2 * radius)
+    leaf = _leaf(0.6 * radius, 0.3 * radius)
     # Leaf sprouts from the stem's side, tipped up and out.
-    leaf = transform(leaf, _rot_z(0.6) @ _rot_y(-0.45), (0.02 * radius, 0.0, max(top, dimple + 0.3 * radius)))
+    base = (0.0, -0.02 * radius, max(top, dimple + 0.18 * radius))
+    leaf = transform(leaf, _rot_z(1.9) @ _rot_y(-0.35), base)
     return merge(body, stem, leaf)
 
 

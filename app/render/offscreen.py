@@ -172,3 +172,32 @@ def read_png(path: str | Path) -> np.ndarray:
                 cur[x] = (line[x] + pred) & 255
         out[y], prev = cur, cur
     return out.reshape(height, width, channels)[:, :, :3].astype(np.uint8)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """`python -m app.render.offscreen [out.png] [WIDTHxHEIGHT]`: the default scene at rest, one frame."""
+    import sys
+
+    from app.config import load_config
+    from app.physics import Physics
+    from app.world.body import load_body_spec
+    from app.world.scene import World
+
+    args = sys.argv[1:] if argv is None else argv
+    path = args[0] if args else "frame.png"
+    width, height = (int(v) for v in (args[1] if len(args) > 1 else "1280x720").split("x"))
+    config = load_config()
+    with Physics(config.physics.dt, config.physics.solver_iterations) as physics:
+        world = World(physics, config, load_body_spec())
+        state = world.read_state(0.0, 0)
+        try:
+            out = render_png(state, world.creature, config, path, (width, height))
+        except RenderUnavailable as exc:
+            print(f"cannot render: {exc}", file=sys.stderr)
+            return 2
+    print(out)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -133,8 +133,7 @@ class Renderer:
         self._light_dir = np.asarray(LIGHT_DIR) / np.linalg.norm(LIGHT_DIR)
         self._light_vp = self._fit_light()
         self._static = self._static_items()
-        self._part_mesh = {part.name: self._shape_mesh(creature.shapes[part.name], part.name)
-                           for part in creature.parts}
+        self._part_mesh = {part.name: self._shape_mesh(creature.shapes[part.name]) for part in creature.parts}
 
     # -- meshes ----------------------------------------------------------------------------
     def _mesh(self, key: str, build: Callable[[], meshes.Mesh]) -> str:
@@ -143,7 +142,7 @@ class Renderer:
             self._meshes[key] = _GpuMesh(self.ctx, build(), self.scene, self.depth)
         return key
 
-    def _shape_mesh(self, shape: Shape, name: str) -> str:
+    def _shape_mesh(self, shape: Shape) -> str:
         """Cached mesh key for a creature shape, at its true size (spheres are unit, scaled)."""
         if shape.kind == "sphere":
             return self._mesh("sphere", meshes.sphere)
@@ -171,7 +170,7 @@ class Renderer:
         return proj @ view
 
     def _static_items(self) -> list[_Item]:
-        """The floor, the stand and the table legs: scenery that never moves."""
+        """The floor and the creature's stand (as app.world.scene builds them): scenery that never moves."""
         scene = self.config.scene
         pal = self.palette
         items = [_Item(self._mesh("floor", lambda: meshes.rounded_box((3.0, 3.0, 0.05), 0.01, 1)),
@@ -240,7 +239,7 @@ class Renderer:
                 color = as_point(kinds[label].color) if label in kinds else (0.7, 0.7, 0.7)
                 if "apple" in label:
                     key = self._mesh("apple", meshes.apple)
-                    spec, shin = 0.55, 40.0
+                    spec, shin = 0.4, 60.0
                 else:
                     key = self._mesh("sphere", meshes.sphere)
                     spec, shin = 0.3, 24.0

@@ -29,7 +29,8 @@ class Eyes:
 
 @dataclass(frozen=True)
 class VisualPercept:
-    """V of Eq. 1: one row per visible body.  pos, vel, angvel (K, 3); orn (K, 4)."""
+    """V of Eq. 1: one row per visible body.  pos, vel, angvel (K, 3); orn (K, 4); radius (K,)
+    its apparent size (the creature sees how big a thing is)."""
 
     eyes: Eyes
     names: tuple[str, ...]
@@ -38,6 +39,7 @@ class VisualPercept:
     orn: np.ndarray
     vel: np.ndarray
     angvel: np.ndarray
+    radius: np.ndarray
 
 
 def eyes_of(state: WorldState, creature: Creature) -> Eyes:
@@ -61,5 +63,5 @@ def see(state: WorldState, creature: Creature, config: VisionConfig) -> VisualPe
         names=tuple(state.names[i] for i in rows),
         labels=tuple(state.labels[i] for i in rows),
         pos=state.obj_pos[rows], orn=state.obj_orn[rows],
-        vel=state.obj_vel[rows], angvel=state.obj_angvel[rows],
+        vel=state.obj_vel[rows], angvel=state.obj_angvel[rows], radius=state.obj_radius[rows],
     )

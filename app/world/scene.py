@@ -74,16 +74,28 @@ class World:
                                angularDamping=0.0, restitution=0.0)
         self._keep_awake(pointer_id)
         self.pointer = self._add_thing(POINTER, POINTER, pointer_id, pc.radius)
+        # The hand stays upright through strong angular damping inside the physics step.
+        physics.changeDynamics(pointer_id, -1, angularDamping=pc.rot_damping)
         self._stiffness = pc.stiffness
+        self._max_force = pc.max_force
+        self._world_frame = physics.WORLD_FRAME
+        self._torque_mode = physics.TORQUE_CONTROL
+        self._lift = -physics.gravity * pc.mass
         self._damping = 2.0 * pc.damping_ratio * math.sqrt(pc.stiffness * pc.mass)
         self._target = list(pc.start)
         self._target_vel = [0.0, 0.0, 0.0]
-        self._force = [0.0, 0.0, 0.0]
+        self._force = (0.0, 0.0, 0.0)
         self._held: Thing | None = None
         self._grasp: int | None = None
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
         self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
         self._torque_links = [j.links[0] for j in body_joints]
+        # Joint state rows, read in one call per tick: all joints' links in DOF order.
+        self._joint_links = list(self.creature.motor_links)
+        row_of = {link: i for i, link in enumerate(self._joint_links)}
+        self._ball_rows = [row_of[j.links[0]] for j in self.creature.joints if j.kind == "ball"]
+        self._hinge_rows = [row_of[j.links[0]] for j in self.creature.joints if j.kind == "hinge"]
+        self._eye_rows = [row_of[link] for j in self.creature.joints if j.kind == "eye" for link in j.links]
         for spec in objects if objects is not None else scene.objects:
             self.spawn(spec.label, spec.position, spec.velocity, spec.name)
 
@@ -194,6 +206,7 @@ class World:
         ph.changeConstraint(self._grasp, maxForce=self.config.pointer.grab_max_force)
         ph.setCollisionFilterPair(self.pointer.body_id, thing.body_id, -1, -1, 0)
         self._held = thing
+        self._lift = -ph.gravity * (self.config.pointer.mass + self.config.scene.kinds[thing.label].mass)
 
     def release(self) -> None:
         """Let go of whatever the hand holds; it keeps its velocity (a throw)."""
@@ -201,6 +214,7 @@ class World:
             self.physics.removeConstraint(self._grasp)
             self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, 1)
         self._grasp, self._held = None, None
+        self._lift = -self.physics.gravity * self.config.pointer.mass
 
     @property
     def held(self) -> str | None:
@@ -229,37 +243,26 @@ class World:
 
     # -- per physics step ------------------------------------------------------------------
     def before_step(self) -> None:
-        """Apply the hand's coupling force and the held joint torques for the coming step."""
+        """Apply the hand's coupling force and the held joint torques for the coming step.
+
+        This runs every physics step, so it is written for speed: plain floats, four calls."""
         ph = self.physics
         pid = self.pointer.body_id
-        (px, py, pz), orn = ph.getBasePositionAndOrientation(pid)
-        (vx, vy, vz), (wx, wy, wz) = ph.getBaseVelocity(pid)
+        (px, py, pz), _ = ph.getBasePositionAndOrientation(pid)
+        (vx, vy, vz), _ = ph.getBaseVelocity(pid)
         k, c = self._stiffness, self._damping
         t, tv = self._target, self._target_vel
         fx = k * (t[0] - px) + c * (tv[0] - vx)
         fy = k * (t[1] - py) + c * (tv[1] - vy)
         fz = k * (t[2] - pz) + c * (tv[2] - vz)
         norm = math.sqrt(fx * fx + fy * fy + fz * fz)
-        cap = self.config.pointer.max_force
-        if norm > cap:
-            s = cap / norm
+        if norm > self._max_force:
+            s = self._max_force / norm
             fx, fy, fz = fx * s, fy * s, fz * s
-        self._force = [fx, fy, fz]
-        held_mass = self.config.pointer.mass
-        if self._held is not None:
-            held_mass += self.config.scene.kinds[self._held.label].mass
-        lift = -ph.gravity * held_mass
-        ph.applyExternalForce(pid, -1, [fx, fy, fz + lift], [px, py, pz], ph.WORLD_FRAME)
-        # Keep the hand upright: a weak rotational spring-damper towards the identity.
-        x, y, z, w = orn
-        if w < 0.0:
-            x, y, z, w = -x, -y, -z, -w
-        kr = self.config.pointer.rot_stiffness
-        cr = 2.0 * math.sqrt(kr * 1e-4)
-        ph.applyExternalTorque(pid, -1, [-2 * kr * x - cr * wx, -2 * kr * y - cr * wy,
-                                         -2 * kr * z - cr * wz], ph.WORLD_FRAME)
+        self._force = (fx, fy, fz)
+        ph.applyExternalForce(pid, -1, (fx, fy, fz + self._lift), (px, py, pz), self._world_frame)
         ph.setJointMotorControlMultiDofArray(self.creature.body_id, self._torque_links,
-                                             ph.TORQUE_CONTROL, forces=self._torques)
+                                             self._torque_mode, forces=self._torques)
 
     # -- per control tick ------------------------------------------------------------------
     def read_state(self, t: float, step: int) -> WorldState:
@@ -288,20 +291,10 @@ class World:
         com[0], frame[0], quat[0] = base_pos, base_pos, base_orn
         for i, ls in enumerate(links, start=1):
             com[i], quat[i], frame[i], lin[i], angv[i] = ls[0], ls[5], ls[4], ls[6], ls[7]
-        joint_states = ph.getJointStatesMultiDof(cr.body_id, list(cr.motor_links))
-        jpos, jvel = [], []
-        cursor = 0
-        for joint in cr.joints:
-            if joint.kind == "ball":
-                s = joint_states[cursor]
-                jpos.append(np.asarray(s[0]))
-                jvel.append(np.asarray(s[1]))
-                cursor += 1
-            else:
-                group = joint_states[cursor:cursor + len(joint.links)]
-                jpos.append(np.asarray([g[0][0] for g in group]))
-                jvel.append(np.asarray([g[1][0] for g in group]))
-                cursor += len(joint.links)
+        joint_states = ph.getJointStatesMultiDof(cr.body_id, self._joint_links)
+        ball = [joint_states[i] for i in self._ball_rows]
+        hinge = [joint_states[i] for i in self._hinge_rows]
+        eyes = [joint_states[i] for i in self._eye_rows]
         contacts = []
         min_force = self.config.touch.min_force
         for c in ph.getContactPoints(bodyA=cr.body_id):
@@ -322,7 +315,9 @@ class World:
             obj_shapes=tuple(th.shape for th in things),
             link_com=com, frame_pos=frame, frame_rot=quat_to_matrix(quat),
             lin_vel=lin, ang_vel=angv,
-            joint_pos=tuple(jpos), joint_vel=tuple(jvel), contacts=tuple(contacts),
+            ball_q=np.asarray([s[0] for s in ball]), ball_w=np.asarray([s[1] for s in ball]),
+            hinge_q=np.asarray([s[0][0] for s in hinge]), hinge_w=np.asarray([s[1][0] for s in hinge]),
+            eye_q=np.asarray([s[0][0] for s in eyes]), contacts=tuple(contacts),
             pointer_target=np.asarray(self._target), pointer_force=np.asarray(self._force),
             held=self.held,
         )

@@ -36,8 +36,9 @@ class WorldState:
     obj_pos, obj_vel, obj_angvel (N, 3); obj_orn (N, 4) quaternions (x, y, z, w);
     obj_radius (N,) the bounding radius of each object; obj_shapes their collision shapes.
     Creature arrays: link_com, frame_pos, lin_vel, ang_vel (L+1, 3); frame_rot (L+1, 3, 3).
-    joint_pos: per joint a quaternion (4,) for ball joints or angles for hinges/eyes
-    (see `Creature.joints`), flattened into one tuple of arrays; joint_vel likewise (3,), (1,) or (2,).
+    Joints, in `Creature.joints` order within each kind: ball_q (B, 4) quaternions and
+    ball_w (B, 3) angular velocities in the child frame; hinge_q, hinge_w (H,) angles and
+    rates; eye_q (4,) the eye hinges' angles (yaw_l, pitch_l, yaw_r, pitch_r).
     """
 
     t: float
@@ -55,8 +56,11 @@ class WorldState:
     frame_rot: np.ndarray
     lin_vel: np.ndarray
     ang_vel: np.ndarray
-    joint_pos: tuple[np.ndarray, ...]
-    joint_vel: tuple[np.ndarray, ...]
+    ball_q: np.ndarray
+    ball_w: np.ndarray
+    hinge_q: np.ndarray
+    hinge_w: np.ndarray
+    eye_q: np.ndarray
     contacts: tuple[ContactReading, ...]
     pointer_target: np.ndarray  # (3,) where the input wants the hand
     pointer_force: np.ndarray   # (3,) coupling force on the hand (the device gets minus this)
