@@ -217,7 +217,10 @@ def test_choose_device() -> None:
     haptic = dict(INFO, vendor_id=0x1209, product_id=0x0001)
     assert choose_device("auto", profiles, enumerate_fn=lambda: [INFO]).profile.name == "spacenavigator"
     both = choose_device("auto", profiles, enumerate_fn=lambda: [INFO, haptic])
-    assert both.profile.name == "example-haptic"
+    assert both.profile.name == "spacenavigator"  # example profiles are only chosen by name
+    real = tuple(replace(p, example=False) for p in profiles)
+    assert choose_device("auto", real, enumerate_fn=lambda: [INFO, haptic]).profile.name == "example-haptic"
+    assert choose_device("example-haptic", profiles).spec.has_force
     assert choose_device("spacemouse-compact", profiles).spec.has_rotation
     with pytest.raises(DeviceError, match="spacenavigator"):
         choose_device("falcon", profiles)

@@ -95,6 +95,16 @@ def test_spacemouse_cannot_take_force(tmp_path: Path) -> None:
     assert caught.value.key == "output"
 
 
+@pytest.mark.parametrize("table, key, words", [
+    ("[[input.lengths]]\nreport = 5\nlength = 7\n", "input.lengths[0].report", "no input field"),
+    ("[[input.lengths]]\nreport = 1\nlength = 6\n", "input.lengths[0].length", "need 7 bytes"),
+])
+def test_bad_report_lengths(tmp_path: Path, table: str, key: str, words: str) -> None:
+    with pytest.raises(SettingsError, match=words) as caught:
+        load_profile(write(tmp_path, GOOD + table))
+    assert caught.value.key == key
+
+
 def test_not_toml(tmp_path: Path) -> None:
     with pytest.raises(SettingsError, match="not valid TOML"):
         load_profile(write(tmp_path, "name = "))

@@ -53,8 +53,9 @@ def choose_device(name: str, profiles: tuple[Profile, ...] | None = None,
     """The device `--device NAME` means; DeviceError listing the choices if there is none.
 
     "auto" takes the first connected HID device that has a profile (a haptic one before a
-    SpaceMouse), else the mouse.  A named profile is chosen even if its device is not plugged
-    in yet: the loop keeps trying to open it and the mouse drives the hand meanwhile.
+    SpaceMouse; never an example profile), else the mouse.  A named profile is chosen even if
+    its device is not plugged in yet: the loop keeps trying to open it and the mouse drives
+    the hand meanwhile.
     """
     if name == "mouse":
         return MOUSE_CHOICE
@@ -73,7 +74,7 @@ def choose_device(name: str, profiles: tuple[Profile, ...] | None = None,
         found = []
         for info in infos:
             profile = match_profile(info.get("vendor_id", 0), info.get("product_id", 0), profiles)
-            if profile is not None:
+            if profile is not None and not profile.example:  # an example's ids are nobody's device
                 found.append((profile.kind != "haptic", profile, info.get("serial_number") or None))
         if not found:
             return MOUSE_CHOICE

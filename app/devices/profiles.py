@@ -211,7 +211,8 @@ def _check(profile: Profile, source: str) -> None:
         raise SettingsError(source, "input", "report 0 (unnumbered reports) cannot be mixed with "
                             f"numbered reports, got reports {sorted(reports)}")
     for i, pinned in enumerate(inp.lengths):
-        need = max((s.offset + type_size(s.type) for _, s in fields if s.report == pinned.report), default=None)
+        sizes = [s.offset + type_size(s.type) for _, s in fields if s.report == pinned.report]
+        need = max(sizes, default=None)
         if need is None:
             raise SettingsError(source, f"input.lengths[{i}].report",
                                 f"no input field is in report {pinned.report}")

@@ -16,7 +16,7 @@ import numpy as np
 
 from app.config import GazeConfig
 from app.motion.trajectory import min_jerk
-from app.rotations import angle_between, quat_to_matrix, rotvec_to_quat, unit
+from app.rotations import angle_between, cross, quat_to_matrix, rotvec_to_quat, unit
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -118,5 +118,5 @@ class Gaze:
         if not self.head_engaged or angle < HEAD_RESIDUAL:
             self.head_engaged = self.head_engaged and angle >= HEAD_RESIDUAL
             return None
-        axis = unit(np.cross(forward, to_target))
+        axis = unit(cross(forward, to_target))
         return axis * self.config.head_gain * (angle - HEAD_RESIDUAL) * self.config.head_share

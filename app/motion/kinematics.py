@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from app.rotations import cross
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -66,7 +67,7 @@ def jacobian(state: WorldState, table: DofTable, rows: np.ndarray, points: np.nd
              axes: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positional (P, 3, D) and rotational (P, 3, D) Jacobians of points (P, 3) on link rows (P,)."""
     lever = points[:, None, :] - origins[None, :, :]            # (P, D, 3)
-    lin = np.cross(axes[None, :, :], lever)                      # (P, D, 3)
+    lin = cross(axes[None, :, :], lever)                         # (P, D, 3)
     mask = table.moves[rows][:, :, None]                          # (P, D, 1)
     lin = np.where(mask, lin, 0.0).transpose(0, 2, 1)
     rot = np.where(mask, axes[None, :, :], 0.0).transpose(0, 2, 1)

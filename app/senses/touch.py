@@ -50,8 +50,9 @@ def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> f
     """Curvature radius of a shape's surface at a point given in the shape's link frame."""
     if shape.kind in ("sphere", "capsule"):
         return shape.radius
-    rot = quat_to_matrix(np.asarray(shape.orientation))
-    p = rot.T @ (point_local - np.asarray(shape.offset))
+    p = point_local - np.asarray(shape.offset)
+    if shape.orientation != (0.0, 0.0, 0.0, 1.0):
+        p = quat_to_matrix(np.asarray(shape.orientation)).T @ p
     near = np.abs(np.abs(p) - np.asarray(shape.half_extents)) < ON_FACE
     return edge_radius if int(near.sum()) >= 2 else np.inf
 
@@ -91,15 +92,17 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
         row = creature.part_link[part] + 1
         rot, origin = state.frame_rot[row], state.frame_pos[row]
         oi = state.index(other)
-        other_rot = quat_to_matrix(state.obj_orn[oi])
         total = sum(c.force for c in contacts)
         points = np.asarray([c.position for c in contacts])
         weights = np.asarray([c.force for c in contacts]) / total
         centre = weights @ points
         strongest = max(contacts, key=lambda c: c.force)
         r_skin = local_radius(creature.shapes[part], rot.T @ (strongest.position - origin), edge)
-        r_other = local_radius(state.obj_shapes[oi],
-                               other_rot.T @ (strongest.other_position - state.obj_pos[oi]), edge)
+        other_shape = state.obj_shapes[oi]
+        r_other = other_shape.radius
+        if other_shape.kind == "box":
+            other_rot = quat_to_matrix(state.obj_orn[oi])
+            r_other = local_radius(other_shape, other_rot.T @ (strongest.other_position - state.obj_pos[oi]), edge)
         area = max(hertz_area(total, r_skin, r_other, skin, config.object_modulus),
                    spanned_area(points, strongest.normal))
         parts.append(part)
