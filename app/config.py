@@ -121,6 +121,7 @@ class IKConfig:
     max_step_deg: float = field(metadata=rule(0.1, 45.0))
     null_space_gain: float = field(metadata=rule(0.0, 100.0))
     task_gain: float = field(metadata=rule(0.0, 1000.0))
+    max_lead_deg: float = field(metadata=rule(0.0, 180.0))
 
 
 @dataclass(frozen=True)

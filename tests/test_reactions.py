@@ -29,9 +29,12 @@ def test_push_on_the_chest_is_felt_and_bends_the_upper_body() -> None:
     touched = [line for line in window(trace, 2.2, 3.6) if line["focus_kind"] == "touch"]
     assert touched and touched[0]["focus"] == "pointer"
     assert any(line["focus_part"] == "chest" for line in touched)
-    peak = max(line["bend"]["abdomen"] + line["bend"]["chest"] for line in window(trace, 2.2, 3.6))
-    rest = np.mean([line["bend"]["abdomen"] + line["bend"]["chest"] for line in window(trace, 0.0, 1.0)])
-    assert peak > rest + 10.0
+    trunk = [(line["t"], line["bend"]["abdomen"] + line["bend"]["chest"]) for line in trace]
+    peak = max(b for t, b in trunk if 2.2 <= t <= 3.6)
+    before = np.mean([b for t, b in trunk if t <= 1.0])
+    after = np.mean([b for t, b in trunk if 6.0 <= t])
+    assert peak > before + 10.0          # the upper body bends under the push
+    assert after < before + 0.3 * (peak - before)  # and recovers once the hand withdraws
 
 
 def test_red_apple_is_reached_for_with_the_near_hand() -> None:

@@ -24,9 +24,6 @@ from app.rotations import clamp_swing_twist, quat_conjugate, quat_multiply, quat
 from app.world.body import Creature
 from app.world.state import WorldState
 
-#: The reference never runs more than this far ahead of the measured pose (rad), so a body
-#: part held down by the player does not wind up a huge spring.
-MAX_LEAD = np.radians(35.0)
 #: IK weight of the trunk joints relative to the arm's: the trunk helps only a little.
 TRUNK_WEIGHT = 0.3
 ARM_PARTS = ("upper_arm", "lower_arm", "hand")
@@ -141,7 +138,7 @@ class BodyController:
             points = np.asarray([palms[h] for h in reaching])
             lin, _ = jacobian(state, self.table, hand_rows, points, axes, origins)
             for k, hand in enumerate(reaching):
-                want, velocity = reaching[hand]
+                want, velocity, _ = reaching[hand]
                 rows.append(lin[k] * self.arm_weight[hand])
                 errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
         if gaze.head_omega is not None:
@@ -166,7 +163,7 @@ class BodyController:
             step *= limit / biggest
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
-        report = MotionReport(gaze.mode, look_at, {h: reaching[h][0] for h in reaching}, palms)
+        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms)
         return torques, gaze, report
 
     def joint_damping(self) -> dict[int, float]:
@@ -187,10 +184,11 @@ class BodyController:
         vec = quat_to_rotvec(clamp_swing_twist(ref, self.twist_axes, self.ball_swing, self.ball_twist))
         lead = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), rotvec_to_quat(vec)))
         lead_norm = np.linalg.norm(lead, axis=1)
-        lead *= (np.minimum(lead_norm, MAX_LEAD) / np.maximum(lead_norm, 1e-12))[:, None]
+        max_lead = np.radians(self.config.ik.max_lead_deg)
+        lead *= (np.minimum(lead_norm, max_lead) / np.maximum(lead_norm, 1e-12))[:, None]
         self.ball_ref = quat_multiply(state.ball_q, rotvec_to_quat(lead))
         hinge = np.clip(self.hinge_ref + step[self.hinge_dofs], self.hinge_range[:, 0], self.hinge_range[:, 1])
-        self.hinge_ref = np.clip(hinge, state.hinge_q - MAX_LEAD, state.hinge_q + MAX_LEAD)
+        self.hinge_ref = np.clip(hinge, state.hinge_q - max_lead, state.hinge_q + max_lead)
 
     def _torques(self, state: WorldState, qdot_ref: np.ndarray, axes: np.ndarray,
                  origins: np.ndarray) -> list[list[float]]:

@@ -20,6 +20,8 @@ from app.world.state import WorldState
 HANDS = ("left", "right")
 #: Targets closer than this to the midline (|y|, m) are reached with both hands.
 BOTH_HANDS_WITHIN = 0.07
+#: After a path has ended, a palm this far (m) from the aim starts a fresh path from where it is.
+REPLAN_FROM_PALM = 0.05
 
 
 @dataclass
@@ -31,6 +33,10 @@ class Plan:
     t0: float
     duration: float
     aim: np.ndarray
+
+    def done(self, t: float) -> bool:
+        """Whether the path has been run to its end."""
+        return t >= self.t0 + self.duration
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Desired palm position and velocity (3,) at time t."""
@@ -54,8 +60,8 @@ class Reach:
         return {h: state.link_com[r] for h, r in self.palm_rows.items()}
 
     def update(self, t: float, state: WorldState, target: np.ndarray | None,
-               size: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        """Desired (position, velocity) per reaching hand; empty when not reaching."""
+               size: float = 0.0) -> dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]:
+        """Desired (position, velocity, final aim) per reaching hand; empty when not reaching."""
         if target is None:
             self.plans.clear()
             self.last_target = None
@@ -76,15 +82,20 @@ class Reach:
         for hand in hands:
             aim = self._aim(shoulders[hand], target, size)
             plan = self.plans.get(hand)
-            moved = plan is None or np.linalg.norm(aim - plan.aim) > self.config.replan_distance
-            if moved and (plan is None or speed <= self.config.wait_speed):
-                start = palms[hand]
-                delta = aim - start
-                duration = self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))
-                plan = self.plans[hand] = Plan(start, delta, t, duration, aim)
-            assert plan is not None
-            out[hand] = plan.at(t)
+            if plan is None or (plan.done(t) and np.linalg.norm(aim - palms[hand]) > REPLAN_FROM_PALM):
+                plan = self.plans[hand] = self._plan(palms[hand], aim, t)
+            elif np.linalg.norm(aim - plan.aim) > self.config.replan_distance and speed <= self.config.wait_speed:
+                # Re-plan towards the moved target, keeping the progress already made.
+                plan.aim, plan.delta = aim, aim - plan.start
+                plan.duration = max(self._duration(plan.delta), t - plan.t0)
+            out[hand] = (*plan.at(t), plan.aim)
         return out
+
+    def _duration(self, delta: np.ndarray) -> float:
+        return self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))
+
+    def _plan(self, start: np.ndarray, aim: np.ndarray, t: float) -> Plan:
+        return Plan(start.copy(), aim - start, t, self._duration(aim - start), aim)
 
     def _aim(self, shoulder: np.ndarray, target: np.ndarray, size: float) -> np.ndarray:
         """The point the palm goes to: short of the target's surface, within the arm's length."""
