@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from app.render.common import RenderUnavailable
 from app.settings import SettingsError
 
 DEMO = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "demo.toml"
@@ -59,7 +60,40 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     return 0
 
 
+def parse_size(text: str) -> tuple[int, int]:
+    """'1280x720' to (1280, 720); anything else is a SettingsError naming the flag."""
+    try:
+        width, height = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise SettingsError("--size", "", f"{text!r} is not WIDTHxHEIGHT, e.g. 1280x720") from None
+    if not (16 <= width <= 8192 and 16 <= height <= 8192):
+        raise SettingsError("--size", "", f"{text!r}: width and height must be 16 to 8192 pixels")
+    return width, height
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    """Open the exhibit window (or, with --headless, play the demo scenario and print the focus)."""
+    if args.headless:
+        return run_headless(args)
+    from app.config import load_config
+    from app.window.app import run_window
+
+    load_config(args.profile)  # a bad profile is reported before any window opens
+    return run_window(args.profile, parse_size(args.size), args.fullscreen, args.operator, args.backend,
+                      args.render_scale)
+
+
+def cmd_screenshot(args: argparse.Namespace) -> int:
+    """Play a scenario headless to --at and write one frame (and the overlay) through EGL."""
+    from app.window.screenshot import screenshot
+
+    out = screenshot(Path(args.out), Path(args.scenario) if args.scenario else None, args.at, args.profile,
+                     parse_size(args.size), args.overlay, args.aids, args.seed)
+    print(out)
+    return 0
+
+
+def run_headless(args: argparse.Namespace) -> int:
     """Run the demo scenario headless and print what the creature attends to."""
     from app.headless import configure, play
     from app.scenario import load_scenario
@@ -90,15 +124,37 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
     p.add_argument("--seed", type=int)
     p.set_defaults(func=cmd_scenario)
-    p = sub.add_parser("run", help="run the creature (headless demo until the window lands)")
-    p.add_argument("--scenario", help="scenario file (default: config/scenarios/demo.toml)")
-    p.add_argument("--profile")
+    p = sub.add_parser("run", help="open the exhibit window; the mouse is the player's hand")
+    p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
+    p.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT (default 1280x720)")
+    p.add_argument("--fullscreen", action="store_true", help="fullscreen on the primary monitor")
+    p.add_argument("--operator", action="store_true", help="operator view: overlay and visual aids shown")
+    p.add_argument("--backend", default="glfw", choices=("glfw", "null"),
+                   help="window backend: glfw (a real window) or null (EGL offscreen, for tests)")
+    p.add_argument("--render-scale", type=float, default=None,
+                   help="draw the 3D scene at this share of the window size (default: 0.5 on software "
+                        "OpenGL, else 1)")
+    p.add_argument("--headless", action="store_true", help="no window: play --scenario and print the focus")
+    p.add_argument("--scenario", help="with --headless: scenario file (default: config/scenarios/demo.toml)")
     p.add_argument("--seed", type=int)
     p.set_defaults(func=cmd_run)
+    p = sub.add_parser("screenshot", help="play a scenario headless to --at and write one frame as a PNG")
+    p.add_argument("out", help="output PNG file")
+    p.add_argument("--scenario", help="scenario file (default: nobody at the exhibit)")
+    p.add_argument("--at", type=float, default=0.0, help="simulated seconds to play before the frame")
+    p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
+    p.add_argument("--size", default="1280x720", help="image size WIDTHxHEIGHT (default 1280x720)")
+    p.add_argument("--overlay", action="store_true", help="draw the operator overlay over the frame")
+    p.add_argument("--aids", action="store_true", help="draw the visual aids (cone, gaze, focus, contacts)")
+    p.add_argument("--seed", type=int)
+    p.set_defaults(func=cmd_screenshot)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
     except SettingsError as error:
+        print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+    except RenderUnavailable as error:
         print(f"vcreature: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import SCENARIOS, trace_of, vcreature
 
 
@@ -56,3 +57,84 @@ def test_same_scenario_twice_gives_identical_traces(tmp_path) -> None:  # noqa: 
     for key in ("t", "focus", "focus_kind", "focus_part", "a_bot", "a_top", "rules", "gaze", "gaze_error_deg",
                 "hands", "pointer", "objects", "items", "contacts", "bend"):
         assert f'"{key}"' in line
+
+
+def _distance(a: list[float], b: list[float]) -> float:
+    return float(np.linalg.norm(np.asarray(a) - np.asarray(b)))
+
+
+def test_shaken_hand_hardly_steals_the_gaze_from_the_red_apple() -> None:
+    lines = window(trace_of("still_looking_red_apple"), 3.0, 6.0)
+    assert np.mean([line["focus"] == "redapple" for line in lines]) > 0.9
+
+
+def test_taken_gaze_target_is_chased_with_the_eyes_and_a_hand() -> None:
+    lines = window(trace_of("take_gaze_apple"), 0.6, 7.0)
+    assert all(line["held"] == "redapple" for line in lines)
+    on_apple = [line for line in lines if line["focus"] == "redapple"]
+    assert len(on_apple) > 0.8 * len(lines)
+    assert np.median([line["gaze_error_deg"] for line in on_apple]) < 5.0
+    assert all("reach" in line["rules"] for line in on_apple)
+    nearest = min(min(_distance(h, line["objects"]["redapple"]) for h in line["hands"].values()) for line in lines)
+    assert nearest < 0.12
+
+
+def test_taking_the_other_apple_does_not_change_the_gaze_target() -> None:
+    lines = window(trace_of("take_other_apple"), 1.0, 6.0)
+    assert np.mean([line["focus"] == "redapple" for line in lines]) > 0.85
+
+
+def test_apple_thrown_down_from_out_of_sight_is_looked_at_and_reached_for() -> None:
+    trace = trace_of("throw_from_above")
+    spawned = [line for line in trace if "redapple" in line["objects"]]
+    assert spawned and spawned[0]["t"] == pytest.approx(1.02, abs=0.03)
+    unseen = [line for line in spawned[:3] if not any(i["name"] == "redapple" for i in line["items"])]
+    assert unseen, "the apple starts above the field of view"
+    later = window(trace, 2.0, 5.0)
+    assert np.mean([line["focus"] == "redapple" and "reach" in line["rules"] for line in later]) > 0.9
+    assert np.median([line["gaze_error_deg"] for line in later]) < 5.0
+    start = _distance(spawned[0]["hands"]["left"], later[-1]["objects"]["redapple"])
+    nearest = min(_distance(line["hands"]["left"], line["objects"]["redapple"]) for line in later)
+    assert nearest < 0.12 and nearest < start - 0.1
+
+
+def test_approaching_hand_is_reached_for_with_both_hands() -> None:
+    lines = window(trace_of("approach_by_hand"), 3.0, 6.0)
+    assert np.mean([line["focus"] == "pointer" and "reach" in line["rules"] for line in lines]) > 0.9
+    for hand in ("left", "right"):
+        assert min(_distance(line["hands"][hand], line["pointer"]) for line in lines) < 0.1
+
+
+def test_pushing_with_an_apple_draws_the_gaze_to_the_apple() -> None:
+    lines = window(trace_of("push_with_apple"), 1.0, 3.5)
+    touched = [line for line in lines if line["focus"] == "greenapple" and line["focus_kind"] == "touch"]
+    assert len(touched) > 0.5 * len(lines)
+    assert all("look" in line["rules"] for line in touched)
+    assert np.median([line["gaze_error_deg"] for line in touched]) < 5.0
+
+
+def _bend(trace: tuple[dict, ...], joints: tuple[str, ...]) -> list[tuple[float, float]]:
+    return [(line["t"], sum(line["bend"][j] for j in joints)) for line in trace]
+
+
+def test_pushed_arm_bends_and_swings_back() -> None:
+    bend = _bend(trace_of("push_arm"), ("upper_arm_left",))
+    assert max(b for t, b in bend if 1.0 <= t <= 2.0) > 8.0
+    assert np.mean([b for t, b in bend if t >= 4.5]) < 3.0
+
+
+def test_pushed_head_bends_the_neck_and_recovers() -> None:
+    bend = _bend(trace_of("push_head"), ("neck", "head"))
+    before = max(b for t, b in bend if t <= 1.0)
+    assert max(b for t, b in bend if 2.0 <= t <= 3.5) > before + 15.0
+    assert np.mean([b for t, b in bend if t >= 5.0]) < before + 5.0
+
+
+def test_apple_dropped_over_the_head_is_felt_and_followed() -> None:
+    """Looking up at the hand tilts the head back, so the apple mostly lands on the creature
+    in front of it (chest, lap, hands); wherever it lands the creature feels and watches it."""
+    trace = trace_of("apple_on_head")
+    after = window(trace, 3.0, 6.0)
+    touched = [line for line in after if any(c["other"] == "greenapple" for c in line["contacts"])]
+    assert touched, "the dropped apple lands on the creature"
+    assert np.mean([line["focus"] == "greenapple" for line in after]) > 0.8

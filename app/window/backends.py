@@ -10,6 +10,7 @@ and that `vcreature scenario` runs headless.
 
 from __future__ import annotations
 
+import ctypes
 import os
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -63,6 +64,9 @@ class Window:
     def end_frame(self) -> None:
         """Show the frame (swap buffers)."""
         raise NotImplementedError
+
+    def flush(self) -> None:
+        """Start the driver on the queued drawing without waiting for it (glFlush)."""
 
     @property
     def framebuffer_size(self) -> tuple[int, int]:
@@ -209,6 +213,8 @@ class GlfwWindow(Window):
             self.close()
             raise WindowUnavailable(f"moderngl cannot use the window's OpenGL context ({exc}). {HEADLESS_HINT}") \
                 from exc
+        address = glfw.get_proc_address("glFlush")
+        self._gl_flush = ctypes.CFUNCTYPE(None)(address) if address else None
         self.events: list[Event] = []
         self._callbacks: list[Callable[..., None]] = []
         self._install_callbacks()
@@ -253,6 +259,11 @@ class GlfwWindow(Window):
         """Bind the window's default framebuffer at its current size."""
         self.ctx.screen.use()
         self.ctx.viewport = (0, 0, *self.framebuffer_size)
+
+    def flush(self) -> None:
+        """glFlush through the context's own function pointer."""
+        if self._gl_flush is not None:
+            self._gl_flush()
 
     def end_frame(self) -> None:
         """Swap buffers."""

@@ -1,0 +1,394 @@
+"""The operator's overlay: what the creature attends to, its tuning, and how the loop runs.
+
+Panels (Dear ImGui + ImPlot, drawn over the exhibit frame):
+- Attention: every sensed item (visual and touch) as a stacked bar of its top-down part
+  (from zero, so Rule 2 compares its end with the t_touch line) and bottom-up part (so the
+  bar's end is the total Rule 1 compares with t_look), the focus marked, the rules firing;
+- History: each item's total attention over the last 10 s, and the focus as a timeline;
+- Tuning: top-down weight per label and the gains and thresholds, applied live through
+  `Runtime.reconfigure`; save the values as a profile TOML, or reload one;
+- a status line: frame rate, physics real-time factor, control rate, input device.
+The overlay only reads snapshots; it changes the creature only through `reconfigure`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from imgui_bundle import imgui, implot
+
+from app.config import CONFIG_DIR, Config, load_config
+from app.runtime import Runtime, Snapshot
+from app.settings import SettingsError
+
+HISTORY_S = 10.0
+#: (dotted key, slider low, slider high, printf format) of the gains and thresholds.
+GAINS = (
+    ("attention.k_T", 0.0, 2.0, "%.3f"),
+    ("attention.k_S", 0.0, 2.0, "%.3f"),
+    ("attention.k_R", 0.0, 0.5, "%.3f"),
+    ("attention.k_P", 0.0, 1.0e-4, "%.2e"),
+    ("mind.t_look", 0.0, 1.0, "%.3f"),
+    ("mind.t_touch", 0.0, 2.0, "%.3f"),
+)
+TOP_DOWN_RANGE = (-10.0, 3.0)
+DEFAULT_SAVE = str(CONFIG_DIR / "profiles" / "tuned.toml")
+
+# Colours (r, g, b, a), chosen to read on the warm exhibit scene and on the dark panels.
+TOP_DOWN_COL = (0.98, 0.62, 0.20, 1.0)
+BOTTOM_UP_COL = (0.32, 0.66, 0.98, 1.0)
+NEGATIVE_COL = (0.62, 0.40, 0.40, 1.0)
+T_LOOK_COL = (1.00, 0.92, 0.35, 1.0)
+T_TOUCH_COL = (1.00, 0.38, 0.35, 1.0)
+FOCUS_ROW_COL = (1.00, 0.86, 0.20, 0.16)
+RULE_ON_COL = (0.25, 0.72, 0.40, 1.0)
+RULE_OFF_COL = (0.30, 0.30, 0.33, 1.0)
+
+
+@dataclass(frozen=True)
+class Status:
+    """The loop's figures for the status line."""
+
+    fps: float
+    realtime_factor: float
+    control_hz: float
+    device: str
+    paused: bool = False
+    view: str = "exhibit"
+
+
+def item_label(kind: str, name: str, part: str) -> str:
+    """How an attention item is named on the overlay (ASCII: the default font has no arrows)."""
+    return f"{name} -> {part}" if kind == "touch" else name
+
+
+def col32(rgba: tuple[float, float, float, float]) -> int:
+    """An ImGui packed colour from floats."""
+    return imgui.color_convert_float4_to_u32(imgui.ImVec4(*rgba))
+
+
+def get_dotted(plain: Mapping[str, Any], dotted: str) -> Any:
+    """The value of a dotted key in a plain config dict."""
+    node: Any = plain
+    for part in dotted.split("."):
+        node = node[part]
+    return node
+
+
+def tuning_values(config: Config) -> dict[str, float]:
+    """The overlay's keys (gains, thresholds, every top-down label) and their values."""
+    plain = config.to_dict()
+    values = {key: float(get_dotted(plain, key)) for key, *_ in GAINS}
+    for label, weight in config.attention.top_down.items():
+        values[f"attention.top_down.{label}"] = float(weight)
+    return values
+
+
+def profile_text(values: Mapping[str, float], base: Mapping[str, float], note: str = "") -> str:
+    """A profile TOML of the tuning keys in `values` that differ from `base` (default.toml)."""
+    tables: dict[str, dict[str, float]] = {}
+    for key, value in values.items():
+        if key in base and math.isclose(value, base[key], rel_tol=1e-9, abs_tol=1e-15):
+            continue
+        table, name = key.rsplit(".", 1)
+        tables.setdefault(table, {})[name] = value
+    lines = [f"# {note}" if note else "# Tuning saved from the vcreature overlay.",
+             "# Only the keys that differ from config/default.toml."]
+    for table in sorted(tables):
+        lines += ["", f"[{table}]"]
+        lines += [f"{name} = {value!r}" for name, value in sorted(tables[table].items())]
+    return "\n".join(lines) + "\n"
+
+
+class History:
+    """The last `seconds` of every item's total attention and of the focus, per frame."""
+
+    def __init__(self, seconds: float = HISTORY_S) -> None:
+        self.seconds = seconds
+        self.frames: deque[tuple[float, dict[str, float], str | None]] = deque()
+
+    def record(self, snapshot: Snapshot) -> None:
+        """Add the snapshot (once per simulated time; a paused loop adds nothing)."""
+        t = snapshot.state.t
+        if self.frames and t <= self.frames[-1][0]:
+            if t < self.frames[-1][0] - 1e-9:  # time went backwards: a new runtime
+                self.frames.clear()
+            else:
+                return
+        att = snapshot.thought.attention
+        totals = {item_label(*att.key(i)): float(v) for i, v in enumerate(att.total)}
+        focus = item_label(*att.key(att.focus)) if att.focus >= 0 else None
+        self.frames.append((t, totals, focus))
+        while self.frames and self.frames[0][0] < t - self.seconds:
+            self.frames.popleft()
+
+    def series(self) -> tuple[np.ndarray, dict[str, np.ndarray], list[str | None]]:
+        """Times (N,), per item its totals (N,) with NaN where it was not sensed, the focus per frame."""
+        times = np.array([f[0] for f in self.frames], dtype=np.float64)
+        keys: dict[str, None] = {}
+        for _, totals, _ in self.frames:
+            keys.update(dict.fromkeys(totals))
+        series = {k: np.array([f[1].get(k, np.nan) for f in self.frames], dtype=np.float64) for k in keys}
+        return times, series, [f[2] for f in self.frames]
+
+
+class Overlay:
+    """Builds the overlay's panels each frame; owns the ImGui and ImPlot contexts."""
+
+    def __init__(self, profile: str | None = None) -> None:
+        self.imgui_ctx = imgui.create_context()
+        self.implot_ctx = implot.create_context()
+        io = imgui.get_io()
+        io.set_ini_filename("")
+        io.config_flags &= ~imgui.ConfigFlags_.nav_enable_keyboard
+        self._style()
+        self.history = History()
+        self.save_path = DEFAULT_SAVE
+        self.load_path = profile or "default"
+        self.message = ""
+        self._default = tuning_values(load_config())
+
+    @staticmethod
+    def _style() -> None:
+        """A dark, slightly translucent look with rounded corners that sits well over the scene."""
+        imgui.style_colors_dark()
+        style = imgui.get_style()
+        style.window_rounding = 6.0
+        style.frame_rounding = 3.0
+        style.grab_rounding = 3.0
+        style.window_border_size = 0.0
+        style.item_spacing = imgui.ImVec2(6, 4)
+        style.set_color_(imgui.Col_.window_bg, imgui.ImVec4(0.07, 0.08, 0.11, 0.82))
+        style.set_color_(imgui.Col_.title_bg_active, imgui.ImVec4(0.16, 0.22, 0.34, 0.95))
+        style.set_color_(imgui.Col_.title_bg, imgui.ImVec4(0.12, 0.15, 0.22, 0.90))
+        style.set_color_(imgui.Col_.slider_grab, imgui.ImVec4(*TOP_DOWN_COL))
+        style.set_color_(imgui.Col_.slider_grab_active, imgui.ImVec4(1.0, 0.78, 0.40, 1.0))
+
+    def release(self) -> None:
+        """Destroy the ImPlot and ImGui contexts."""
+        implot.destroy_context(self.implot_ctx)
+        imgui.destroy_context(self.imgui_ctx)
+
+    # -- the frame -----------------------------------------------------------------------------
+    def build(self, snapshot: Snapshot, runtime: Runtime | None, status: Status, size: tuple[int, int],
+              dt: float) -> None:
+        """Lay out every panel for this frame (between imgui.new_frame and imgui.render)."""
+        io = imgui.get_io()
+        io.display_size = imgui.ImVec2(float(size[0]), float(size[1]))
+        io.delta_time = max(dt, 1e-4)
+        self.history.record(snapshot)
+        imgui.new_frame()
+        width, height = size
+        left_w = min(430.0, 0.36 * width)
+        right_w = min(340.0, 0.30 * width)
+        config = runtime.config if runtime is not None else None
+        self._attention(snapshot, config, (10.0, 10.0), left_w)
+        self._history((10.0, height - 292.0), (left_w, 250.0), config)
+        if runtime is not None:
+            self._tuning(runtime, (width - right_w - 10.0, 10.0), right_w)
+        self._status(status, snapshot, size)
+        imgui.render()
+
+    # -- panels --------------------------------------------------------------------------------
+    def _attention(self, snapshot: Snapshot, config: Config | None, pos: tuple[float, float], width: float) -> None:
+        att, decision = snapshot.thought.attention, snapshot.thought.decision
+        t_look = config.mind.t_look if config else 0.0
+        t_touch = config.mind.t_touch if config else 0.0
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
+        imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
+        flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
+        imgui.begin("Attention", None, flags)
+        imgui.text_colored(imgui.ImVec4(*TOP_DOWN_COL), "top-down")
+        imgui.same_line()
+        imgui.text_colored(imgui.ImVec4(*BOTTOM_UP_COL), "+ bottom-up")
+        imgui.same_line()
+        imgui.text_disabled("= total    lines:")
+        imgui.same_line()
+        imgui.text_colored(imgui.ImVec4(*T_LOOK_COL), "t_look")
+        imgui.same_line()
+        imgui.text_colored(imgui.ImVec4(*T_TOUCH_COL), "t_touch")
+        n = len(att.names)
+        a_top, a_bot = np.asarray(att.a_top, float), np.asarray(att.a_bot, float)
+        hi = max(0.1, 1.15 * t_look, 1.15 * t_touch,
+                 1.1 * float(np.max(np.maximum(a_top, 0) + a_bot)) if n else 0.0)
+        lo = -0.22 * hi
+        dl = imgui.get_window_draw_list()
+        origin = imgui.get_cursor_screen_pos()
+        avail = imgui.get_content_region_avail().x
+        name_w, value_w, row_h = 128.0, 52.0, 19.0
+        x0, x1 = origin.x + name_w, origin.x + avail - value_w
+
+        def x_of(v: float) -> float:
+            return x0 + (min(max(v, lo), hi) - lo) / (hi - lo) * (x1 - x0)
+
+        top = origin.y
+        rows_h = max(n, 1) * row_h
+        dl.add_rect_filled(imgui.ImVec2(x0, top), imgui.ImVec2(x1, top + rows_h), col32((1, 1, 1, 0.05)), 3.0)
+        order = sorted(range(n), key=lambda i: (att.kinds[i] != "visual", -float(att.total[i])))
+        for row, i in enumerate(order):
+            y = top + row * row_h
+            if i == att.focus:
+                dl.add_rect_filled(imgui.ImVec2(origin.x - 4, y), imgui.ImVec2(origin.x + avail, y + row_h),
+                                   col32(FOCUS_ROW_COL), 3.0)
+            label = item_label(*att.key(i))
+            mark = "> " if i == att.focus else "  "
+            kind = "" if att.kinds[i] == "visual" else "[touch] "
+            text = f"{mark}{kind}{label}"
+            color = (1.0, 0.9, 0.45, 1.0) if i == att.focus else (0.86, 0.88, 0.92, 1.0)
+            dl.add_text(imgui.ImVec2(origin.x, y + 2), col32(color), text[:22])
+            b0, b1 = y + 3, y + row_h - 3
+            top_end = float(a_top[i])
+            dl.add_rect_filled(imgui.ImVec2(min(x_of(0), x_of(top_end)), b0),
+                               imgui.ImVec2(max(x_of(0), x_of(top_end)), b1),
+                               col32(TOP_DOWN_COL if top_end >= 0 else NEGATIVE_COL), 2.0)
+            total = float(a_top[i] + a_bot[i])
+            dl.add_rect_filled(imgui.ImVec2(min(x_of(top_end), x_of(total)), b0 + 2),
+                               imgui.ImVec2(max(x_of(top_end), x_of(total)), b1 - 2), col32(BOTTOM_UP_COL), 2.0)
+            if total < lo:
+                dl.add_text(imgui.ImVec2(x0 + 2, y + 2), col32((1, 1, 1, 0.9)), "<<")
+            dl.add_text(imgui.ImVec2(x1 + 6, y + 2), col32((0.86, 0.88, 0.92, 1.0)), f"{total:+.2f}")
+        for value, color in ((0.0, (1, 1, 1, 0.35)), (t_look, T_LOOK_COL), (t_touch, T_TOUCH_COL)):
+            x = x_of(value)
+            dl.add_line(imgui.ImVec2(x, top - 2), imgui.ImVec2(x, top + rows_h + 2), col32(color), 1.5)
+        if not n:
+            dl.add_text(imgui.ImVec2(x0 + 8, top + 2), col32((0.7, 0.7, 0.7, 1)), "nothing sensed")
+        imgui.dummy(imgui.ImVec2(avail, rows_h + 4))
+        imgui.text("Rules:")
+        for rule in ("look", "reach"):
+            imgui.same_line()
+            on = rule in decision.rules
+            imgui.push_style_color(imgui.Col_.button, imgui.ImVec4(*(RULE_ON_COL if on else RULE_OFF_COL)))
+            imgui.small_button(f"{rule}{' ON' if on else ''}##rule")
+            imgui.pop_style_color()
+        imgui.same_line()
+        error = snapshot.thought.gaze_error_deg
+        focus = decision.focus or "nothing"
+        where = f"  gaze off {error:4.1f} deg" if error is not None else ""
+        imgui.text(f" focus: {focus}{where}")
+        imgui.end()
+
+    def _history(self, pos: tuple[float, float], size: tuple[float, float], config: Config | None) -> None:
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
+        imgui.set_next_window_size(imgui.ImVec2(*size), imgui.Cond_.always)
+        flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
+        imgui.begin("History (last 10 s)", None, flags)
+        times, series, focus = self.history.series()
+        now = float(times[-1]) if len(times) else 0.0
+        if implot.begin_plot("##attention", imgui.ImVec2(-1, 140), implot.Flags_.no_mouse_text):
+            implot.setup_axes("", "attention", 0, 0)
+            implot.setup_axis_limits(implot.ImAxis_.x1, now - HISTORY_S, now, imgui.Cond_.always)
+            finite = [v[np.isfinite(v)] for v in series.values()]
+            values = np.concatenate(finite) if finite else np.zeros(1)
+            lo = max(float(values.min()) if values.size else 0.0, -0.3)
+            hi = max(float(values.max()) if values.size else 1.0, config.mind.t_touch if config else 0.0)
+            implot.setup_axis_limits(implot.ImAxis_.y1, min(lo, 0.0) - 0.05, hi * 1.1 + 0.05, imgui.Cond_.always)
+            implot.setup_legend(implot.Location_.north_west, implot.LegendFlags_.outside)
+            for key, ys in series.items():
+                implot.plot_line(key, times, ys, implot.Spec(line_weight=2.0))
+            if config is not None:
+                implot.plot_inf_lines("t_look", np.array([config.mind.t_look]),
+                                      implot.Spec(line_color=imgui.ImVec4(*T_LOOK_COL), flags=implot.InfLinesFlags_.horizontal | implot.ItemFlags_.no_legend))
+                implot.plot_inf_lines("t_touch", np.array([config.mind.t_touch]),
+                                      implot.Spec(line_color=imgui.ImVec4(*T_TOUCH_COL), flags=implot.InfLinesFlags_.horizontal | implot.ItemFlags_.no_legend))
+            implot.end_plot()
+        names = list(series)
+        if implot.begin_plot("##focus", imgui.ImVec2(-1, -1), implot.Flags_.no_mouse_text | implot.Flags_.no_legend):
+            implot.setup_axes("t (s)", "focus", 0, 0)
+            implot.setup_axis_limits(implot.ImAxis_.x1, now - HISTORY_S, now, imgui.Cond_.always)
+            implot.setup_axis_limits(implot.ImAxis_.y1, -0.7, max(len(names), 1) - 0.3, imgui.Cond_.always)
+            if names:
+                implot.setup_axis_ticks(implot.ImAxis_.y1, [float(k) for k in range(len(names))],
+                                        [n[:12] for n in names], False)
+            for k, key in enumerate(names):
+                ys = np.array([k if f == key else np.nan for f in focus], dtype=np.float64)
+                implot.plot_line(key, times, ys, implot.Spec(line_weight=7.0))
+            implot.end_plot()
+        imgui.end()
+
+    def _tuning(self, runtime: Runtime, pos: tuple[float, float], width: float) -> None:
+        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
+        imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
+        flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
+        imgui.begin("Tuning (live)", None, flags)
+        values = tuning_values(runtime.config)
+        labels = dict.fromkeys(runtime.config.attention.top_down)
+        labels.update(dict.fromkeys(runtime.snapshot.thought.attention.labels))
+        changes: dict[str, float] = {}
+        imgui.push_item_width(width * 0.55)
+        imgui.separator_text("Top-down weight per label")
+        for label in labels:
+            key = f"attention.top_down.{label}"
+            value = values.get(key, 0.0)
+            changed, new = imgui.slider_float(label, value, *TOP_DOWN_RANGE, "%.2f")
+            if changed:
+                changes[key] = float(new)
+        imgui.separator_text("Bottom-up gains and thresholds")
+        for key, low, high, fmt in GAINS:
+            changed, new = imgui.slider_float(key.split(".")[-1], values[key], low, high, fmt)
+            if changed:
+                changes[key] = float(max(new, 0.0) if key.startswith("attention.") else new)
+        imgui.pop_item_width()
+        if changes:
+            try:
+                runtime.reconfigure(changes, "overlay")
+            except SettingsError as error:
+                self.message = str(error)
+        imgui.separator_text("Profiles")
+        imgui.push_item_width(width - 70)
+        _, self.save_path = imgui.input_text("##save", self.save_path)
+        imgui.pop_item_width()
+        imgui.same_line()
+        if imgui.button("Save"):
+            self.message = self.save(runtime.config, self.save_path)
+        imgui.push_item_width(width - 70)
+        _, self.load_path = imgui.input_text("##load", self.load_path)
+        imgui.pop_item_width()
+        imgui.same_line()
+        if imgui.button("Reload"):
+            self.message = self.reload(runtime, self.load_path)
+        if self.message:
+            imgui.push_text_wrap_pos(width - 10)
+            imgui.text_disabled(self.message)
+            imgui.pop_text_wrap_pos()
+        imgui.end()
+
+    def _status(self, status: Status, snapshot: Snapshot, size: tuple[int, int]) -> None:
+        text = (f"{status.fps:5.1f} fps   physics {status.realtime_factor:4.2f}x real time   "
+                f"control {status.control_hz:4.1f} Hz   input: {status.device}   t={snapshot.state.t:7.2f} s   "
+                f"view: {status.view}{'   PAUSED (. steps)' if status.paused else ''}")
+        imgui.set_next_window_pos(imgui.ImVec2(size[0] / 2, size[1] - 8.0), imgui.Cond_.always, imgui.ImVec2(0.5, 1.0))
+        imgui.set_next_window_bg_alpha(0.7)
+        flags = (imgui.WindowFlags_.no_decoration | imgui.WindowFlags_.always_auto_resize
+                 | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_saved_settings
+                 | imgui.WindowFlags_.no_focus_on_appearing | imgui.WindowFlags_.no_nav)
+        imgui.begin("##status", None, flags)
+        imgui.text(text)
+        imgui.end()
+
+    # -- profiles ------------------------------------------------------------------------------
+    def save(self, config: Config, path: str) -> str:
+        """Write the tuning keys that differ from default.toml to `path`; returns what happened."""
+        out = Path(path).expanduser()
+        if out.suffix != ".toml":
+            out = CONFIG_DIR / "profiles" / f"{path}.toml"
+        try:
+            out.parent.mkdir(parents=True, exist_ok=True)
+            out.write_text(profile_text(tuning_values(config), self._default), encoding="utf-8")
+        except OSError as error:
+            return f"could not save: {error}"
+        return f"saved {out}"
+
+    def reload(self, runtime: Runtime, profile: str) -> str:
+        """Load a profile (name or path) and apply its tuning keys live; returns what happened."""
+        try:
+            values = tuning_values(load_config(profile.strip() or "default"))
+            runtime.reconfigure(values, f"profile {profile}")
+        except SettingsError as error:
+            return str(error)
+        return f"reloaded {profile}"

@@ -1,0 +1,353 @@
+"""The exhibit loop: wall time drives the runtime, the latest snapshot is drawn, input moves the hand.
+
+Each frame: poll input (the overlay sees it first when shown), draw the latest snapshot and
+the overlay, flush, then advance the runtime by the wall time since the last frame (the
+runtime owns catch-up) and swap.  Drawing before stepping lets a software rasteriser's
+threads work while the physics runs on the main thread; the frame on screen is one frame old.
+
+Keys: F1/Tab overlay, O exhibit/orbit camera (orbit: right-drag or arrow keys), Space pause,
+period one control tick while paused, V visual aids, F12 screenshot, Esc quit.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+from collections import deque
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import glfw
+import moderngl
+
+from app.render.camera import Camera, OrbitCamera, exhibit_camera
+from app.render.common import Aids, RenderUnavailable, as_point
+from app.runtime import Runtime, Snapshot
+from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
+from app.window.pointer import MouseDriver
+
+#: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
+SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
+SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
+
+BLIT_VS = """
+#version 330
+out vec2 v_uv;
+void main() {
+    vec2 p = vec2(gl_VertexID == 1 ? 3.0 : -1.0, gl_VertexID == 2 ? 3.0 : -1.0);
+    v_uv = p * 0.5 + 0.5;
+    gl_Position = vec4(p, 0.0, 1.0);
+}
+"""
+BLIT_FS = """
+#version 330
+uniform sampler2D u_tex;
+in vec2 v_uv;
+out vec4 f_color;
+void main() { f_color = vec4(texture(u_tex, v_uv).rgb, 1.0); }
+"""
+
+
+@dataclass
+class Options:
+    """How the exhibit starts: operator view shows overlay and aids; render_scale None = automatic."""
+
+    operator: bool = False
+    render_scale: float | None = None
+    max_frames: int | None = None
+    max_seconds: float | None = None
+
+
+def aids_for(snapshot: Snapshot) -> Aids:
+    """Visual aids from what the creature perceived and decided this tick."""
+    thought = snapshot.thought
+    decision = thought.decision
+    touch = thought.touch
+    contacts = tuple((as_point(p), float(q)) for p, q in zip(touch.position, touch.pressure, strict=False))
+    target = as_point(decision.target) if decision.target is not None else None
+    reach = tuple(as_point(p) for p in thought.motion.reach_targets.values() if p is not None)
+    return Aids(fov_cone=True, gaze_ray=True, gaze_target=target, focus=decision.focus, contacts=contacts,
+                reach_targets=reach)
+
+
+class Meter:
+    """Frame rate, real-time factor and control rate over the last `window` seconds of wall time."""
+
+    def __init__(self, window: float = 1.0) -> None:
+        self.window = window
+        self.samples: deque[tuple[float, float, int]] = deque()  # (wall, sim seconds, ticks)
+
+    def add(self, wall: float, sim: float, ticks: int) -> None:
+        """One frame at wall time `wall` that advanced `sim` seconds in `ticks` ticks."""
+        self.samples.append((wall, sim, ticks))
+        while len(self.samples) > 2 and self.samples[0][0] < wall - self.window:
+            self.samples.popleft()
+
+    def figures(self) -> tuple[float, float, float]:
+        """(frames per second, simulated / wall seconds, control ticks per wall second)."""
+        if len(self.samples) < 2:
+            return 0.0, 0.0, 0.0
+        span = self.samples[-1][0] - self.samples[0][0]
+        if span <= 0:
+            return 0.0, 0.0, 0.0
+        sims = sum(s[1] for s in list(self.samples)[1:])
+        ticks = sum(s[2] for s in list(self.samples)[1:])
+        return (len(self.samples) - 1) / span, sims / span, ticks / span
+
+
+class ExhibitApp:
+    """The windowed exhibit: one runtime, one window, the renderer and the overlay."""
+
+    def __init__(self, runtime: Runtime, window: Window, mouse: MouseDriver, options: Options | None = None) -> None:
+        self.runtime = runtime
+        self.window = window
+        self.mouse = mouse
+        self.options = options or Options()
+        self.ctx: moderngl.Context = window.ctx
+        try:
+            from app.render.renderer import Renderer
+
+            self.renderer = Renderer(self.ctx, runtime.world.creature, runtime.config)
+            self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
+        except RenderUnavailable as exc:
+            raise WindowUnavailable(f"{exc} {HEADLESS_HINT}") from exc
+        except moderngl.Error as exc:
+            raise WindowUnavailable(f"the OpenGL driver refused a shader ({exc}). {HEADLESS_HINT}") from exc
+        self.blit_vao = self.ctx.vertex_array(self.blit, [])
+        renderer_name = str(self.ctx.info.get("GL_RENDERER", "")).lower()
+        software = any(s in renderer_name for s in SOFTWARE_RENDERERS)
+        self.render_scale = self.options.render_scale or (0.5 if software else 1.0)
+        self._target: tuple[Any, Any, Any] | None = None
+        self.overlay_shown = self.options.operator
+        self.aids_shown = self.options.operator
+        self.orbit_view = False
+        self.orbit = OrbitCamera(yaw=35.0, pitch=18.0, distance=1.9)
+        self.paused = False
+        self.step_once = False
+        self.meter = Meter()
+        self._right_drag: tuple[float, float] | None = None
+        self._shots = 0
+        self.frame_times: list[float] = []
+        self.realtime: list[float] = []
+        self.overlay: Any = None
+        self.gui: Any = None
+        self._init_overlay()
+
+    def _init_overlay(self) -> None:
+        """Create the overlay and its moderngl ImGui renderer."""
+        from app.ui.imgui_gl import ImGuiRenderer
+        from app.ui.overlay import Overlay
+
+        self.overlay = Overlay(None)
+        try:
+            self.gui = ImGuiRenderer(self.ctx)
+        except moderngl.Error as exc:
+            raise WindowUnavailable(f"the OpenGL driver refused the overlay's shader ({exc}). {HEADLESS_HINT}") \
+                from exc
+
+    # -- cameras ---------------------------------------------------------------------------------
+    def camera(self) -> Camera:
+        """The current view at the window's aspect."""
+        w, h = self.window.framebuffer_size
+        return self.orbit.camera(w / h) if self.orbit_view else exhibit_camera(w / h)
+
+    # -- input -----------------------------------------------------------------------------------
+    def handle(self, events: list[Event]) -> None:
+        """Route events to the overlay, the keys and the mouse hand."""
+        from imgui_bundle import imgui
+
+        from app.ui.platform import feed
+
+        io = imgui.get_io()
+        for event in events:
+            if self.overlay_shown:
+                feed(io, event)
+            gui_mouse = self.overlay_shown and io.want_capture_mouse
+            gui_keys = self.overlay_shown and io.want_text_input
+            if event.kind == "close":
+                self.window.request_close()
+            elif event.kind == "key" and event.action in (glfw.PRESS, glfw.REPEAT):
+                if event.key == glfw.KEY_F1 or (event.key == glfw.KEY_TAB and not gui_keys):
+                    if event.action == glfw.PRESS:
+                        self.overlay_shown = not self.overlay_shown
+                elif not gui_keys:
+                    self._key(event)
+            elif event.kind == "move":
+                if self._right_drag is not None and self.orbit_view:
+                    x0, y0 = self._right_drag
+                    self.orbit.orbit(-(event.x - x0) * 0.4, (event.y - y0) * 0.3)
+                    self._right_drag = (event.x, event.y)
+                elif not gui_mouse:
+                    self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size)
+            elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_RIGHT:
+                self._right_drag = self.window.cursor() if event.action == glfw.PRESS else None
+            elif event.kind == "scroll" and not gui_mouse:
+                self.mouse.push(self.camera(), event.dy)
+
+    def _key(self, event: Event) -> None:
+        """The exhibit's keys (see the module docstring)."""
+        key, press = event.key, event.action == glfw.PRESS
+        if key == glfw.KEY_ESCAPE and press:
+            self.window.request_close()
+        elif key == glfw.KEY_O and press:
+            self.orbit_view = not self.orbit_view
+        elif key == glfw.KEY_SPACE and press:
+            self.paused = not self.paused
+        elif key == glfw.KEY_PERIOD and self.paused:
+            self.step_once = True
+        elif key == glfw.KEY_V and press:
+            self.aids_shown = not self.aids_shown
+        elif key == glfw.KEY_F12 and press:
+            self.screenshot()
+        elif self.orbit_view and key in (glfw.KEY_LEFT, glfw.KEY_RIGHT, glfw.KEY_UP, glfw.KEY_DOWN):
+            d = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
+                 glfw.KEY_DOWN: (0.0, -3.0)}[key]
+            self.orbit.orbit(*d)
+
+    # -- drawing ---------------------------------------------------------------------------------
+    def _scene_target(self, size: tuple[int, int]) -> Any:
+        """The reduced-size framebuffer the scene is drawn into when render_scale < 1 (or None)."""
+        if self.render_scale >= 0.999:
+            return None
+        inner = (max(int(size[0] * self.render_scale), 16), max(int(size[1] * self.render_scale), 16))
+        if self._target is None or self._target[0].size != inner:
+            if self._target is not None:
+                for obj in self._target:
+                    obj.release()
+            tex = self.ctx.texture(inner, 4)
+            tex.filter = (moderngl.LINEAR, moderngl.LINEAR)
+            depth = self.ctx.depth_renderbuffer(inner)
+            self._target = (tex, depth, self.ctx.framebuffer(color_attachments=[tex], depth_attachment=depth))
+        return self._target
+
+    def draw(self, dt: float) -> None:
+        """Draw the latest snapshot (and the overlay) into the window's framebuffer."""
+        from imgui_bundle import imgui
+
+        from app.ui.overlay import Status
+
+        snapshot = self.runtime.snapshot
+        size = self.window.framebuffer_size
+        aids = aids_for(snapshot) if self.aids_shown else None
+        camera = self.camera()
+        target = self._scene_target(size)
+        if target is not None:
+            target[2].use()
+            self.renderer.render(snapshot.state, camera, aids)
+            self.window.begin_frame()
+            self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+            target[0].use(0)
+            self.blit["u_tex"].value = 0
+            self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
+        else:
+            self.window.begin_frame()
+            self.renderer.render(snapshot.state, camera, aids)
+        if self.overlay_shown:
+            fps, rtf, hz = self.meter.figures()
+            status = Status(fps, rtf, hz, self.mouse.device, self.paused, "orbit" if self.orbit_view else "exhibit")
+            self.overlay.build(snapshot, self.runtime, status, self.window.window_size, dt)
+            self.gui.render(imgui.get_draw_data(), size)
+        else:
+            self.overlay.history.record(snapshot)
+
+    def screenshot(self, path: str | Path | None = None) -> Path:
+        """Write the frame now in the framebuffer as a PNG (F12: to $VCREATURE_SCREENSHOT_DIR or '.')."""
+        from app.render.offscreen import write_png
+
+        if path is None:
+            folder = Path(os.environ.get(SCREENSHOT_DIR_ENV, "."))
+            folder.mkdir(parents=True, exist_ok=True)
+            self._shots += 1
+            path = folder / f"vcreature-{self._shots:03d}.png"
+        self.draw(1 / 60)
+        out = write_png(path, self.window.read_pixels())
+        print(f"screenshot: {out}", flush=True)
+        return out
+
+    # -- the loop --------------------------------------------------------------------------------
+    def run(self) -> int:
+        """Run until the window closes (Esc, the close button, SIGTERM, or the option limits)."""
+        previous = signal.getsignal(signal.SIGTERM)
+        try:
+            signal.signal(signal.SIGTERM, lambda *_: self.window.request_close())
+        except ValueError:  # not the main thread (tests)
+            previous = None
+        start = last = time.perf_counter()
+        frames = 0
+        try:
+            while not self.window.should_close():
+                self.handle(self.window.poll())
+                now = time.perf_counter()
+                dt, last = now - last, now
+                self.draw(dt)
+                self.window.flush()  # the driver renders while the physics steps
+                t0 = self.runtime.snapshot.state.t
+                ticks = 0
+                if not self.paused:
+                    ticks = self.runtime.advance(dt)
+                elif self.step_once:
+                    self.runtime.tick()
+                    ticks, self.step_once = 1, False
+                self.window.end_frame()
+                self.meter.add(time.perf_counter(), self.runtime.snapshot.state.t - t0, ticks)
+                frames += 1
+                self.frame_times.append(dt)
+                if frames > 1 and not self.paused:
+                    self.realtime.append((self.runtime.snapshot.state.t - t0) / max(dt, 1e-9))
+                if self.options.max_frames is not None and frames >= self.options.max_frames:
+                    break
+                if self.options.max_seconds is not None and now - start >= self.options.max_seconds:
+                    break
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+        return 0
+
+    def close(self) -> None:
+        """Release GL objects, the overlay and the window (the runtime is the caller's)."""
+        if self.gui is not None:
+            self.gui.release()
+        if self.overlay is not None:
+            self.overlay.release()
+        if self._target is not None:
+            for obj in self._target:
+                obj.release()
+        self.renderer.release()
+        self.window.close()
+
+
+def start_runtime(config: Any) -> tuple[Runtime, MouseDriver]:
+    """A runtime with the default scene and the mouse as the player's hand."""
+    mouse = MouseDriver(config.pointer.start)
+    runtime = Runtime(config, None, mouse)
+    runtime.world.set_pointer_target(mouse.target)
+    return runtime, mouse
+
+
+def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), fullscreen: bool = False,
+               operator: bool = False, backend: str = "glfw", render_scale: float | None = None) -> int:
+    """`vcreature run`: open the exhibit window and run until it closes; returns the exit code."""
+    from app.config import load_config
+    from app.window.backends import open_window
+
+    config = load_config(profile)
+    window = open_window(backend, size, fullscreen, "vcreature")
+    try:
+        runtime, mouse = start_runtime(config)
+    except BaseException:
+        window.close()
+        raise
+    try:
+        app = ExhibitApp(runtime, window, mouse, Options(operator=operator, render_scale=render_scale))
+    except BaseException:
+        window.close()
+        runtime.close()
+        raise
+    try:
+        return app.run()
+    finally:
+        app.close()
+        runtime.close()
+

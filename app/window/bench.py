@@ -1,0 +1,130 @@
+"""`python -m app.window.bench`: the exhibit window's frame rate with the overlay shown.
+
+Opens the real window (glfw; under Xvfb when there is no display: the bench starts one on a
+free display number itself) with the operator overlay and aids, moves the hand in a slow
+circle so that the creature keeps looking and reaching, and prints the median frames per
+second, the 99th percentile frame time, and the runtime's real-time factor over the same
+wall time (the physics must keep real time while the frames are drawn).  The first two
+seconds (shader compilation, the first catch-up) are not counted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import shutil
+import subprocess
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from app.window.pointer import MouseDriver
+from app.world.scene import World
+
+WARMUP_S = 2.0
+
+
+class CircleHand(MouseDriver):
+    """The mouse driver with the hand moving in a slow circle in front of the creature."""
+
+    def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
+        """Set the target on the circle at t, then send it as the mouse would."""
+        a = 2 * math.pi * t / 6.0
+        self.target = np.array([0.45 + 0.05 * math.cos(a), 0.25 * math.sin(a), -0.12 + 0.06 * math.sin(2 * a)])
+        return super().before_tick(t, world, rng)
+
+
+def free_display() -> int:
+    """A display number with no X server socket."""
+    for n in range(90, 200):
+        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
+            return n
+    raise RuntimeError("no free X display number between :90 and :199")
+
+
+def start_xvfb(size: tuple[int, int]) -> tuple[subprocess.Popen[bytes], str]:
+    """An Xvfb server big enough for `size`, and its DISPLAY."""
+    display = f":{free_display()}"
+    proc = subprocess.Popen(["Xvfb", display, "-screen", "0", f"{size[0]}x{size[1]}x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for _ in range(100):
+        if os.path.exists(f"/tmp/.X11-unix/X{display[1:]}"):
+            break
+        time.sleep(0.05)
+    return proc, display
+
+
+def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
+          render_scale: float | None) -> dict[str, float | str]:
+    """Run the window for WARMUP_S + `seconds` and return the figures."""
+    from app.config import load_config
+    from app.runtime import Runtime
+    from app.window.app import ExhibitApp, Options
+    from app.window.backends import open_window
+
+    config = load_config()
+    window = open_window(backend, size)
+    if window.kind == "glfw":
+        window.glfw.swap_interval(0)  # measure what the machine draws, not the monitor's refresh
+    hand = CircleHand(config.pointer.start)
+    runtime = Runtime(config, None, hand)
+    app = ExhibitApp(runtime, window, hand, Options(operator=overlay, render_scale=render_scale,
+                                                     max_seconds=WARMUP_S))
+    try:
+        app.run()
+        app.frame_times.clear()
+        app.options.max_seconds = seconds
+        t0, wall0 = runtime.snapshot.state.t, time.perf_counter()
+        app.run()
+        wall = time.perf_counter() - wall0
+        sim = runtime.snapshot.state.t - t0
+        frames = np.asarray(app.frame_times[1:])
+        renderer = str(window.ctx.info.get("GL_RENDERER", "?"))
+        scale = app.render_scale
+    finally:
+        app.close()
+        runtime.close()
+    return {"fps_median": float(1.0 / np.median(frames)), "p99_ms": float(1000 * np.percentile(frames, 99)),
+            "realtime_factor": sim / wall, "frames": float(len(frames)), "renderer": renderer,
+            "render_scale": float(scale)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the options, start Xvfb when needed, run the bench and print the figures."""
+    parser = argparse.ArgumentParser(prog="python -m app.window.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT (1920x1080 on a GPU)")
+    parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
+    parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))
+    parser.add_argument("--no-overlay", action="store_true", help="the exhibit view without the overlay")
+    parser.add_argument("--render-scale", type=float, default=None)
+    args = parser.parse_args(argv)
+    width, height = (int(v) for v in args.size.lower().split("x"))
+    xvfb = None
+    if args.backend == "glfw" and not os.environ.get("DISPLAY"):
+        if shutil.which("Xvfb") is None:
+            print("no DISPLAY and no Xvfb: benchmarking the null (EGL offscreen) backend instead")
+            args.backend = "null"
+        else:
+            xvfb, display = start_xvfb((width, height))
+            os.environ["DISPLAY"] = display
+    try:
+        r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.render_scale)
+    finally:
+        if xvfb is not None:
+            xvfb.terminate()
+            xvfb.wait(timeout=10)
+    where = f"{args.backend} window under Xvfb" if xvfb is not None else f"{args.backend} window"
+    print(f"exhibit window {width}x{height}, overlay {'off' if args.no_overlay else 'on'}, {where}, "
+          f"renderer: {r['renderer']}, 3D scene at {r['render_scale']:.2f} of the window size")
+    print(f"frames per second, median:  {r['fps_median']:6.1f}   (target >= 30)")
+    print(f"frame time p99:             {r['p99_ms']:6.1f} ms")
+    print(f"physics real-time factor:   {r['realtime_factor']:6.2f}   (target 1.00 while drawing; "
+          f"{int(r['frames'])} frames)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
