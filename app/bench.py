@@ -74,8 +74,10 @@ def senses_share(n_objects: int = 200) -> float:
 
 
 def main() -> None:
-    """Print the figures with their targets."""
-    rtf, overhead = full_loop()
+    """Print the figures with their targets (the loop figures are medians of three runs)."""
+    runs = [full_loop(5.0) for _ in range(3)]
+    rtf = float(np.median([r for r, _ in runs]))
+    overhead = float(np.median([o for _, o in runs]))
     share = senses_share()
     print(f"full headless loop real-time factor: {rtf:6.2f}x   (target >= 2x)")
     print(f"non-step cost / bare step:           {overhead:6.3f}    (target <= 0.35)")

@@ -106,18 +106,20 @@ class ExhibitApp:
         self.mouse = mouse
         self.options = options or Options()
         self.ctx: moderngl.Context = window.ctx
+        renderer_name = str(self.ctx.info.get("GL_RENDERER", "")).lower()
+        software = any(s in renderer_name for s in SOFTWARE_RENDERERS)
         try:
             from app.render.renderer import Renderer
 
-            self.renderer = Renderer(self.ctx, runtime.world.creature, runtime.config)
+            # A software rasteriser gets a smaller shadow map: the same soft shadows, a third less fill.
+            self.renderer = Renderer(self.ctx, runtime.world.creature, runtime.config,
+                                     shadow_size=512 if software else 1024)
             self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
         except RenderUnavailable as exc:
             raise WindowUnavailable(f"{exc} {HEADLESS_HINT}") from exc
         except moderngl.Error as exc:
             raise WindowUnavailable(f"the OpenGL driver refused a shader ({exc}). {HEADLESS_HINT}") from exc
         self.blit_vao = self.ctx.vertex_array(self.blit, [])
-        renderer_name = str(self.ctx.info.get("GL_RENDERER", "")).lower()
-        software = any(s in renderer_name for s in SOFTWARE_RENDERERS)
         self.render_scale = self.options.render_scale or (0.5 if software else 1.0)
         self._target: tuple[Any, Any, Any] | None = None
         self.overlay_shown = self.options.operator
@@ -222,28 +224,30 @@ class ExhibitApp:
             self._target = (tex, depth, self.ctx.framebuffer(color_attachments=[tex], depth_attachment=depth))
         return self._target
 
-    def draw(self, dt: float) -> None:
-        """Draw the latest snapshot (and the overlay) into the window's framebuffer."""
+    def draw_scene(self, snapshot: Snapshot) -> None:
+        """Draw the 3D scene of `snapshot`: into the window, or into the reduced-size target."""
+        size = self.window.framebuffer_size
+        aids = aids_for(snapshot) if self.aids_shown else None
+        target = self._scene_target(size)
+        if target is not None:
+            target[2].use()
+        else:
+            self.window.begin_frame()
+        self.renderer.render(snapshot.state, self.camera(), aids)
+
+    def draw_front(self, snapshot: Snapshot, dt: float) -> None:
+        """Bring the scene to the window (scaled up if drawn smaller) and draw the overlay over it."""
         from imgui_bundle import imgui
 
         from app.ui.overlay import Status
 
-        snapshot = self.runtime.snapshot
         size = self.window.framebuffer_size
-        aids = aids_for(snapshot) if self.aids_shown else None
-        camera = self.camera()
-        target = self._scene_target(size)
-        if target is not None:
-            target[2].use()
-            self.renderer.render(snapshot.state, camera, aids)
+        if self._target is not None and self.render_scale < 0.999:
             self.window.begin_frame()
             self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
-            target[0].use(0)
+            self._target[0].use(0)
             self.blit["u_tex"].value = 0
             self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
-        else:
-            self.window.begin_frame()
-            self.renderer.render(snapshot.state, camera, aids)
         if self.overlay_shown:
             fps, rtf, hz = self.meter.figures()
             status = Status(fps, rtf, hz, self.mouse.device, self.paused, "orbit" if self.orbit_view else "exhibit")
@@ -251,6 +255,12 @@ class ExhibitApp:
             self.gui.render(imgui.get_draw_data(), size)
         else:
             self.overlay.history.record(snapshot)
+
+    def draw(self, dt: float) -> None:
+        """Draw the latest snapshot and the overlay into the window's framebuffer."""
+        snapshot = self.runtime.snapshot
+        self.draw_scene(snapshot)
+        self.draw_front(snapshot, dt)
 
     def screenshot(self, path: str | Path | None = None) -> Path:
         """Write the frame now in the framebuffer as a PNG (F12: to $VCREATURE_SCREENSHOT_DIR or '.')."""
@@ -281,15 +291,17 @@ class ExhibitApp:
                 self.handle(self.window.poll())
                 now = time.perf_counter()
                 dt, last = now - last, now
-                self.draw(dt)
-                self.window.flush()  # the driver renders while the physics steps
-                t0 = self.runtime.snapshot.state.t
+                snapshot = self.runtime.snapshot
+                self.draw_scene(snapshot)
+                self.window.flush()  # a software rasteriser's threads draw the scene while the physics steps
+                t0 = snapshot.state.t
                 ticks = 0
                 if not self.paused:
                     ticks = self.runtime.advance(dt)
                 elif self.step_once:
                     self.runtime.tick()
                     ticks, self.step_once = 1, False
+                self.draw_front(snapshot, dt)
                 self.window.end_frame()
                 self.meter.add(time.perf_counter(), self.runtime.snapshot.state.t - t0, ticks)
                 frames += 1
