@@ -9,6 +9,7 @@
 
 from __future__ import annotations
 
+import os
 import time
 
 import numpy as np
@@ -75,10 +76,13 @@ def senses_share(n_objects: int = 200) -> float:
 
 def main() -> None:
     """Print the figures with their targets (the loop figures are medians of three runs)."""
+    cores = os.sched_getaffinity(0)
+    os.sched_setaffinity(0, {min(cores)})  # the figures are for one core
     runs = [full_loop(5.0) for _ in range(3)]
     rtf = float(np.median([r for r, _ in runs]))
     overhead = float(np.median([o for _, o in runs]))
     share = senses_share()
+    os.sched_setaffinity(0, cores)
     print(f"full headless loop real-time factor: {rtf:6.2f}x   (target >= 2x)")
     print(f"non-step cost / bare step:           {overhead:6.3f}    (target <= 0.35)")
     print(f"senses+attention+AI, 200 objects:    {100 * share:6.2f}% of a control period (target <= 10%)")

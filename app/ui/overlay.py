@@ -64,8 +64,8 @@ class Status:
 
 
 def item_label(kind: str, name: str, part: str) -> str:
-    """How an attention item is named on the overlay (ASCII: the default font has no arrows)."""
-    return f"{name} -> {part}" if kind == "touch" else name
+    """How an attention item is named: a seen body by its name, a touch as `toucher@part`."""
+    return f"{name}@{part}" if kind == "touch" else name
 
 
 def col32(rgba: tuple[float, float, float, float]) -> int:
@@ -189,10 +189,26 @@ class Overlay:
         right_w = min(340.0, 0.30 * width)
         config = runtime.config if runtime is not None else None
         self._attention(snapshot, config, (10.0, 10.0), left_w)
-        self._history((10.0, height - 292.0), (left_w, 250.0), config)
+        self._history((10.0, height - 318.0), (left_w, 270.0), config)
         if runtime is not None:
             self._tuning(runtime, (width - right_w - 10.0, 10.0), right_w)
         self._status(status, snapshot, size)
+        imgui.render()
+
+    def build_hint(self, text: str, size: tuple[int, int], dt: float) -> None:
+        """A frame with only a line of text for visitors, bottom centre, over the exhibit view."""
+        io = imgui.get_io()
+        io.display_size = imgui.ImVec2(float(size[0]), float(size[1]))
+        io.delta_time = max(dt, 1e-4)
+        imgui.new_frame()
+        dl = imgui.get_foreground_draw_list()
+        font_size = max(18.0, size[1] / 30.0)
+        width = imgui.calc_text_size(text).x * font_size / imgui.get_font_size()
+        x, y = (size[0] - width) / 2, size[1] - 2.4 * font_size
+        pad = 0.5 * font_size
+        dl.add_rect_filled(imgui.ImVec2(x - pad, y - pad * 0.6), imgui.ImVec2(x + width + pad, y + font_size + pad * 0.6),
+                           col32((0.05, 0.07, 0.10, 0.45)), font_size * 0.6)
+        dl.add_text(imgui.get_font(), font_size, imgui.ImVec2(x, y), col32((1.0, 0.97, 0.90, 0.95)), text)
         imgui.render()
 
     # -- panels --------------------------------------------------------------------------------
@@ -204,6 +220,10 @@ class Overlay:
         imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
         flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
         imgui.begin("Attention", None, flags)
+        imgui.text_disabled("seen / ")
+        imgui.same_line(0, 0)
+        imgui.text_colored(imgui.ImVec4(0.95, 0.70, 0.85, 1.0), "touch@part")
+        imgui.same_line()
         imgui.text_colored(imgui.ImVec4(*TOP_DOWN_COL), "top-down")
         imgui.same_line()
         imgui.text_colored(imgui.ImVec4(*BOTTOM_UP_COL), "+ bottom-up")
@@ -221,7 +241,7 @@ class Overlay:
         dl = imgui.get_window_draw_list()
         origin = imgui.get_cursor_screen_pos()
         avail = imgui.get_content_region_avail().x
-        name_w, value_w, row_h = 128.0, 52.0, 19.0
+        name_w, value_w, row_h = 158.0, 52.0, 19.0
         x0, x1 = origin.x + name_w, origin.x + avail - value_w
 
         def x_of(v: float) -> float:
@@ -238,10 +258,10 @@ class Overlay:
                                    col32(FOCUS_ROW_COL), 3.0)
             label = item_label(*att.key(i))
             mark = "> " if i == att.focus else "  "
-            kind = "" if att.kinds[i] == "visual" else "[touch] "
-            text = f"{mark}{kind}{label}"
-            color = (1.0, 0.9, 0.45, 1.0) if i == att.focus else (0.86, 0.88, 0.92, 1.0)
-            dl.add_text(imgui.ImVec2(origin.x, y + 2), col32(color), text[:22])
+            touch = att.kinds[i] == "touch"
+            color = (1.0, 0.9, 0.45, 1.0) if i == att.focus else ((0.95, 0.70, 0.85, 1.0) if touch
+                                                                  else (0.86, 0.88, 0.92, 1.0))
+            dl.add_text(imgui.ImVec2(origin.x, y + 2), col32(color), f"{mark}{label}"[:22])
             b0, b1 = y + 3, y + row_h - 3
             top_end = float(a_top[i])
             dl.add_rect_filled(imgui.ImVec2(min(x_of(0), x_of(top_end)), b0),
@@ -268,16 +288,16 @@ class Overlay:
             imgui.pop_style_color()
         imgui.same_line()
         error = snapshot.thought.gaze_error_deg
-        focus = decision.focus or "nothing"
-        where = f"  gaze off {error:4.1f} deg" if error is not None else ""
-        imgui.text(f" focus: {focus}{where}")
+        focus = item_label(*att.key(att.focus)) if att.focus >= 0 else "nothing"
+        where = f"   gaze {error:4.1f} deg off" if error is not None else ""
+        imgui.text(f"  focus: {focus}{where}")
         imgui.end()
 
     def _history(self, pos: tuple[float, float], size: tuple[float, float], config: Config | None) -> None:
         imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
         imgui.set_next_window_size(imgui.ImVec2(*size), imgui.Cond_.always)
         flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
-        imgui.begin("History (last 10 s)", None, flags)
+        imgui.begin("History (last 10 s)", None, flags | imgui.WindowFlags_.no_scrollbar)
         times, series, focus = self.history.series()
         now = float(times[-1]) if len(times) else 0.0
         if implot.begin_plot("##attention", imgui.ImVec2(-1, 140), implot.Flags_.no_mouse_text):
@@ -288,14 +308,15 @@ class Overlay:
             lo = max(float(values.min()) if values.size else 0.0, -0.3)
             hi = max(float(values.max()) if values.size else 1.0, config.mind.t_touch if config else 0.0)
             implot.setup_axis_limits(implot.ImAxis_.y1, min(lo, 0.0) - 0.05, hi * 1.1 + 0.05, imgui.Cond_.always)
-            implot.setup_legend(implot.Location_.north_west, implot.LegendFlags_.outside)
+            implot.setup_legend(implot.Location_.east, implot.LegendFlags_.outside)
             for key, ys in series.items():
-                implot.plot_line(key, times, ys, implot.Spec(line_weight=2.0))
+                implot.plot_line(f"{key[:16]}##{key}", times, ys, implot.Spec(line_weight=2.0))
             if config is not None:
-                implot.plot_inf_lines("t_look", np.array([config.mind.t_look]),
-                                      implot.Spec(line_color=imgui.ImVec4(*T_LOOK_COL), flags=implot.InfLinesFlags_.horizontal | implot.ItemFlags_.no_legend))
-                implot.plot_inf_lines("t_touch", np.array([config.mind.t_touch]),
-                                      implot.Spec(line_color=imgui.ImVec4(*T_TOUCH_COL), flags=implot.InfLinesFlags_.horizontal | implot.ItemFlags_.no_legend))
+                flat = implot.InfLinesFlags_.horizontal | implot.ItemFlags_.no_legend
+                for name, value, color in (("t_look", config.mind.t_look, T_LOOK_COL),
+                                           ("t_touch", config.mind.t_touch, T_TOUCH_COL)):
+                    implot.plot_inf_lines(name, np.array([value]), implot.Spec(line_color=imgui.ImVec4(*color),
+                                                                               flags=flat))
             implot.end_plot()
         names = list(series)
         if implot.begin_plot("##focus", imgui.ImVec2(-1, -1), implot.Flags_.no_mouse_text | implot.Flags_.no_legend):
@@ -304,7 +325,7 @@ class Overlay:
             implot.setup_axis_limits(implot.ImAxis_.y1, -0.7, max(len(names), 1) - 0.3, imgui.Cond_.always)
             if names:
                 implot.setup_axis_ticks(implot.ImAxis_.y1, [float(k) for k in range(len(names))],
-                                        [n[:12] for n in names], False)
+                                        [n[:14] for n in names], False)
             for k, key in enumerate(names):
                 ys = np.array([k if f == key else np.nan for f in focus], dtype=np.float64)
                 implot.plot_line(key, times, ys, implot.Spec(line_weight=7.0))

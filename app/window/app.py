@@ -31,6 +31,9 @@ from app.window.pointer import MouseDriver
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
 SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
+#: Shown to visitors in the exhibit view when nobody has moved the mouse for HINT_AFTER_S.
+HINT = "Move the mouse: your hand is the blue ball. Offer it, wave it, take an apple."
+HINT_AFTER_S = 20.0
 
 BLIT_VS = """
 #version 330
@@ -131,6 +134,7 @@ class ExhibitApp:
         self.meter = Meter()
         self._right_drag: tuple[float, float] | None = None
         self._shots = 0
+        self._last_move = -1e9  # the visitors' hint shows until the mouse first moves
         self.frame_times: list[float] = []
         self.realtime: list[float] = []
         self.overlay: Any = None
@@ -183,6 +187,7 @@ class ExhibitApp:
                     self._right_drag = (event.x, event.y)
                 elif not gui_mouse:
                     self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size)
+                    self._last_move = time.perf_counter()
             elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_RIGHT:
                 self._right_drag = self.window.cursor() if event.action == glfw.PRESS else None
             elif event.kind == "scroll" and not gui_mouse:
@@ -248,7 +253,11 @@ class ExhibitApp:
             self._target[0].use(0)
             self.blit["u_tex"].value = 0
             self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
-        if self.overlay_shown:
+        if not self.overlay_shown and time.perf_counter() - self._last_move > HINT_AFTER_S:
+            self.overlay.history.record(snapshot)
+            self.overlay.build_hint(HINT, self.window.window_size, dt)
+            self.gui.render(imgui.get_draw_data(), size)
+        elif self.overlay_shown:
             fps, rtf, hz = self.meter.figures()
             status = Status(fps, rtf, hz, self.mouse.device, self.paused, "orbit" if self.orbit_view else "exhibit")
             self.overlay.build(snapshot, self.runtime, status, self.window.window_size, dt)
