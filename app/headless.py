@@ -9,6 +9,7 @@ from pathlib import Path
 from app.config import Config, load_config
 from app.runtime import Runtime, Snapshot
 from app.scenario import Scenario, ScenarioDriver, load_scenario
+from app.settings import SettingsError
 
 
 def configure(scenario: Scenario, profile: str | None = None, seed: int | None = None) -> Config:
@@ -17,7 +18,19 @@ def configure(scenario: Scenario, profile: str | None = None, seed: int | None =
     if scenario.set:
         config = config.with_overrides(scenario.set, f"{scenario.source} [set]")
     chosen = seed if seed is not None else scenario.seed
-    return replace(config, seed=chosen) if chosen is not None else config
+    config = replace(config, seed=chosen) if chosen is not None else config
+    _check_labels(scenario, config)
+    return config
+
+
+def _check_labels(scenario: Scenario, config: Config) -> None:
+    """Every object a scenario places or spawns must be of a kind the config knows."""
+    known = ", ".join(config.scene.kinds)
+    placed = [(f"objects[{i}].label", o.label) for i, o in enumerate(scenario.objects or ())]
+    spawned = [(f"events[{i}].spawn.label", e.spawn.label) for i, e in enumerate(scenario.events) if e.spawn]
+    for key, label in placed + spawned:
+        if label not in config.scene.kinds:
+            raise SettingsError(scenario.source, key, f"unknown label {label!r}; known: {known}")
 
 
 def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot]]:

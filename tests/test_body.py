@@ -51,3 +51,18 @@ def test_clock_counts_whole_physics_steps() -> None:
     assert clock.t == pytest.approx(1.0) and clock.control_dt == pytest.approx(0.02)
     with pytest.raises(ValueError):
         Clock(0.00025, 0)
+
+
+def test_same_inputs_give_the_same_run_bit_for_bit() -> None:
+    from pathlib import Path
+
+    from app.headless import configure, play
+    from app.scenario import load_scenario
+
+    scenario = load_scenario(Path(__file__).resolve().parents[1] / "config" / "scenarios" / "take_gaze_apple.toml")
+    runs = []
+    for _ in range(2):
+        states = [s.state for _, s in play(scenario, configure(scenario))][:100]
+        runs.append(np.concatenate([np.concatenate([s.link_com.ravel(), s.obj_pos.ravel(), s.ball_q.ravel()])
+                                    for s in states]))
+    assert np.array_equal(runs[0], runs[1])

@@ -58,6 +58,9 @@ def test_bad_profile_file_exits_2_with_one_message(tmp_path: Path) -> None:
      ["events[1].t", "sorted"]),
     ('name = "x"\nduration = 1.0\n[[events]]\nt = 0.2\ngrab = "redapple"\n', ["grab", "redapple", "m from the hand"]),
     ("this is not toml", ["not valid TOML"]),
+    ('name = "x"\nduration = 1.0\n[[objects]]\nlabel = "banana"\nposition = [0.4, 0, -0.26]\n',
+     ["objects[0].label", "banana", "redapple"]),
+    ('name = "x"\nduration = 1.0\n[set]\n"mind.t_lok" = 0.1\n', ["mind.t_lok", "unknown key"]),
 ])
 def test_bad_scenarios_exit_2_naming_the_problem(tmp_path: Path, text: str, words: list[str]) -> None:
     scenario = tmp_path / "bad_scenario.toml"

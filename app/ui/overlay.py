@@ -206,7 +206,8 @@ class Overlay:
         width = imgui.calc_text_size(text).x * font_size / imgui.get_font_size()
         x, y = (size[0] - width) / 2, size[1] - 2.4 * font_size
         pad = 0.5 * font_size
-        dl.add_rect_filled(imgui.ImVec2(x - pad, y - pad * 0.6), imgui.ImVec2(x + width + pad, y + font_size + pad * 0.6),
+        dl.add_rect_filled(imgui.ImVec2(x - pad, y - pad * 0.6),
+                           imgui.ImVec2(x + width + pad, y + font_size + pad * 0.6),
                            col32((0.05, 0.07, 0.10, 0.45)), font_size * 0.6)
         dl.add_text(imgui.get_font(), font_size, imgui.ImVec2(x, y), col32((1.0, 0.97, 0.90, 0.95)), text)
         imgui.render()
@@ -220,19 +221,15 @@ class Overlay:
         imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
         flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
         imgui.begin("Attention", None, flags)
-        imgui.text_disabled("seen / ")
-        imgui.same_line(0, 0)
-        imgui.text_colored(imgui.ImVec4(0.95, 0.70, 0.85, 1.0), "touch@part")
-        imgui.same_line()
         imgui.text_colored(imgui.ImVec4(*TOP_DOWN_COL), "top-down")
-        imgui.same_line()
+        imgui.same_line(0, 4)
         imgui.text_colored(imgui.ImVec4(*BOTTOM_UP_COL), "+ bottom-up")
-        imgui.same_line()
-        imgui.text_disabled("= total    lines:")
-        imgui.same_line()
-        imgui.text_colored(imgui.ImVec4(*T_LOOK_COL), "t_look")
-        imgui.same_line()
-        imgui.text_colored(imgui.ImVec4(*T_TOUCH_COL), "t_touch")
+        imgui.same_line(0, 14)
+        imgui.text_colored(imgui.ImVec4(*T_LOOK_COL), "| t_look")
+        imgui.same_line(0, 8)
+        imgui.text_colored(imgui.ImVec4(*T_TOUCH_COL), "| t_touch")
+        imgui.same_line(0, 14)
+        imgui.text_colored(imgui.ImVec4(0.95, 0.70, 0.85, 1.0), "touch: who@part")
         n = len(att.names)
         a_top, a_bot = np.asarray(att.a_top, float), np.asarray(att.a_bot, float)
         hi = max(0.1, 1.15 * t_look, 1.15 * t_touch,
@@ -286,11 +283,10 @@ class Overlay:
             imgui.push_style_color(imgui.Col_.button, imgui.ImVec4(*(RULE_ON_COL if on else RULE_OFF_COL)))
             imgui.small_button(f"{rule}{' ON' if on else ''}##rule")
             imgui.pop_style_color()
-        imgui.same_line()
         error = snapshot.thought.gaze_error_deg
         focus = item_label(*att.key(att.focus)) if att.focus >= 0 else "nothing"
-        where = f"   gaze {error:4.1f} deg off" if error is not None else ""
-        imgui.text(f"  focus: {focus}{where}")
+        where = f"   (gaze {error:.1f} deg off)" if error is not None else ""
+        imgui.text(f"Focus: {focus}{where}")
         imgui.end()
 
     def _history(self, pos: tuple[float, float], size: tuple[float, float], config: Config | None) -> None:

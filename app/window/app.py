@@ -32,7 +32,7 @@ from app.window.pointer import MouseDriver
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
 SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
 #: Shown to visitors in the exhibit view when nobody has moved the mouse for HINT_AFTER_S.
-HINT = "Move the mouse: your hand is the blue ball. Offer it, wave it, take an apple."
+HINT = "Move the mouse: the blue hand is yours. Offer it, wave it, take an apple."
 HINT_AFTER_S = 20.0
 
 BLIT_VS = """
