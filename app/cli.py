@@ -54,7 +54,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     progress = Progress(scenario.duration)
     with out.open("w", encoding="utf-8") as handle:
         for runtime, snapshot in play(scenario, config):
-            write_line(handle, trace_line(snapshot, runtime.world.creature))
+            write_line(handle, trace_line(snapshot, runtime.world.creature, runtime.driver.markers_now))
             progress.update(snapshot.state.t)
     progress.close()
     return 0

@@ -19,12 +19,16 @@ def configure(scenario: Scenario, profile: str | None = None, seed: int | None =
         config = config.with_overrides(scenario.set, f"{scenario.source} [set]")
     chosen = seed if seed is not None else scenario.seed
     config = replace(config, seed=chosen) if chosen is not None else config
-    _check_labels(scenario, config)
+    _check_events(scenario, config)
     return config
 
 
-def _check_labels(scenario: Scenario, config: Config) -> None:
-    """Every object a scenario places or spawns must be of a kind the config knows."""
+def _check_events(scenario: Scenario, config: Config) -> None:
+    """Refuse at load time what would fail mid-run: unknown kinds, bad `set` keys or values."""
+    trial = config
+    for i, event in enumerate(scenario.events):
+        if event.set:
+            trial = trial.with_overrides(event.set, f"{scenario.source} events[{i}].set")
     known = ", ".join(config.scene.kinds)
     placed = [(f"objects[{i}].label", o.label) for i, o in enumerate(scenario.objects or ())]
     spawned = [(f"events[{i}].spawn.label", e.spawn.label) for i, e in enumerate(scenario.events) if e.spawn]

@@ -137,6 +137,7 @@ class ScenarioDriver:
                       if e.pointer is not None and e.t > 0.0]
         self.shakes = [(e.t, e.shake) for e in scenario.events if e.shake is not None]
         self.markers: list[tuple[float, str]] = []
+        self.markers_now: tuple[str, ...] = ()  # the markers of the latest tick
 
     def base(self, t: float) -> np.ndarray:
         """The keyframed target at t (linear between keyframes, held after the last)."""
@@ -161,11 +162,13 @@ class ScenarioDriver:
         """Apply due events, set the hand's target (and its velocity) for the coming tick, and
         return the config keys that events set now."""
         changes: dict[str, Any] = {}
+        fired = len(self.markers)
         while self.pending and self.pending[0].t <= t + 1e-9:
             event = self.pending.pop(0)
             if event.set is not None:
                 changes.update(event.set)
             self._apply(event, world)
+        self.markers_now = tuple(text for _, text in self.markers[fired:])
         dt = world.config.physics.control_dt
         now, ahead = self.target(t), self.target(t + dt)
         world.set_pointer_target(ahead, (ahead - now) / dt)

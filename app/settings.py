@@ -88,6 +88,8 @@ def _check_number(value: Any, kind: type, meta: Mapping[str, Any], source: str, 
 
 def _convert(value: Any, hint: Any, meta: Mapping[str, Any], source: str, key: str) -> Any:
     origin = typing.get_origin(hint)
+    if hint is Any:  # checked where it is used (e.g. dotted config keys)
+        return value
     if dataclasses.is_dataclass(hint):
         return build(hint, value, source, key)
     if origin in (types.UnionType, typing.Union):

@@ -34,8 +34,8 @@ def bend_degrees(snapshot: Snapshot, creature: Creature) -> dict[str, float]:
     return {j.name: round(angles[j.name], 3) for j in creature.joints if j.kind != "eye"}
 
 
-def trace_line(snapshot: Snapshot, creature: Creature) -> dict[str, Any]:
-    """Everything a test or a researcher reads about one tick."""
+def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] = ()) -> dict[str, Any]:
+    """Everything a test or a researcher reads about one tick (markers: those set this tick)."""
     state, thought = snapshot.state, snapshot.thought
     att, decision = thought.attention, thought.decision
     focus = att.focus
@@ -67,6 +67,7 @@ def trace_line(snapshot: Snapshot, creature: Creature) -> dict[str, Any]:
                                    thought.touch.pressure, strict=True)
         ],
         "bend": bend_degrees(snapshot, creature),
+        "markers": list(markers),
     }
 
 

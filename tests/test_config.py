@@ -61,6 +61,8 @@ def test_bad_profile_file_exits_2_with_one_message(tmp_path: Path) -> None:
     ('name = "x"\nduration = 1.0\n[[objects]]\nlabel = "banana"\nposition = [0.4, 0, -0.26]\n',
      ["objects[0].label", "banana", "redapple"]),
     ('name = "x"\nduration = 1.0\n[set]\n"mind.t_lok" = 0.1\n', ["mind.t_lok", "unknown key"]),
+    ('name = "x"\nduration = 1.0\n[[events]]\nt = 0.5\nset = { "vision.fov_deg" = 500.0 }\n',
+     ["events[0].set", "vision.fov_deg", "360"]),
 ])
 def test_bad_scenarios_exit_2_naming_the_problem(tmp_path: Path, text: str, words: list[str]) -> None:
     scenario = tmp_path / "bad_scenario.toml"

@@ -83,3 +83,19 @@ def gravity_torques(state: WorldState, table: DofTable, masses: np.ndarray, g: f
     lift = np.zeros((len(masses), 3))
     lift[:, 2] = -g * masses
     return np.einsum("pid,pi->d", lin, lift)
+
+
+def joint_velocities(state: WorldState, creature: Creature) -> np.ndarray:
+    """The 44 DOF velocities (D,) in DOF order: ball joints' child-frame angular velocities,
+    hinge rates, eye rates."""
+    qdot = np.zeros(creature.ndof)
+    balls = iter(state.ball_w)
+    hinges = iter(state.hinge_w)
+    eyes = iter(state.eye_w)
+    for joint in creature.joints:
+        source = {"ball": balls, "hinge": hinges}.get(joint.kind)
+        if source is not None:
+            qdot[joint.dof] = next(source)
+        else:
+            qdot[joint.dof] = [next(eyes), next(eyes)]
+    return qdot

@@ -188,8 +188,11 @@ class Overlay:
         left_w = min(430.0, 0.36 * width)
         right_w = min(340.0, 0.30 * width)
         config = runtime.config if runtime is not None else None
-        self._attention(snapshot, config, (10.0, 10.0), left_w)
-        self._history((10.0, height - 318.0), (left_w, 270.0), config)
+        bottom = self._attention(snapshot, config, (10.0, 10.0), left_w)
+        top = max(bottom + 8.0, height - 318.0)
+        room = height - 48.0 - top
+        if room >= 110.0:  # small windows show the history only when it fits below the bars
+            self._history((10.0, top), (left_w, min(270.0, room)), config)
         if runtime is not None:
             self._tuning(runtime, (width - right_w - 10.0, 10.0), right_w)
         self._status(status, snapshot, size)
@@ -213,7 +216,8 @@ class Overlay:
         imgui.render()
 
     # -- panels --------------------------------------------------------------------------------
-    def _attention(self, snapshot: Snapshot, config: Config | None, pos: tuple[float, float], width: float) -> None:
+    def _attention(self, snapshot: Snapshot, config: Config | None, pos: tuple[float, float], width: float) -> float:
+        """The bars panel; returns its bottom edge (pixels)."""
         att, decision = snapshot.thought.attention, snapshot.thought.decision
         t_look = config.mind.t_look if config else 0.0
         t_touch = config.mind.t_touch if config else 0.0
@@ -287,7 +291,9 @@ class Overlay:
         focus = item_label(*att.key(att.focus)) if att.focus >= 0 else "nothing"
         where = f"   (gaze {error:.1f} deg off)" if error is not None else ""
         imgui.text(f"Focus: {focus}{where}")
+        bottom = imgui.get_window_pos().y + imgui.get_window_size().y
         imgui.end()
+        return float(bottom)
 
     def _history(self, pos: tuple[float, float], size: tuple[float, float], config: Config | None) -> None:
         imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
@@ -296,7 +302,8 @@ class Overlay:
         imgui.begin("History (last 10 s)", None, flags | imgui.WindowFlags_.no_scrollbar)
         times, series, focus = self.history.series()
         now = float(times[-1]) if len(times) else 0.0
-        if implot.begin_plot("##attention", imgui.ImVec2(-1, 140), implot.Flags_.no_mouse_text):
+        plot_h = max(60.0, 0.55 * (size[1] - 40.0))
+        if implot.begin_plot("##attention", imgui.ImVec2(-1, plot_h), implot.Flags_.no_mouse_text):
             implot.setup_axes("", "attention", 0, 0)
             implot.setup_axis_limits(implot.ImAxis_.x1, now - HISTORY_S, now, imgui.Cond_.always)
             finite = [v[np.isfinite(v)] for v in series.values()]
@@ -316,7 +323,7 @@ class Overlay:
             implot.end_plot()
         names = list(series)
         if implot.begin_plot("##focus", imgui.ImVec2(-1, -1), implot.Flags_.no_mouse_text | implot.Flags_.no_legend):
-            implot.setup_axes("t (s)", "focus", 0, 0)
+            implot.setup_axes("", "focus", implot.AxisFlags_.no_tick_labels, 0)
             implot.setup_axis_limits(implot.ImAxis_.x1, now - HISTORY_S, now, imgui.Cond_.always)
             implot.setup_axis_limits(implot.ImAxis_.y1, -0.7, max(len(names), 1) - 0.3, imgui.Cond_.always)
             if names:

@@ -317,7 +317,8 @@ class World:
             lin_vel=lin, ang_vel=angv,
             ball_q=np.asarray([s[0] for s in ball]), ball_w=np.asarray([s[1] for s in ball]),
             hinge_q=np.asarray([s[0][0] for s in hinge]), hinge_w=np.asarray([s[1][0] for s in hinge]),
-            eye_q=np.asarray([s[0][0] for s in eyes]), contacts=tuple(contacts),
+            eye_q=np.asarray([s[0][0] for s in eyes]), eye_w=np.asarray([s[1][0] for s in eyes]),
+            contacts=tuple(contacts),
             pointer_target=np.asarray(self._target), pointer_force=np.asarray(self._force),
             held=self.held,
         )

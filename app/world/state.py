@@ -38,7 +38,7 @@ class WorldState:
     Creature arrays: link_com, frame_pos, lin_vel, ang_vel (L+1, 3); frame_rot (L+1, 3, 3).
     Joints, in `Creature.joints` order within each kind: ball_q (B, 4) quaternions and
     ball_w (B, 3) angular velocities in the child frame; hinge_q, hinge_w (H,) angles and
-    rates; eye_q (4,) the eye hinges' angles (yaw_l, pitch_l, yaw_r, pitch_r).
+    rates; eye_q, eye_w (4,) the eye hinges' angles and rates (yaw_l, pitch_l, yaw_r, pitch_r).
     """
 
     t: float
@@ -61,6 +61,7 @@ class WorldState:
     hinge_q: np.ndarray
     hinge_w: np.ndarray
     eye_q: np.ndarray
+    eye_w: np.ndarray
     contacts: tuple[ContactReading, ...]
     pointer_target: np.ndarray  # (3,) where the input wants the hand
     pointer_force: np.ndarray   # (3,) coupling force on the hand (the device gets minus this)
