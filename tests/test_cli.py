@@ -5,8 +5,9 @@ from __future__ import annotations
 import io
 import json
 
-from app.cli import Progress
 from conftest import SCENARIOS, vcreature
+
+from app.cli import Progress
 
 
 class FakeTerminal(io.StringIO):

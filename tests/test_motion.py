@@ -6,11 +6,11 @@ import json
 from pathlib import Path
 
 import numpy as np
+from conftest import trace_of, vcreature
 
 from app.config import load_config
 from app.motion.kinematics import dof_axes, dof_table, jacobian, joint_velocities
 from app.runtime import Runtime
-from conftest import trace_of, vcreature
 
 
 def test_own_jacobian_matches_pybullet_link_velocities() -> None:
