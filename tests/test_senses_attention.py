@@ -11,7 +11,7 @@ from app.attention import attend
 from app.config import load_config
 from app.mind import Mind
 from app.runtime import Runtime
-from app.senses.touch import hertz_area
+from app.senses.touch import feel, hertz_area
 from app.senses.vision import see
 
 
@@ -76,3 +76,42 @@ def _no_touch(runtime: Runtime):  # noqa: ANN202
 
     state = replace(runtime.world.read_state(0.0, 0), contacts=())
     return feel(state, runtime.world.creature, runtime.config.touch)
+
+
+def test_a_real_push_on_the_chest_is_felt_with_its_force_and_pressure() -> None:
+    config = load_config().with_overrides({"mind.t_look": 1e5, "mind.t_touch": 1e5}, "test")
+    rt = Runtime(config)
+    rt.physics.resetBasePositionAndOrientation(rt.world.pointer.body_id, [0.2, 0.0, -0.2], [0, 0, 0, 1])
+    rt.world.set_pointer_target((-0.05, 0.0, -0.20))
+    felt = []
+    for _ in range(15):
+        touch = rt.tick().thought.touch
+        felt += [(f, p) for part, o, f, p in zip(touch.parts, touch.others, touch.force, touch.pressure, strict=True)
+                 if part == "chest" and o == "pointer"]
+    rt.close()
+    assert felt, "the chest feels the hand"
+    force, pressure = felt[-1]
+    assert force == pytest.approx(config.pointer.max_force, rel=0.1)   # the capped coupling force
+    assert 1e4 < pressure < 1e5                                          # a firm poke, Pa
+
+
+def test_the_same_force_on_an_edge_presses_harder_than_on_a_face(runtime: Runtime) -> None:
+    from app.world.state import ContactReading
+
+    state = runtime.world.read_state(0.0, 0)
+    creature = runtime.world.creature
+    row = creature.part_link["chest"] + 1
+    centre, half = state.link_com[row], np.asarray(creature.shapes["chest"].half_extents)
+    pointer = state.position("pointer")
+
+    def pressure_at(local_point: np.ndarray) -> float:
+        point = centre + state.frame_rot[row] @ local_point
+        contact = ContactReading("chest", creature.part_link["chest"], "pointer", "pointer", point,
+                                 np.array([-1.0, 0.0, 0.0]), 5.0, point + np.array([0.0, 0.0, 0.0]))
+        touch = feel(replace(state, contacts=(contact,)), creature, runtime.config.touch)
+        assert touch.force[0] == pytest.approx(5.0) and np.allclose(touch.other_pos[0], pointer)
+        return float(touch.pressure[0])
+
+    face = pressure_at(np.array([half[0], 0.0, 0.0]))
+    edge = pressure_at(np.array([half[0], half[1], 0.0]))
+    assert edge > 3.0 * face
