@@ -21,6 +21,7 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m app.bench
+	$(BIN)/python -m app.window.bench
 
 lint: $(STAMP)
 	$(BIN)/ruff check app tests

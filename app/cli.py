@@ -80,7 +80,7 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     load_config(args.profile)  # a bad profile is reported before any window opens
     return run_window(args.profile, parse_size(args.size), args.fullscreen, args.operator, args.backend,
-                      args.render_scale)
+                      args.render_scale, args.physics)
 
 
 def cmd_screenshot(args: argparse.Namespace) -> int:
@@ -134,9 +134,11 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--render-scale", type=float, default=None,
                    help="draw the 3D scene at this share of the window size (default: 0.5 on software "
                         "OpenGL, else 1)")
+    p.add_argument("--physics", default="process", choices=("process", "inline"),
+                   help="run the physics in a process of its own (default) or in the window's process")
     p.add_argument("--headless", action="store_true", help="no window: play --scenario and print the focus")
     p.add_argument("--scenario", help="with --headless: scenario file (default: config/scenarios/demo.toml)")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--seed", type=int, help="with --headless: the scenario's random seed")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("screenshot", help="play a scenario headless to --at and write one frame as a PNG")
     p.add_argument("out", help="output PNG file")

@@ -46,18 +46,19 @@ def hand_mask(img: np.ndarray) -> np.ndarray:
 @pytest.fixture()
 def app() -> Iterator[object]:
     """An ExhibitApp on the null backend (skips where EGL has no OpenGL 3.3)."""
-    from app.window.app import ExhibitApp, Options, start_runtime
+    from app.window.app import ExhibitApp, Options, inline_sim
     from app.window.backends import open_window
 
     try:
         window = open_window("null", SIZE)
     except WindowUnavailable as exc:
         pytest.skip(str(exc))
-    runtime, mouse = start_runtime(load_config())
-    exhibit = ExhibitApp(runtime, window, mouse, Options(max_frames=2))
+    sim = inline_sim(load_config())
+    exhibit = ExhibitApp(sim, window, Options(max_frames=2))
+    exhibit.runtime = sim.runtime  # the tests look into the runtime directly
     yield exhibit
     exhibit.close()
-    runtime.close()
+    sim.close()
 
 
 def key(k: int) -> list[Event]:
@@ -125,15 +126,53 @@ def test_overlay_saves_and_reloads_a_profile(app, tmp_path: Path) -> None:
     """Save writes only the keys that differ from default.toml; reload applies a profile live."""
     app.runtime.reconfigure({"attention.top_down.redapple": 0.25, "mind.t_look": 0.07}, "test")
     path = tmp_path / "tuned.toml"
-    message = app.overlay.save(app.runtime.config, str(path))
+    message = app.overlay.save(app.sim.config, str(path))
     assert "saved" in message
     text = path.read_text()
     assert "redapple = 0.25" in text and "t_look = 0.07" in text and "k_T" not in text
     assert load_config(str(path)).attention.top_down["redapple"] == 0.25
     app.runtime.reconfigure({"attention.top_down.redapple": 0.9}, "test")
-    assert "reloaded" in app.overlay.reload(app.runtime, str(path))
+    assert "reloaded" in app.overlay.reload(app.sim, str(path))
     assert app.runtime.config.attention.top_down["redapple"] == 0.25
-    assert "no such file" in app.overlay.reload(app.runtime, str(tmp_path / "nope.toml"))
+    assert "no such file" in app.overlay.reload(app.sim, str(tmp_path / "nope.toml"))
+
+
+def test_physics_process_keeps_time_and_takes_input() -> None:
+    """The physics process advances by wall time, follows the hand, tuning, pause and single steps."""
+    from app.window.pointer import MouseDriver
+    from app.window.sim import PhysicsProcess
+
+    config = load_config()
+    sim = PhysicsProcess(None, MouseDriver(config.pointer.start))
+    try:
+        sim.mouse.target = np.array([0.5, 0.1, -0.1])
+        sim.send_pointer()
+        sim.reconfigure({"mind.t_look": 0.09}, "test")
+        start = time.perf_counter()
+        t0 = sim.snapshot.state.t
+        while time.perf_counter() - start < 1.0:
+            sim.advance(0.0)
+            time.sleep(0.02)
+        ran = sim.snapshot.state.t - t0
+        assert 0.5 < ran < 1.3  # about real time (a loaded machine may drop a little)
+        assert np.allclose(sim.snapshot.state.pointer_target, (0.5, 0.1, -0.1))
+        assert len(sim.drain()) > 10 and sim.config.mind.t_look == 0.09
+        sim.set_paused(True)
+        time.sleep(0.1)
+        sim.advance(0.0)
+        paused_at = sim.snapshot.state.t
+        time.sleep(0.2)
+        sim.advance(0.0)
+        assert sim.snapshot.state.t == paused_at
+        sim.step()
+        deadline = time.monotonic() + 5
+        while sim.snapshot.state.t == paused_at and time.monotonic() < deadline:
+            sim.advance(0.0)
+            time.sleep(0.01)
+        assert sim.snapshot.state.t == pytest.approx(paused_at + config.physics.control_dt)
+    finally:
+        sim.close()
+    assert not sim.proc.is_alive()
 
 
 def test_no_display_is_one_clear_message(tmp_path: Path) -> None:
@@ -160,7 +199,7 @@ def test_failing_shader_is_one_clear_message(monkeypatch: pytest.MonkeyPatch, ca
         create_context().release()
     except RenderUnavailable as exc:
         pytest.skip(str(exc))
-    assert cli.main(["run", "--backend", "null", "--size", "160x90"]) == 2
+    assert cli.main(["run", "--backend", "null", "--size", "160x90", "--physics", "inline"]) == 2
     err = capsys.readouterr().err
     assert "shader" in err and "vcreature scenario" in err
 

@@ -18,13 +18,13 @@ from collections import deque
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from imgui_bundle import imgui, implot
 
 from app.config import CONFIG_DIR, Config, load_config
-from app.runtime import Runtime, Snapshot
+from app.runtime import Snapshot
 from app.settings import SettingsError
 
 HISTORY_S = 10.0
@@ -51,11 +51,22 @@ RULE_ON_COL = (0.25, 0.72, 0.40, 1.0)
 RULE_OFF_COL = (0.30, 0.30, 0.33, 1.0)
 
 
+class Tunable(Protocol):
+    """What the overlay reads and tunes: a Runtime, or the window's sim standing in for one."""
+
+    config: Config
+    snapshot: Snapshot
+
+    def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
+        """Change tuning keys live."""
+        ...
+
+
 @dataclass(frozen=True)
 class Status:
-    """The loop's figures for the status line."""
+    """The loop's figures for the status line (fps None: a single offscreen frame, no loop)."""
 
-    fps: float
+    fps: float | None
     realtime_factor: float
     control_hz: float
     device: str
@@ -109,18 +120,20 @@ def profile_text(values: Mapping[str, float], base: Mapping[str, float], note: s
 class History:
     """The last `seconds` of every item's total attention and of the focus, per frame."""
 
-    def __init__(self, seconds: float = HISTORY_S) -> None:
+    def __init__(self, seconds: float = HISTORY_S, every: float = 0.1) -> None:
         self.seconds = seconds
+        self.every = every
         self.frames: deque[tuple[float, dict[str, float], str | None]] = deque()
+        self._cache: tuple[float, Any] | None = None
 
     def record(self, snapshot: Snapshot) -> None:
         """Add the snapshot (once per simulated time; a paused loop adds nothing)."""
         t = snapshot.state.t
         if self.frames and t <= self.frames[-1][0]:
-            if t < self.frames[-1][0] - 1e-9:  # time went backwards: a new runtime
+            if t < self.frames[-1][0] - self.seconds:  # time went far back: a new runtime
                 self.frames.clear()
             else:
-                return
+                return  # already recorded (or older than what is)
         att = snapshot.thought.attention
         totals = {item_label(*att.key(i)): float(v) for i, v in enumerate(att.total)}
         focus = item_label(*att.key(att.focus)) if att.focus >= 0 else None
@@ -128,14 +141,22 @@ class History:
         while self.frames and self.frames[0][0] < t - self.seconds:
             self.frames.popleft()
 
-    def series(self) -> tuple[np.ndarray, dict[str, np.ndarray], list[str | None]]:
-        """Times (N,), per item its totals (N,) with NaN where it was not sensed, the focus per frame."""
+    def series(self) -> tuple[np.ndarray, dict[str, np.ndarray], dict[str, np.ndarray]]:
+        """Times (N,), per item its totals (N,) with NaN where it was not sensed, and per item
+        its row in the focus timeline where it was the focus (NaN elsewhere).  Rebuilt at most
+        every `every` simulated seconds: the plots need no more, and the frame rate gains."""
+        now = self.frames[-1][0] if self.frames else 0.0
+        if self._cache is not None and abs(now - self._cache[0]) < self.every:
+            return self._cache[1]
         times = np.array([f[0] for f in self.frames], dtype=np.float64)
         keys: dict[str, None] = {}
         for _, totals, _ in self.frames:
             keys.update(dict.fromkeys(totals))
         series = {k: np.array([f[1].get(k, np.nan) for f in self.frames], dtype=np.float64) for k in keys}
-        return times, series, [f[2] for f in self.frames]
+        focus = np.array([f[2] or "" for f in self.frames], dtype=object)
+        rows = {k: np.where(focus == k, float(row), np.nan) for row, k in enumerate(keys)}
+        self._cache = (now, (times, series, rows))
+        return times, series, rows
 
 
 class Overlay:
@@ -176,13 +197,12 @@ class Overlay:
         imgui.destroy_context(self.imgui_ctx)
 
     # -- the frame -----------------------------------------------------------------------------
-    def build(self, snapshot: Snapshot, runtime: Runtime | None, status: Status, size: tuple[int, int],
+    def build(self, snapshot: Snapshot, runtime: Tunable | None, status: Status, size: tuple[int, int],
               dt: float) -> None:
         """Lay out every panel for this frame (between imgui.new_frame and imgui.render)."""
         io = imgui.get_io()
         io.display_size = imgui.ImVec2(float(size[0]), float(size[1]))
         io.delta_time = max(dt, 1e-4)
-        self.history.record(snapshot)
         imgui.new_frame()
         width, height = size
         left_w = min(430.0, 0.36 * width)
@@ -300,7 +320,7 @@ class Overlay:
         imgui.set_next_window_size(imgui.ImVec2(*size), imgui.Cond_.always)
         flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
         imgui.begin("History (last 10 s)", None, flags | imgui.WindowFlags_.no_scrollbar)
-        times, series, focus = self.history.series()
+        times, series, focus_rows = self.history.series()
         now = float(times[-1]) if len(times) else 0.0
         plot_h = max(60.0, 0.55 * (size[1] - 40.0))
         if implot.begin_plot("##attention", imgui.ImVec2(-1, plot_h), implot.Flags_.no_mouse_text):
@@ -312,8 +332,9 @@ class Overlay:
             hi = max(float(values.max()) if values.size else 1.0, config.mind.t_touch if config else 0.0)
             implot.setup_axis_limits(implot.ImAxis_.y1, min(lo, 0.0) - 0.05, hi * 1.1 + 0.05, imgui.Cond_.always)
             implot.setup_legend(implot.Location_.east, implot.LegendFlags_.outside)
-            for key, ys in series.items():
-                implot.plot_line(f"{key[:16]}##{key}", times, ys, implot.Spec(line_weight=2.0))
+            for k, (key, ys) in enumerate(series.items()):
+                color = implot.get_colormap_color(k)
+                implot.plot_line(f"{key[:16]}##{key}", times, ys, implot.Spec(line_color=color, line_weight=2.0))
             if config is not None:
                 flat = implot.InfLinesFlags_.horizontal | implot.ItemFlags_.no_legend
                 for name, value, color in (("t_look", config.mind.t_look, T_LOOK_COL),
@@ -321,21 +342,26 @@ class Overlay:
                     implot.plot_inf_lines(name, np.array([value]), implot.Spec(line_color=imgui.ImVec4(*color),
                                                                                flags=flat))
             implot.end_plot()
-        names = list(series)
-        if implot.begin_plot("##focus", imgui.ImVec2(-1, -1), implot.Flags_.no_mouse_text | implot.Flags_.no_legend):
+        # The focus timeline: one row per item that held the focus in the window, in the plot's colours.
+        colors = {key: k for k, key in enumerate(series)}
+        focused = [key for key in series if np.isfinite(focus_rows[key]).any()]
+        height = max(imgui.get_content_region_avail().y - 2.0, 40.0)
+        plain = implot.Flags_.no_mouse_text | implot.Flags_.no_legend
+        if implot.begin_plot("##focus", imgui.ImVec2(-1, height), plain):
             implot.setup_axes("", "focus", implot.AxisFlags_.no_tick_labels, 0)
             implot.setup_axis_limits(implot.ImAxis_.x1, now - HISTORY_S, now, imgui.Cond_.always)
-            implot.setup_axis_limits(implot.ImAxis_.y1, -0.7, max(len(names), 1) - 0.3, imgui.Cond_.always)
-            if names:
-                implot.setup_axis_ticks(implot.ImAxis_.y1, [float(k) for k in range(len(names))],
-                                        [n[:14] for n in names], False)
-            for k, key in enumerate(names):
-                ys = np.array([k if f == key else np.nan for f in focus], dtype=np.float64)
-                implot.plot_line(key, times, ys, implot.Spec(line_weight=7.0))
+            implot.setup_axis_limits(implot.ImAxis_.y1, -0.6, max(len(focused), 1) - 0.4, imgui.Cond_.always)
+            if focused:
+                implot.setup_axis_ticks(implot.ImAxis_.y1, [float(k) for k in range(len(focused))],
+                                        [n[:14] for n in focused], False)
+            for row, key in enumerate(focused):
+                ys = np.where(np.isfinite(focus_rows[key]), float(row), np.nan)
+                implot.plot_line(key, times, ys, implot.Spec(line_color=implot.get_colormap_color(colors[key]),
+                                                             line_weight=8.0))
             implot.end_plot()
         imgui.end()
 
-    def _tuning(self, runtime: Runtime, pos: tuple[float, float], width: float) -> None:
+    def _tuning(self, runtime: Tunable, pos: tuple[float, float], width: float) -> None:
         imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
         imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
         flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
@@ -383,7 +409,8 @@ class Overlay:
         imgui.end()
 
     def _status(self, status: Status, snapshot: Snapshot, size: tuple[int, int]) -> None:
-        text = (f"{status.fps:5.1f} fps   physics {status.realtime_factor:4.2f}x real time   "
+        fps = f"{status.fps:5.1f} fps" if status.fps is not None else "offscreen frame"
+        text = (f"{fps}   physics {status.realtime_factor:4.2f}x real time   "
                 f"control {status.control_hz:4.1f} Hz   input: {status.device}   t={snapshot.state.t:7.2f} s   "
                 f"view: {status.view}{'   PAUSED (. steps)' if status.paused else ''}")
         imgui.set_next_window_pos(imgui.ImVec2(size[0] / 2, size[1] - 8.0), imgui.Cond_.always, imgui.ImVec2(0.5, 1.0))
@@ -408,7 +435,7 @@ class Overlay:
             return f"could not save: {error}"
         return f"saved {out}"
 
-    def reload(self, runtime: Runtime, profile: str) -> str:
+    def reload(self, runtime: Tunable, profile: str) -> str:
         """Load a profile (name or path) and apply its tuning keys live; returns what happened."""
         try:
             values = tuning_values(load_config(profile.strip() or "default"))

@@ -1,9 +1,11 @@
 """The exhibit loop: wall time drives the runtime, the latest snapshot is drawn, input moves the hand.
 
-Each frame: poll input (the overlay sees it first when shown), draw the latest snapshot and
-the overlay, flush, then advance the runtime by the wall time since the last frame (the
-runtime owns catch-up) and swap.  Drawing before stepping lets a software rasteriser's
-threads work while the physics runs on the main thread; the frame on screen is one frame old.
+Each frame: poll input (the overlay sees it first when shown), draw the 3D scene of the
+latest snapshot, flush, advance the sim by the wall time since the last frame, then draw
+the overlay and swap.  The sim is the runtime in a physics process of its own (`vcreature
+run`: it advances itself by wall time, `Runtime.advance` owning catch-up, and the advance
+here only collects its snapshots) or in this process (tests: the advance runs the ticks,
+while a software rasteriser's threads draw the flushed scene).
 
 Keys: F1/Tab overlay, O exhibit/orbit camera (orbit: right-drag or arrow keys), Space pause,
 period one control tick while paused, V visual aids, F12 screenshot, Esc quit.
@@ -27,6 +29,7 @@ from app.render.common import Aids, RenderUnavailable, as_point
 from app.runtime import Runtime, Snapshot
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
 from app.window.pointer import MouseDriver
+from app.window.sim import InlineSim, PhysicsProcess, favour_physics
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
@@ -59,6 +62,7 @@ class Options:
 
     operator: bool = False
     render_scale: float | None = None
+    profile: str | None = None
     max_frames: int | None = None
     max_seconds: float | None = None
 
@@ -101,12 +105,12 @@ class Meter:
 
 
 class ExhibitApp:
-    """The windowed exhibit: one runtime, one window, the renderer and the overlay."""
+    """The windowed exhibit: one sim (the runtime), one window, the renderer and the overlay."""
 
-    def __init__(self, runtime: Runtime, window: Window, mouse: MouseDriver, options: Options | None = None) -> None:
-        self.runtime = runtime
+    def __init__(self, sim: InlineSim | PhysicsProcess, window: Window, options: Options | None = None) -> None:
+        self.sim = sim
         self.window = window
-        self.mouse = mouse
+        self.mouse: MouseDriver = sim.mouse
         self.options = options or Options()
         self.ctx: moderngl.Context = window.ctx
         renderer_name = str(self.ctx.info.get("GL_RENDERER", "")).lower()
@@ -115,7 +119,7 @@ class ExhibitApp:
             from app.render.renderer import Renderer
 
             # A software rasteriser gets a smaller shadow map: the same soft shadows, a third less fill.
-            self.renderer = Renderer(self.ctx, runtime.world.creature, runtime.config,
+            self.renderer = Renderer(self.ctx, sim.creature, sim.config,
                                      shadow_size=512 if software else 1024)
             self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
         except RenderUnavailable as exc:
@@ -135,8 +139,8 @@ class ExhibitApp:
         self._right_drag: tuple[float, float] | None = None
         self._shots = 0
         self._last_move = -1e9  # the visitors' hint shows until the mouse first moves
+        self._cursor_seen: tuple[float, float] | None = None
         self.frame_times: list[float] = []
-        self.realtime: list[float] = []
         self.overlay: Any = None
         self.gui: Any = None
         self._init_overlay()
@@ -146,7 +150,7 @@ class ExhibitApp:
         from app.ui.imgui_gl import ImGuiRenderer
         from app.ui.overlay import Overlay
 
-        self.overlay = Overlay(None)
+        self.overlay = Overlay(self.options.profile)
         try:
             self.gui = ImGuiRenderer(self.ctx)
         except moderngl.Error as exc:
@@ -187,11 +191,18 @@ class ExhibitApp:
                     self._right_drag = (event.x, event.y)
                 elif not gui_mouse:
                     self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size)
-                    self._last_move = time.perf_counter()
+                    self._moved(event.x, event.y)
             elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_RIGHT:
                 self._right_drag = self.window.cursor() if event.action == glfw.PRESS else None
             elif event.kind == "scroll" and not gui_mouse:
                 self.mouse.push(self.camera(), event.dy)
+
+    def _moved(self, x: float, y: float) -> None:
+        """Note a visitor's mouse move (the window's first cursor report and jitter do not count)."""
+        if self._cursor_seen is not None and abs(x - self._cursor_seen[0]) + abs(y - self._cursor_seen[1]) > 4:
+            self._last_move = time.perf_counter()
+        if self._cursor_seen is None or time.perf_counter() - self._last_move < 1.0:
+            self._cursor_seen = (x, y)
 
     def _key(self, event: Event) -> None:
         """The exhibit's keys (see the module docstring)."""
@@ -202,6 +213,7 @@ class ExhibitApp:
             self.orbit_view = not self.orbit_view
         elif key == glfw.KEY_SPACE and press:
             self.paused = not self.paused
+            self.sim.set_paused(self.paused)
         elif key == glfw.KEY_PERIOD and self.paused:
             self.step_once = True
         elif key == glfw.KEY_V and press:
@@ -254,20 +266,17 @@ class ExhibitApp:
             self.blit["u_tex"].value = 0
             self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
         if not self.overlay_shown and time.perf_counter() - self._last_move > HINT_AFTER_S:
-            self.overlay.history.record(snapshot)
             self.overlay.build_hint(HINT, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
         elif self.overlay_shown:
             fps, rtf, hz = self.meter.figures()
             status = Status(fps, rtf, hz, self.mouse.device, self.paused, "orbit" if self.orbit_view else "exhibit")
-            self.overlay.build(snapshot, self.runtime, status, self.window.window_size, dt)
+            self.overlay.build(snapshot, self.sim, status, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
-        else:
-            self.overlay.history.record(snapshot)
 
     def draw(self, dt: float) -> None:
         """Draw the latest snapshot and the overlay into the window's framebuffer."""
-        snapshot = self.runtime.snapshot
+        snapshot = self.sim.snapshot
         self.draw_scene(snapshot)
         self.draw_front(snapshot, dt)
 
@@ -300,23 +309,21 @@ class ExhibitApp:
                 self.handle(self.window.poll())
                 now = time.perf_counter()
                 dt, last = now - last, now
-                snapshot = self.runtime.snapshot
+                snapshot = self.sim.snapshot
                 self.draw_scene(snapshot)
-                self.window.flush()  # a software rasteriser's threads draw the scene while the physics steps
-                t0 = snapshot.state.t
-                ticks = 0
-                if not self.paused:
-                    ticks = self.runtime.advance(dt)
-                elif self.step_once:
-                    self.runtime.tick()
-                    ticks, self.step_once = 1, False
+                self.window.flush()  # a software rasteriser's threads draw the scene meanwhile
+                self.sim.send_pointer()
+                if self.step_once:
+                    self.sim.step()
+                    self.step_once = False
+                ticks = self.sim.advance(dt)
+                for snap in self.sim.drain():
+                    self.overlay.history.record(snap)
                 self.draw_front(snapshot, dt)
                 self.window.end_frame()
-                self.meter.add(time.perf_counter(), self.runtime.snapshot.state.t - t0, ticks)
+                self.meter.add(time.perf_counter(), self.sim.snapshot.state.t - snapshot.state.t, ticks)
                 frames += 1
                 self.frame_times.append(dt)
-                if frames > 1 and not self.paused:
-                    self.realtime.append((self.runtime.snapshot.state.t - t0) / max(dt, 1e-9))
                 if self.options.max_frames is not None and frames >= self.options.max_frames:
                     break
                 if self.options.max_seconds is not None and now - start >= self.options.max_seconds:
@@ -327,7 +334,7 @@ class ExhibitApp:
         return 0
 
     def close(self) -> None:
-        """Release GL objects, the overlay and the window (the runtime is the caller's)."""
+        """Release GL objects, the overlay and the window (the sim is the caller's)."""
         if self.gui is not None:
             self.gui.release()
         if self.overlay is not None:
@@ -339,36 +346,46 @@ class ExhibitApp:
         self.window.close()
 
 
-def start_runtime(config: Any) -> tuple[Runtime, MouseDriver]:
-    """A runtime with the default scene and the mouse as the player's hand."""
+def inline_sim(config: Any) -> InlineSim:
+    """The default scene's runtime in this process, the mouse as the player's hand."""
     mouse = MouseDriver(config.pointer.start)
     runtime = Runtime(config, None, mouse)
     runtime.world.set_pointer_target(mouse.target)
-    return runtime, mouse
+    return InlineSim(runtime, mouse)
+
+
+def start_sim(profile: str | None, physics: str = "process") -> InlineSim | PhysicsProcess:
+    """The sim a window runs: 'process' (its own physics process) or 'inline'."""
+    from app.config import load_config
+
+    config = load_config(profile)
+    if physics == "inline":
+        return inline_sim(config)
+    return PhysicsProcess(profile, MouseDriver(config.pointer.start))
 
 
 def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), fullscreen: bool = False,
-               operator: bool = False, backend: str = "glfw", render_scale: float | None = None) -> int:
+               operator: bool = False, backend: str = "glfw", render_scale: float | None = None,
+               physics: str = "process") -> int:
     """`vcreature run`: open the exhibit window and run until it closes; returns the exit code."""
-    from app.config import load_config
     from app.window.backends import open_window
 
-    config = load_config(profile)
-    window = open_window(backend, size, fullscreen, "vcreature")
+    sim = start_sim(profile, physics)  # first: the physics process starts while the window opens
+    if physics == "process":
+        favour_physics()
     try:
-        runtime, mouse = start_runtime(config)
+        window = open_window(backend, size, fullscreen, "vcreature")
     except BaseException:
-        window.close()
+        sim.close()
         raise
     try:
-        app = ExhibitApp(runtime, window, mouse, Options(operator=operator, render_scale=render_scale))
+        app = ExhibitApp(sim, window, Options(operator=operator, render_scale=render_scale, profile=profile))
     except BaseException:
         window.close()
-        runtime.close()
+        sim.close()
         raise
     try:
         return app.run()
     finally:
         app.close()
-        runtime.close()
-
+        sim.close()

@@ -218,6 +218,7 @@ class GlfwWindow(Window):
         self.events: list[Event] = []
         self._callbacks: list[Callable[..., None]] = []
         self._install_callbacks()
+        self._sizes = self._query_sizes()
 
     def _install_callbacks(self) -> None:
         """Turn glfw callbacks into queued Events (kept referenced so they are not collected)."""
@@ -250,10 +251,18 @@ class GlfwWindow(Window):
         glfw.set_window_close_callback(self.window, close)
 
     def poll(self) -> list[Event]:
-        """Process the window system's events and return them."""
+        """Process the window system's events and return them; sizes are read once here, since
+        each query is a round trip to the X server (about a millisecond under Xvfb)."""
         self.glfw.poll_events()
+        self._sizes = self._query_sizes()
         events, self.events[:] = list(self.events), []
         return events
+
+    def _query_sizes(self) -> tuple[tuple[int, int], tuple[int, int]]:
+        """(framebuffer size, window size) from glfw."""
+        fw, fh = self.glfw.get_framebuffer_size(self.window)
+        ww, wh = self.glfw.get_window_size(self.window)
+        return (max(int(fw), 1), max(int(fh), 1)), (max(int(ww), 1), max(int(wh), 1))
 
     def begin_frame(self) -> None:
         """Bind the window's default framebuffer at its current size."""
@@ -271,15 +280,13 @@ class GlfwWindow(Window):
 
     @property
     def framebuffer_size(self) -> tuple[int, int]:
-        """Drawable pixels (differs from window_size on HiDPI screens)."""
-        w, h = self.glfw.get_framebuffer_size(self.window)
-        return (max(int(w), 1), max(int(h), 1))
+        """Drawable pixels at the last poll (differs from window_size on HiDPI screens)."""
+        return self._sizes[0]
 
     @property
     def window_size(self) -> tuple[int, int]:
-        """Window coordinates (mouse events)."""
-        w, h = self.glfw.get_window_size(self.window)
-        return (max(int(w), 1), max(int(h), 1))
+        """Window coordinates (mouse events) at the last poll."""
+        return self._sizes[1]
 
     def cursor(self) -> tuple[float, float]:
         """Current mouse position."""

@@ -1,9 +1,10 @@
 """`python -m app.window.bench`: the exhibit window's frame rate with the overlay shown.
 
 Opens the real window (glfw; under Xvfb when there is no display: the bench starts one on a
-free display number itself) with the operator overlay and aids, moves the hand in a slow
-circle so that the creature keeps looking and reaching, and prints the median frames per
-second, the 99th percentile frame time, and the runtime's real-time factor over the same
+free display number itself) with the overlay shown (F1) and the physics in its own process,
+as `vcreature run` does (`--aids` adds the visual aids of the operator view), moves the hand
+in a slow circle so that the creature keeps looking and reaching, and prints the median
+frames per second, the 99th percentile frame time, and the runtime's real-time factor over the same
 wall time (the physics must keep real time while the frames are drawn).  The first two
 seconds (shader compilation, the first catch-up) are not counted.
 """
@@ -16,25 +17,16 @@ import os
 import shutil
 import subprocess
 import time
-from collections.abc import Mapping
-from typing import Any
 
 import numpy as np
-
-from app.window.pointer import MouseDriver
-from app.world.scene import World
 
 WARMUP_S = 2.0
 
 
-class CircleHand(MouseDriver):
-    """The mouse driver with the hand moving in a slow circle in front of the creature."""
-
-    def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
-        """Set the target on the circle at t, then send it as the mouse would."""
-        a = 2 * math.pi * t / 6.0
-        self.target = np.array([0.45 + 0.05 * math.cos(a), 0.25 * math.sin(a), -0.12 + 0.06 * math.sin(2 * a)])
-        return super().before_tick(t, world, rng)
+def circle(t: float) -> np.ndarray:
+    """The hand's target at wall time t: a slow circle in front of the creature, bobbing up and down."""
+    a = 2 * math.pi * t / 6.0
+    return np.array([0.45 + 0.05 * math.cos(a), 0.25 * math.sin(a), -0.12 + 0.06 * math.sin(2 * a)])
 
 
 def free_display() -> int:
@@ -58,37 +50,47 @@ def start_xvfb(size: tuple[int, int]) -> tuple[subprocess.Popen[bytes], str]:
 
 
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
-          render_scale: float | None) -> dict[str, float | str]:
+          render_scale: float | None, physics: str, aids: bool = False) -> dict[str, float | str]:
     """Run the window for WARMUP_S + `seconds` and return the figures."""
-    from app.config import load_config
-    from app.runtime import Runtime
-    from app.window.app import ExhibitApp, Options
+    from app.window.app import ExhibitApp, Options, start_sim
     from app.window.backends import open_window
+    from app.window.sim import favour_physics
 
-    config = load_config()
-    window = open_window(backend, size)
+    class CircleApp(ExhibitApp):
+        """The exhibit with the hand moved along `circle` as if by a steady mouse."""
+
+        def handle(self, events: list) -> None:
+            super().handle(events)
+            self.mouse.target = circle(time.perf_counter())
+
+    sim = start_sim(None, physics)
+    if physics == "process":
+        favour_physics()
+    try:
+        window = open_window(backend, size)
+    except BaseException:
+        sim.close()
+        raise
     if window.kind == "glfw":
         window.glfw.swap_interval(0)  # measure what the machine draws, not the monitor's refresh
-    hand = CircleHand(config.pointer.start)
-    runtime = Runtime(config, None, hand)
-    app = ExhibitApp(runtime, window, hand, Options(operator=overlay, render_scale=render_scale,
-                                                     max_seconds=WARMUP_S))
+    app = CircleApp(sim, window, Options(operator=overlay, render_scale=render_scale, max_seconds=WARMUP_S))
+    app.aids_shown = aids
     try:
         app.run()
         app.frame_times.clear()
         app.options.max_seconds = seconds
-        t0, wall0 = runtime.snapshot.state.t, time.perf_counter()
+        t0, wall0 = sim.snapshot.state.t, time.perf_counter()
         app.run()
         wall = time.perf_counter() - wall0
-        sim = runtime.snapshot.state.t - t0
+        sim_seconds = sim.snapshot.state.t - t0
         frames = np.asarray(app.frame_times[1:])
         renderer = str(window.ctx.info.get("GL_RENDERER", "?"))
         scale = app.render_scale
     finally:
         app.close()
-        runtime.close()
+        sim.close()
     return {"fps_median": float(1.0 / np.median(frames)), "p99_ms": float(1000 * np.percentile(frames, 99)),
-            "realtime_factor": sim / wall, "frames": float(len(frames)), "renderer": renderer,
+            "realtime_factor": sim_seconds / wall, "frames": float(len(frames)), "renderer": renderer,
             "render_scale": float(scale)}
 
 
@@ -99,7 +101,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
     parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))
     parser.add_argument("--no-overlay", action="store_true", help="the exhibit view without the overlay")
+    parser.add_argument("--aids", action="store_true", help="also draw the visual aids (as --operator does)")
     parser.add_argument("--render-scale", type=float, default=None)
+    parser.add_argument("--physics", default="process", choices=("process", "inline"),
+                        help="physics in its own process (as `vcreature run`) or in the window's")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.lower().split("x"))
     xvfb = None
@@ -111,14 +116,16 @@ def main(argv: list[str] | None = None) -> int:
             xvfb, display = start_xvfb((width, height))
             os.environ["DISPLAY"] = display
     try:
-        r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.render_scale)
+        r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.render_scale, args.physics,
+                  args.aids)
     finally:
         if xvfb is not None:
             xvfb.terminate()
             xvfb.wait(timeout=10)
     where = f"{args.backend} window under Xvfb" if xvfb is not None else f"{args.backend} window"
-    print(f"exhibit window {width}x{height}, overlay {'off' if args.no_overlay else 'on'}, {where}, "
-          f"renderer: {r['renderer']}, 3D scene at {r['render_scale']:.2f} of the window size")
+    print(f"exhibit window {width}x{height}, overlay {'off' if args.no_overlay else 'on'}, "
+          f"aids {'on' if args.aids else 'off'}, {where}, "
+          f"physics {args.physics}, renderer: {r['renderer']}, 3D scene at {r['render_scale']:.2f} of the window size")
     print(f"frames per second, median:  {r['fps_median']:6.1f}   (target >= 30)")
     print(f"frame time p99:             {r['p99_ms']:6.1f} ms")
     print(f"physics real-time factor:   {r['realtime_factor']:6.2f}   (target 1.00 while drawing; "

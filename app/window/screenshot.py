@@ -80,10 +80,10 @@ def draw_overlay(window: NullWindow, runtime: Runtime, snapshots: list[Snapshot]
     ui = Overlay()
     gui = ImGuiRenderer(window.ctx)
     try:
-        for snap in snapshots[:-1]:
+        for snap in snapshots:
             ui.history.record(snap)
         hz = 1.0 / runtime.config.physics.control_dt
-        status = Status(60.0, 1.0, hz, "scenario")
+        status = Status(None, 1.0, hz, "scenario (headless)")
         # ImGui settles its layout (auto-sized windows) over a frame or two before the one kept.
         for _ in range(3):
             window.begin_frame()

@@ -1,0 +1,137 @@
+"""The kiosk's subcommands: `kiosk-stats`, `kiosk-pin` and `kiosk --headless --seconds N`.
+
+`add_commands(subparsers)` registers them on the `vcreature` parser; each sets `func`, which
+returns the exit code.  Bad settings raise `SettingsError`, which the CLI prints as one line
+and turns into exit code 2 (`main` here does the same, for running this module alone).
+"""
+
+from __future__ import annotations
+
+import argparse
+import getpass
+import sys
+import tempfile
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from app.settings import SettingsError
+
+
+def _kiosk_config(args: argparse.Namespace) -> Any:
+    from app.kiosk.kiosk_config import load_kiosk_config
+
+    return load_kiosk_config(args.kiosk_config)
+
+
+def cmd_stats(args: argparse.Namespace) -> int:
+    """Print the anonymous counters stored in the counters database."""
+    from app.kiosk.counters import Counters, format_stats
+
+    path = Path(args.db) if args.db else _kiosk_config(args).counters_path
+    if not path.exists():
+        raise SettingsError(str(path), "", "no counters database here yet (the kiosk has not run)")
+    counters = Counters(path)
+    try:
+        rows = counters.hours()
+        print(format_stats(counters.totals(), len(rows)))
+        if args.hours:
+            for hour, values in rows[-args.hours:]:
+                shown = ", ".join(f"{k} {v:.0f}" for k, v in values.items() if v)
+                print(f"  {hour}  {shown or '-'}")
+    finally:
+        counters.close(flush=False)  # reading must not add uptime
+    return 0
+
+
+def cmd_pin(args: argparse.Namespace) -> int:
+    """Ask for a PIN twice (or read one line from stdin) and print the kiosk.toml line holding its hash."""
+    from app.kiosk.pin import hash_pin
+
+    if args.stdin:
+        pin = sys.stdin.readline().strip()
+    else:
+        pin = getpass.getpass("operator PIN (digits): ")
+        if getpass.getpass("again: ") != pin:
+            raise SettingsError("kiosk-pin", "", "the two PINs differ")
+    if not pin.isdigit() or not 4 <= len(pin) <= 12:
+        raise SettingsError("kiosk-pin", "", "the PIN must be 4 to 12 digits (the menu takes digits only)")
+    print(f'pin_hash = "{hash_pin(pin, args.iterations)}"')
+    return 0
+
+
+def cmd_kiosk(args: argparse.Namespace) -> int:
+    """Run the kiosk loop; with --headless, simulated visitors for --seconds of simulated time."""
+    if not args.headless:
+        raise SettingsError("vcreature kiosk", "", "the windowed kiosk is started by the window app; "
+                            "use --headless --seconds N here")
+    from app.config import load_config
+    from app.kiosk.counters import Counters
+    from app.kiosk.headless import run_headless
+    from app.kiosk.logs import close_logging, setup_logging
+    from app.kiosk.notify import notifier_from_env
+
+    kiosk = _kiosk_config(args)
+    config = load_config(args.profile)
+    if args.seed is not None:
+        config = replace(config, seed=args.seed)
+    scratch = None
+    if args.scratch:
+        scratch = tempfile.TemporaryDirectory(prefix="vcreature-kiosk-")
+        db, logs = Path(scratch.name) / "counters.sqlite3", Path(scratch.name) / "logs"
+    else:
+        db, logs = kiosk.counters_path, kiosk.log_dir
+    setup_logging(logs, kiosk.logs.max_bytes, kiosk.logs.backups, echo=args.verbose)
+    counters = Counters(db, kiosk.counters.retention_days)
+    notifier = notifier_from_env()
+    try:
+        report = run_headless(config, kiosk, args.seconds, counters=counters, notifier=notifier)
+    finally:
+        notifier.close()
+        close_logging()
+        if scratch is not None:
+            scratch.cleanup()
+    print("\n".join(report.lines(min(60.0, args.seconds / 10))))
+    return 0
+
+
+def add_commands(subparsers: Any) -> None:
+    """Register kiosk-stats, kiosk-pin and kiosk on the `vcreature` subparsers."""
+    p = subparsers.add_parser("kiosk-stats", help="print the exhibit's anonymous operation counters")
+    p.add_argument("--kiosk-config", help="site kiosk settings laid over config/kiosk.toml")
+    p.add_argument("--db", help="counters database (default: counters.db from the kiosk settings)")
+    p.add_argument("--hours", type=int, default=0, help="also list the last N hourly rows")
+    p.set_defaults(func=cmd_stats)
+    p = subparsers.add_parser("kiosk-pin", help="hash an operator PIN for operator.pin_hash in kiosk.toml")
+    p.add_argument("--stdin", action="store_true", help="read the PIN from one line of stdin (for scripts)")
+    p.add_argument("--iterations", type=int, default=200_000, help="PBKDF2 iterations (default 200000)")
+    p.set_defaults(func=cmd_pin)
+    p = subparsers.add_parser("kiosk", help="run as an unattended exhibit (here: --headless soak runs)")
+    p.add_argument("--kiosk-config", help="site kiosk settings laid over config/kiosk.toml")
+    p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
+    p.add_argument("--headless", action="store_true", help="no window: random simulated visitors")
+    p.add_argument("--seconds", type=float, default=60.0, help="with --headless: simulated seconds to run")
+    p.add_argument("--seed", type=int)
+    p.add_argument("--scratch", action="store_true",
+                   help="with --headless: counters and logs in a temporary folder, not the configured ones")
+    p.add_argument("--verbose", action="store_true", help="also log to stderr")
+    p.set_defaults(func=cmd_kiosk)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one kiosk subcommand; bad settings exit with code 2 (as `vcreature` does)."""
+    parser = argparse.ArgumentParser(prog="vcreature")
+    add_commands(parser.add_subparsers(dest="command", required=True))
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except SettingsError as error:
+        print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+    except ValueError as error:  # hash_pin refusing its arguments
+        print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

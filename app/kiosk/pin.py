@@ -1,0 +1,55 @@
+"""The operator PIN, stored only as a salted PBKDF2-HMAC-SHA256 hash (stdlib hashlib).
+
+Format: `pbkdf2_sha256$<iterations>$<salt hex>$<hash hex>`, so the salt and the work factor
+travel with the hash and can be raised later without breaking old files.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import hmac
+import secrets
+
+SCHEME = "pbkdf2_sha256"
+#: Work factor: about 0.1 s on a small PC, which makes guessing a 4-6 digit PIN from a copied
+#: config file slow without making the operator wait at the menu.
+DEFAULT_ITERATIONS = 200_000
+MIN_ITERATIONS = 10_000
+
+
+class PinFormatError(ValueError):
+    """A stored PIN hash is not in the `pbkdf2_sha256$iter$salt$hash` format."""
+
+
+def hash_pin(pin: str, iterations: int = DEFAULT_ITERATIONS, salt: bytes | None = None) -> str:
+    """Hash a PIN with a fresh 16-byte salt; the result is what kiosk.toml stores."""
+    if not pin:
+        raise ValueError("the PIN must not be empty")
+    if iterations < MIN_ITERATIONS:
+        raise ValueError(f"at least {MIN_ITERATIONS} iterations are needed")
+    salt = salt if salt is not None else secrets.token_bytes(16)
+    digest = hashlib.pbkdf2_hmac("sha256", pin.encode("utf-8"), salt, iterations)
+    return f"{SCHEME}${iterations}${salt.hex()}${digest.hex()}"
+
+
+def parse_hash(stored: str) -> tuple[int, bytes, bytes]:
+    """(iterations, salt, digest) of a stored hash, or PinFormatError saying what is wrong."""
+    parts = stored.split("$")
+    if len(parts) != 4 or parts[0] != SCHEME:
+        raise PinFormatError(f"expected '{SCHEME}$<iterations>$<salt hex>$<hash hex>' (make one with "
+                             "`vcreature kiosk-pin`)")
+    try:
+        iterations = int(parts[1])
+        salt, digest = bytes.fromhex(parts[2]), bytes.fromhex(parts[3])
+    except ValueError:
+        raise PinFormatError("iterations must be an integer and salt and hash hex digits") from None
+    if iterations < MIN_ITERATIONS or len(salt) < 8 or len(digest) != 32:
+        raise PinFormatError(f"needs >= {MIN_ITERATIONS} iterations, a salt of >= 8 bytes and a 32-byte hash")
+    return iterations, salt, digest
+
+
+def verify_pin(pin: str, stored: str) -> bool:
+    """Whether `pin` matches the stored hash (constant-time comparison)."""
+    iterations, salt, digest = parse_hash(stored)
+    candidate = hashlib.pbkdf2_hmac("sha256", pin.encode("utf-8"), salt, iterations)
+    return hmac.compare_digest(candidate, digest)

@@ -1,0 +1,80 @@
+"""The soak test behind `make soak`: hours of simulated exhibit life with random visitors.
+
+`python -m app.kiosk.soak --hours 1` runs the headless kiosk loop as fast as the machine
+allows (about 2.5x real time on one core) with counters and logs in a temporary folder, prints
+the figures and exits 1 when a check fails: a non-finite state reaching a frame, an idle
+reset that did not restore the start-up scene, or resident memory growing 5% or more after
+warm-up.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from dataclasses import asdict, replace
+from pathlib import Path
+
+from app.config import load_config
+from app.kiosk.counters import Counters
+from app.kiosk.headless import SoakReport, run_headless
+from app.kiosk.kiosk_config import load_kiosk_config
+from app.kiosk.logs import close_logging, setup_logging
+from app.kiosk.visitor import RandomVisitor
+from app.settings import SettingsError
+
+MAX_RSS_GROWTH = 0.05
+
+
+def failures(report: SoakReport, warmup: float) -> list[str]:
+    """The soak checks that failed (empty when all passed)."""
+    found = []
+    if report.non_finite_frames:
+        found.append(f"{report.non_finite_frames} frames showed a non-finite state")
+    if report.failed_restores:
+        found.append(f"{len(report.failed_restores)} resets did not restore the scene: {report.failed_restores[:3]}")
+    growth = report.rss_growth(warmup)
+    if growth >= MAX_RSS_GROWTH:
+        found.append(f"resident memory grew {100 * growth:.1f}% after warm-up (limit {100 * MAX_RSS_GROWTH:.0f}%)")
+    return found
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the soak and print its figures; exit 1 on a failed check, 2 on bad settings."""
+    parser = argparse.ArgumentParser(prog="python -m app.kiosk.soak", description=__doc__.splitlines()[0])
+    parser.add_argument("--hours", type=float, default=1.0, help="simulated hours (default 1)")
+    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--profile", help="config profile name or path")
+    parser.add_argument("--kiosk-config", help="site kiosk settings laid over config/kiosk.toml")
+    parser.add_argument("--away", type=float, default=150.0, help="mean seconds between visitors (default 150)")
+    parser.add_argument("--json", help="also write the report as JSON to this file")
+    args = parser.parse_args(argv)
+    try:
+        kiosk = load_kiosk_config(args.kiosk_config)
+        config = replace(load_config(args.profile), seed=args.seed)
+    except SettingsError as error:
+        print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+    seconds = args.hours * 3600.0
+    warmup = min(300.0, seconds / 10)
+    with tempfile.TemporaryDirectory(prefix="vcreature-soak-") as scratch:
+        setup_logging(Path(scratch) / "logs", kiosk.logs.max_bytes, kiosk.logs.backups)
+        counters = Counters(Path(scratch) / "counters.sqlite3", kiosk.counters.retention_days)
+        visitor = RandomVisitor(away_mean=args.away, stay=(10.0, 120.0))
+        try:
+            report = run_headless(config, kiosk, seconds, counters=counters, visitor=visitor, sample_every=30.0)
+        finally:
+            close_logging()
+    print("\n".join(report.lines(warmup)))
+    if args.json:
+        Path(args.json).write_text(json.dumps(asdict(report), indent=1), encoding="utf-8")
+    failed = failures(report, warmup)
+    for line in failed:
+        print(f"FAILED: {line}")
+    print("soak passed" if not failed else "soak FAILED")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

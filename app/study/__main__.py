@@ -1,0 +1,7 @@
+"""`python -m app.study COMMAND ...`: the study commands without the rest of the CLI."""
+
+import sys
+
+from app.study.commands import main
+
+sys.exit(main())

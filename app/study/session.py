@@ -1,0 +1,414 @@
+"""A study session: a participant code, a manifest, and every tick written to the session database.
+
+`StudySession.start` checks the code, builds the manifest (protocol, the full resolved
+config and its sha256, app version, seed, device, profile, wall and monotonic start times)
+and opens the writer thread.  `wrap(driver)` puts the protocol's schedule and the input
+record around any driver; `log(snapshot, creature)` is called after every control tick
+with the runtime's snapshot and writes the attention state, the inputs that tick consumed
+and the events they make (focus changes, rule onsets, touches, grabs, schedule steps,
+markers).  `run_headless` drives a whole session from a scenario file's inputs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import signal
+import sys
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import app
+from app.config import Config, ObjectSpec, load_config
+from app.runtime import Driver, NoInput, Runtime, Snapshot
+from app.scenario import Scenario, ScenarioDriver, load_scenario
+from app.settings import SettingsError, to_plain
+from app.study.protocol import Protocol, Step, check_code, load_protocol
+from app.study.recording import RecordingDriver, ScheduledDriver, TickInput
+from app.study.store import (
+    DB_NAME,
+    INSERT_EVENT,
+    INSERT_INPUT,
+    INSERT_MANIFEST,
+    INSERT_TICK,
+    SCHEMA_VERSION,
+    SessionError,
+    Writer,
+    create_database,
+    find_sessions,
+    wall_now,
+)
+from app.trace import trace_line
+from app.world.body import Creature
+
+#: Rows go to the writer thread in batches: every FLUSH_TICKS ticks or FLUSH_EVERY seconds, whichever
+#: comes first, so the thread wakes a few times a second and a crash loses at most ~0.5 s.
+FLUSH_TICKS = 10
+FLUSH_EVERY = 0.1
+#: Ticks a touch must be gone before it counts as ended (contacts flicker for a tick or two).
+TOUCH_HOLD_TICKS = 5
+
+
+def config_hash(config: Mapping[str, Any]) -> str:
+    """sha256 of the config as canonical JSON (sorted keys): equal hashes, equal configs."""
+    text = json.dumps(config, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def file_hash(path: Path) -> str:
+    """sha256 of a file's bytes."""
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def state_digest(snapshot: Snapshot) -> str:
+    """A 64-bit digest of the raw (unrounded) state and attention: equal digests, bit-identical ticks."""
+    s, att = snapshot.state, snapshot.thought.attention
+    h = hashlib.blake2b(digest_size=8)
+    for array in (s.obj_pos, s.obj_vel, s.link_com, s.ball_q, s.hinge_q, s.eye_q, att.a_bot, att.a_top):
+        h.update(np.ascontiguousarray(array, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class Setup:
+    """Everything a session's runtime is built from; the manifest holds it so replay can rebuild it."""
+
+    config: Config
+    objects: tuple[ObjectSpec, ...] | None
+    start_pointer: tuple[float, ...] | None
+
+
+def build_runtime(setup: Setup, driver: Driver) -> Runtime:
+    """A runtime as a session starts it: the config, the objects, and the hand put at its start."""
+    runtime = Runtime(setup.config, setup.objects, driver)
+    if setup.start_pointer is not None:
+        start = list(setup.start_pointer)
+        runtime.world.set_pointer_target(start)
+        runtime.physics.resetBasePositionAndOrientation(runtime.world.pointer.body_id, start, [0, 0, 0, 1])
+    return runtime
+
+
+class SessionLogger:
+    """Turns each tick's snapshot and inputs into rows for the writer, and derives the events."""
+
+    def __init__(self, writer: Writer) -> None:
+        self.writer = writer
+        self.focus: str | None = None
+        self.rules: tuple[str, ...] = ()
+        self.gaze_mode = "rest"
+        self.touches: dict[tuple[str, str], int] = {}
+        self.ticks = 0
+        self.last_t = 0.0
+        self._ticks: list[tuple] = []
+        self._inputs: list[tuple] = []
+        self._events: list[tuple] = []
+        self._flushed = time.monotonic()
+
+    def event(self, tick: int, t: float, kind: str, subject: str | None, detail: Mapping[str, Any]) -> tuple:
+        """One events row."""
+        return (tick, t, time.monotonic(), kind, subject, json.dumps(detail))
+
+    def log(self, tick: int, snapshot: Snapshot, creature: Creature, inputs: TickInput | None,
+            fired: list[Step], markers: list[str]) -> None:
+        """Queue the tick's state, its inputs and the events they make."""
+        line = trace_line(snapshot, creature)
+        mono = time.monotonic()
+        t = line["t"]
+        gaze, pointer = line["gaze"], line["pointer"]
+        tick_row = (tick, snapshot.state.t, snapshot.state.step, mono, line["focus"], line["focus_kind"],
+                    line["focus_part"], line["a_bot"], line["a_top"], json.dumps(line["rules"]), line["gaze_mode"],
+                    line["gaze_error_deg"], gaze[0], gaze[1], gaze[2], pointer[0], pointer[1], pointer[2],
+                    line["held"], state_digest(snapshot), json.dumps(line, separators=(",", ":")))
+        events = []
+        t_in = inputs.t if inputs is not None else t
+        for step in fired:
+            events.append(self.event(tick, step.t, "schedule", step.label, {"set": dict(step.changes)}))
+        if inputs is not None:
+            for action, args in inputs.calls:
+                if action != "pointer":
+                    subject = args.get("given") or args.get("name") or args.get("held")
+                    events.append(self.event(tick, t_in, action, subject, args))
+            if inputs.changes:
+                events.append(self.event(tick, t_in, "set", None, inputs.changes))
+        for text in markers:
+            events.append(self.event(tick, t_in, "marker", text, {}))
+        if line["focus"] != self.focus:
+            events.append(self.event(tick, t, "focus", line["focus"], {
+                "from": self.focus, "kind": line["focus_kind"], "part": line["focus_part"]}))
+            self.focus = line["focus"]
+        rules = tuple(line["rules"])
+        for name in rules:
+            if name not in self.rules:
+                events.append(self.event(tick, t, "rule_on", name, {"focus": line["focus"]}))
+        for name in self.rules:
+            if name not in rules:
+                events.append(self.event(tick, t, "rule_off", name, {"focus": line["focus"]}))
+        self.rules = rules
+        if line["gaze_mode"] == "saccade" and self.gaze_mode != "saccade":
+            events.append(self.event(tick, t, "saccade", line["focus"], {}))
+        self.gaze_mode = line["gaze_mode"]
+        seen = set()
+        for c in line["contacts"]:
+            key = (c["part"], c["other"])
+            seen.add(key)
+            if key not in self.touches:
+                events.append(self.event(tick, t, "touch_on", c["part"], {"other": c["other"], "force": c["force"],
+                                                                           "pressure": c["pressure"]}))
+            self.touches[key] = tick
+        for key, last in list(self.touches.items()):
+            if key not in seen and tick - last >= TOUCH_HOLD_TICKS:
+                events.append(self.event(tick, t, "touch_off", key[0], {"other": key[1]}))
+                del self.touches[key]
+        self._ticks.append(tick_row)
+        if inputs is not None:
+            self._inputs += inputs.rows(tick)
+        self._events += events
+        self.ticks, self.last_t = tick, snapshot.state.t
+        if len(self._ticks) >= FLUSH_TICKS or mono - self._flushed >= FLUSH_EVERY:
+            self.flush()
+
+    def flush(self) -> None:
+        """Hand the rows gathered so far to the writer as one batch (committed together)."""
+        if self._ticks or self._inputs or self._events:
+            self.writer.put([(INSERT_TICK, self._ticks), (INSERT_INPUT, self._inputs), (INSERT_EVENT, self._events)])
+        self._ticks, self._inputs, self._events = [], [], []
+        self._flushed = time.monotonic()
+
+
+def default_sessions_dir() -> Path:
+    """Where sessions go: $VCREATURE_SESSIONS, else out/sessions under the working folder."""
+    import os
+
+    return Path(os.environ.get("VCREATURE_SESSIONS") or Path.cwd() / "out" / "sessions")
+
+
+def new_session_dir(root: Path, code: str) -> Path:
+    """A fresh folder CODE_YYYYmmdd-HHMMSS (a suffix if two start in one second)."""
+    if root.exists() and not root.is_dir():
+        raise SessionError(f"{root}: is not a folder; --sessions needs a folder for the session databases")
+    root.mkdir(parents=True, exist_ok=True)
+    stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
+    path = root / f"{code}_{stamp}"
+    n = 2
+    while path.exists():
+        path = root / f"{code}_{stamp}-{n}"
+        n += 1
+    path.mkdir()
+    return path
+
+
+class StudySession:
+    """One participant's session: the manifest, the schedule around the driver, the tick log."""
+
+    def __init__(self, path: Path, manifest: dict[str, Any], steps: tuple[Step, ...]) -> None:
+        self.path = path
+        self.manifest = manifest
+        self.steps = steps
+        self.writer = Writer(path / DB_NAME)
+        self.logger = SessionLogger(self.writer)
+        self.scheduled: ScheduledDriver | None = None
+        self.recording: RecordingDriver | None = None
+        self._markers: list[str] = []
+        self._seen_markers = 0
+        self.tick = 0
+        self.closed = False
+        self.writer.put([(INSERT_EVENT, [self.logger.event(0, 0.0, "start", manifest["participant"], {
+            "protocol": manifest["protocol"]["name"], "conditions": manifest["protocol"]["conditions"]})])])
+
+    @classmethod
+    def start(cls, root: Path, code: str, protocol: Protocol, setup: Setup, device: str,
+              input_info: Mapping[str, Any] | None = None) -> StudySession:
+        """Create the session folder and database, with the manifest committed before the first tick."""
+        check_code(code)
+        steps = protocol.steps_for(code)
+        config = setup.config.to_dict()
+        protocol_path = Path(protocol.source)
+        manifest: dict[str, Any] = {
+            "schema_version": SCHEMA_VERSION,
+            "participant": code,
+            "protocol": {
+                "name": protocol.name, "file": str(protocol_path.resolve()),
+                "sha256": file_hash(protocol_path), "text": protocol_path.read_text(encoding="utf-8"),
+                "description": protocol.description, "duration": protocol.duration,
+                "counterbalance": protocol.counterbalance,
+                "conditions": list(protocol.condition_order(code)),
+                "steps": [{"t": s.t, "set": dict(s.changes), "label": s.label} for s in steps],
+            },
+            "profile": protocol.profile or "default",
+            "device": device,
+            "seed": setup.config.seed,
+            "config": config,
+            "config_sha256": config_hash(config),
+            "objects": None if setup.objects is None else [to_plain(o) for o in setup.objects],
+            "start_pointer": None if setup.start_pointer is None else list(setup.start_pointer),
+            "control_dt": setup.config.physics.control_dt,
+            "input": dict(input_info or {}),
+            "app_version": app.__version__,
+            "python": sys.version.split()[0],
+            "pybullet": _version("pybullet"),
+            "numpy": np.__version__,
+            "platform": platform.platform(),
+            "start_wall": wall_now(),
+            "start_mono": time.monotonic(),
+            "clocks": "start_mono and every mono column: time.monotonic() in seconds (CLOCK_MONOTONIC on Linux)",
+        }
+        path = new_session_dir(root, code)
+        manifest["session_id"] = path.name
+        create_database(path / DB_NAME, manifest)
+        return cls(path, manifest, steps)
+
+    def wrap(self, driver: Driver) -> Driver:
+        """The driver a session's runtime gets: the schedule around `driver`, the record around both."""
+        self.scheduled = ScheduledDriver(driver, self.steps)
+        self.recording = RecordingDriver(self.scheduled)
+        return self.recording
+
+    def mark(self, text: str) -> None:
+        """An experimenter's marker, logged with the next tick."""
+        self._markers.append(str(text))
+
+    def log(self, snapshot: Snapshot, creature: Creature) -> None:
+        """After each control tick: write its state, inputs and events."""
+        self.tick += 1
+        inner = self.scheduled.inner if self.scheduled is not None else None
+        scripted = getattr(inner, "markers", None)
+        markers = list(self._markers)
+        self._markers.clear()
+        if isinstance(scripted, list) and len(scripted) > self._seen_markers:
+            markers += [str(m[1]) for m in scripted[self._seen_markers:]]
+            self._seen_markers = len(scripted)
+        inputs = self.recording.last if self.recording is not None else None
+        fired = self.scheduled.fired if self.scheduled is not None else []
+        self.logger.log(self.tick, snapshot, creature, inputs, fired, markers)
+
+    def close(self, reason: str = "completed", complete: bool = True) -> None:
+        """Write the end row, flush and stop the writer."""
+        if self.closed:
+            return
+        self.closed = True
+        if self.writer.error is None:
+            self.logger.flush()
+        end = self.logger.event(self.tick, self.logger.last_t, "end", reason,
+                                {"reason": reason, "ticks": self.tick, "complete": complete})
+        if self.writer.error is None:  # a writer that failed keeps what it has; its error is raised below
+            self.writer.queue.put([(INSERT_EVENT, [end]), (INSERT_MANIFEST, [
+                ("end_wall", json.dumps(wall_now())), ("end_reason", json.dumps(reason))])])
+        self.writer.close()
+
+
+def _version(module: str) -> str:
+    from importlib import metadata
+
+    try:
+        return metadata.version(module)
+    except metadata.PackageNotFoundError:
+        return "unknown"
+
+
+def setup_for(protocol: Protocol, scenario: Scenario | None, seed: int | None = None) -> Setup:
+    """The config and objects a session runs with: the protocol's profile, a scenario's `[set]` and
+    objects, then the seed (--seed over the protocol's); the hand starts where the scenario puts it."""
+    config = load_config(protocol.profile)
+    if scenario is not None and scenario.set:
+        config = config.with_overrides(scenario.set, f"{scenario.source} [set]")
+    chosen = seed if seed is not None else protocol.seed
+    if chosen is not None:
+        config = replace(config, seed=chosen)
+    objects = None
+    start = None
+    if scenario is not None:
+        _check_scenario(scenario, config)
+        objects = scenario.objects
+        start = tuple(float(v) for v in ScenarioDriver(scenario, config.pointer.start).target(0.0))
+    return Setup(config, objects, start)
+
+
+def _check_scenario(scenario: Scenario, config: Config) -> None:
+    """Refuse at start what would fail mid-session: unknown kinds, bad `set` keys or values."""
+    trial = config
+    for i, event in enumerate(scenario.events):
+        if event.set:
+            trial = trial.with_overrides(event.set, f"{scenario.source} events[{i}].set")
+    known = ", ".join(config.scene.kinds)
+    placed = [(f"objects[{i}].label", o.label) for i, o in enumerate(scenario.objects or ())]
+    spawned = [(f"events[{i}].spawn.label", e.spawn.label) for i, e in enumerate(scenario.events) if e.spawn]
+    for key, label in placed + spawned:
+        if label not in config.scene.kinds:
+            raise SettingsError(scenario.source, key, f"unknown label {label!r}; known: {known}")
+
+
+def unfinished(root: Path) -> list[Path]:
+    """Session folders under `root` without an end row."""
+    return [s.path for s in find_sessions(root) if not s.finished]
+
+
+def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | None = None,
+                 seed: int | None = None, realtime: bool = False,
+                 on_tick: Callable[[Runtime, Snapshot], None] | None = None) -> Path:
+    """A whole session without a window, its inputs from a scenario file (or nobody at the exhibit).
+
+    `realtime` paces the ticks to the wall clock (as a participant would); otherwise it runs
+    as fast as the machine allows.  Returns the session folder."""
+    check_code(code)
+    protocol = load_protocol(protocol_path)
+    scenario = load_scenario(input_path) if input_path is not None else None
+    setup = setup_for(protocol, scenario, seed)
+    input_info: dict[str, Any] = {"kind": "none"}
+    if scenario is not None and input_path is not None:
+        input_info = {"kind": "scenario", "file": str(input_path.resolve()), "sha256": file_hash(input_path),
+                      "name": scenario.name}
+    session = StudySession.start(root, code, protocol, setup, "scenario" if scenario else "none", input_info)
+    inner: Driver = ScenarioDriver(scenario, setup.config.pointer.start) if scenario is not None else NoInput()
+    runtime = build_runtime(setup, session.wrap(inner))
+    ticks = round(protocol.duration / setup.config.physics.control_dt)
+    dt = setup.config.physics.control_dt
+    start = time.monotonic()
+    previous = _on_sigterm()
+    try:
+        for k in range(ticks):
+            snapshot = runtime.tick()
+            session.log(snapshot, runtime.world.creature)
+            if on_tick is not None:
+                on_tick(runtime, snapshot)
+            if realtime:
+                wait = start + (k + 1) * dt - time.monotonic()
+                if wait > 0:
+                    time.sleep(wait)
+    except KeyboardInterrupt:
+        session.close("interrupted", complete=False)
+        raise
+    except SystemExit:
+        session.close("terminated", complete=False)
+        raise
+    except BaseException:
+        session.close("stopped by an error", complete=False)
+        raise
+    finally:
+        runtime.close()
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
+    session.close()
+    return session.path
+
+
+def _on_sigterm() -> Any:
+    """SIGTERM ends a session cleanly (its end row written); returns the handler it replaced."""
+    def stop(signum: int, frame: Any) -> None:
+        raise SystemExit(128 + signum)
+    try:
+        return signal.signal(signal.SIGTERM, stop)
+    except ValueError:  # not the main thread
+        return None
+
+
+def check_protocol_file(path: Path) -> Protocol:
+    """Load a protocol for the CLI (a SettingsError names the file and the key)."""
+    if path.is_dir():
+        raise SettingsError(str(path), "", "is a directory; --protocol needs a protocol TOML file")
+    return load_protocol(path)

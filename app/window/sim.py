@@ -1,0 +1,230 @@
+"""Where the runtime runs for a window: in this process, or in a physics process of its own.
+
+pybullet holds Python's GIL while it steps, and at real time the creature's physics takes
+about half of one core; in the window's process that half is taken from drawing every
+frame.  `PhysicsProcess` runs the Runtime in a child process that advances it by wall time
+(`Runtime.advance`, which owns catch-up) and sends each new snapshot (about 9 kB) back over
+a pipe; the window draws the latest one.  Input goes the other way: the hand's target,
+tuning changes, pause and single steps.  `InlineSim` is the same interface over a Runtime in
+this process (tests, screenshots), advanced by the window loop itself.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from app.config import Config, load_config
+from app.runtime import Runtime, Snapshot
+from app.window.pointer import MouseDriver
+from app.world.body import Creature
+
+#: Longest wait for the physics process's first snapshot (imports, building the world).
+START_TIMEOUT_S = 60.0
+#: How much nicer than the physics process the window's threads are: when the CPU is short,
+#: frames are dropped before simulated time is.
+WINDOW_NICENESS = 4
+
+
+def favour_physics() -> None:
+    """Lower this thread's scheduling priority (and that of the threads it starts afterwards, such
+    as a software rasteriser's) below the physics process's; call once the process has started."""
+    try:
+        os.nice(WINDOW_NICENESS)
+    except (OSError, AttributeError):  # not allowed, or not a POSIX system: keep the priority
+        pass
+
+
+class InlineSim:
+    """The runtime in this process, advanced by the caller's loop."""
+
+    inline = True
+
+    def __init__(self, runtime: Runtime, mouse: MouseDriver) -> None:
+        self.runtime = runtime
+        self.mouse = mouse
+        self.paused = False
+        self._last_t = -1.0
+
+    @property
+    def snapshot(self) -> Snapshot:
+        """The latest snapshot."""
+        return self.runtime.snapshot
+
+    @property
+    def config(self) -> Config:
+        """The config the runtime runs with now."""
+        return self.runtime.config
+
+    @property
+    def creature(self) -> Creature:
+        """The creature (for the renderer)."""
+        return self.runtime.world.creature
+
+    def advance(self, dt: float) -> int:
+        """Run the ticks `dt` of wall time owes (none while paused)."""
+        return 0 if self.paused else self.runtime.advance(dt)
+
+    def step(self) -> None:
+        """One control tick (while paused)."""
+        self.runtime.tick()
+
+    def set_paused(self, paused: bool) -> None:
+        """Stop or restart time."""
+        self.paused = paused
+
+    def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
+        """Change tuning keys live."""
+        self.runtime.reconfigure(changes, source)
+
+    def send_pointer(self) -> None:
+        """The mouse driver is the runtime's own driver: nothing to send."""
+
+    def drain(self) -> list[Snapshot]:
+        """The snapshot, once per new simulated time."""
+        snap = self.runtime.snapshot
+        if snap.state.t == self._last_t:
+            return []
+        self._last_t = snap.state.t
+        return [snap]
+
+    def close(self) -> None:
+        """Release the physics client."""
+        self.runtime.close()
+
+
+def _serve(conn: Any, profile: str | None) -> None:
+    """The physics process: build the runtime, then advance it by wall time and answer messages."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the window's to handle
+    config = load_config(profile)
+    mouse = MouseDriver(config.pointer.start)
+    runtime = Runtime(config, None, mouse)
+    runtime.world.set_pointer_target(mouse.target)
+    conn.send(("snap", runtime.snapshot, 0))
+    paused = False
+    last = time.perf_counter()
+    try:
+        while True:
+            while conn.poll():
+                message = conn.recv()
+                kind = message[0]
+                if kind == "quit":
+                    return
+                if kind == "pointer":
+                    mouse.target = np.asarray(message[1], dtype=float)
+                elif kind == "set":
+                    runtime.reconfigure(message[1], message[2])
+                elif kind == "pause":
+                    paused = bool(message[1])
+                elif kind == "step" and paused:
+                    conn.send(("snap", runtime.tick(), 1))
+            now = time.perf_counter()
+            dt, last = now - last, now
+            ticks = 0 if paused else runtime.advance(dt)
+            if ticks:
+                conn.send(("snap", runtime.snapshot, ticks))
+            else:
+                time.sleep(0.002)
+    except (EOFError, BrokenPipeError, ConnectionResetError):
+        return  # the window went away
+    finally:
+        runtime.close()
+
+
+class PhysicsProcess:
+    """The runtime in a child process; this side mirrors its config and keeps its latest snapshot."""
+
+    inline = False
+
+    def __init__(self, profile: str | None, mouse: MouseDriver) -> None:
+        from app.physics import Physics
+        from app.world.body import load_body_spec
+        from app.world.scene import World
+
+        self.mouse = mouse
+        self.config = load_config(profile)
+        context = multiprocessing.get_context("spawn")  # never fork a process holding a GL context
+        self.conn, child = context.Pipe()
+        self.proc = context.Process(target=_serve, args=(child, profile), name="vcreature-physics", daemon=True)
+        self.proc.start()
+        child.close()
+        # The renderer needs the creature's shapes: build the same world here, never stepped.
+        self._physics = Physics(self.config.physics.dt, self.config.physics.solver_iterations)
+        self._world = World(self._physics, self.config, load_body_spec())
+        self.paused = False
+        self._sent: tuple[float, ...] | None = None
+        self._pending: list[Snapshot] = []
+        if not self.conn.poll(START_TIMEOUT_S):
+            self.close()
+            raise RuntimeError("the physics process did not start")
+        _, self.snapshot, _ = self.conn.recv()
+        self._pending.append(self.snapshot)
+
+    @property
+    def creature(self) -> Creature:
+        """The creature (for the renderer)."""
+        return self._world.creature
+
+    def advance(self, dt: float) -> int:
+        """Take the snapshots the physics process sent since the last call; returns their ticks."""
+        ticks = 0
+        try:
+            while self.conn.poll():
+                _, snap, n = self.conn.recv()
+                self.snapshot = snap
+                self._pending.append(snap)
+                ticks += n
+        except (EOFError, ConnectionResetError) as exc:
+            raise RuntimeError("the physics process ended unexpectedly") from exc
+        return ticks
+
+    def step(self) -> None:
+        """Ask for one control tick (while paused); it arrives with the next advance."""
+        self._send(("step",))
+
+    def set_paused(self, paused: bool) -> None:
+        """Stop or restart time in the physics process."""
+        self.paused = paused
+        self._send(("pause", paused))
+
+    def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
+        """Validate the changes here (a SettingsError is raised here), then apply them there."""
+        self.config = self.config.with_overrides(changes, source)
+        self._send(("set", dict(changes), source))
+
+    def send_pointer(self) -> None:
+        """Send the mouse's hand target when it changed."""
+        target = tuple(float(v) for v in self.mouse.target)
+        if target != self._sent:
+            self._send(("pointer", target))
+            self._sent = target
+
+    def drain(self) -> list[Snapshot]:
+        """Every snapshot received since the last drain."""
+        out, self._pending = self._pending, []
+        return out
+
+    def _send(self, message: tuple[Any, ...]) -> None:
+        try:
+            self.conn.send(message)
+        except (BrokenPipeError, ConnectionResetError, OSError) as exc:
+            raise RuntimeError("the physics process ended unexpectedly") from exc
+
+    def close(self) -> None:
+        """Stop the physics process and release this side's world."""
+        try:
+            self.conn.send(("quit",))
+        except (BrokenPipeError, ConnectionResetError, OSError):
+            pass
+        self.proc.join(timeout=5)
+        if self.proc.is_alive():
+            self.proc.terminate()
+            self.proc.join(timeout=5)
+        self.conn.close()
+        self._physics.close()
