@@ -22,6 +22,7 @@ test: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m app.bench
 	$(BIN)/python -m app.window.bench
+	$(BIN)/python -m app.devices.bench
 
 lint: $(STAMP)
 	$(BIN)/ruff check app tests

@@ -2,6 +2,7 @@
 
 import sys
 
-from app.cli import main
+if __name__ == "__main__":  # a spawned child importing this module must not run the command line
+    from app.cli import main
 
-sys.exit(main())
+    sys.exit(main())

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from app.devices.base import DeviceError
 from app.render.common import RenderUnavailable
 from app.settings import SettingsError
 
@@ -76,11 +77,26 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.headless:
         return run_headless(args)
     from app.config import load_config
+    from app.devices.choice import choose_device
     from app.window.app import run_window
 
     load_config(args.profile)  # a bad profile is reported before any window opens
+    device = choose_device(args.device)  # and so is a bad device name
     return run_window(args.profile, parse_size(args.size), args.fullscreen, args.operator, args.backend,
-                      args.render_scale, args.physics)
+                      args.render_scale, args.physics, device)
+
+
+def cmd_devices(args: argparse.Namespace) -> int:
+    """List the connected HID devices and their profiles, or (--test NAME) show one device live."""
+    if args.test is not None:
+        from app.devices.tester import run_device_test
+
+        return run_device_test(args.test, args.seconds)
+    from app.devices.hid import format_rows, list_devices
+    from app.devices.profiles import load_profiles
+
+    print(format_rows(list_devices(load_profiles())))
+    return 0
 
 
 def cmd_screenshot(args: argparse.Namespace) -> int:
@@ -136,6 +152,9 @@ def main(argv: list[str] | None = None) -> int:
                         "OpenGL, else 1)")
     p.add_argument("--physics", default="process", choices=("process", "inline"),
                    help="run the physics in a process of its own (default) or in the window's process")
+    p.add_argument("--device", default="auto",
+                   help="what drives the hand: auto (a connected haptic or 6-DOF device, else the mouse), "
+                        "mouse, simulated, or a device profile name / vvvv:pppp (see `vcreature devices`)")
     p.add_argument("--headless", action="store_true", help="no window: play --scenario and print the focus")
     p.add_argument("--scenario", help="with --headless: scenario file (default: config/scenarios/demo.toml)")
     p.add_argument("--seed", type=int, help="with --headless: the scenario's random seed")
@@ -150,6 +169,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--aids", action="store_true", help="draw the visual aids (cone, gaze, focus, contacts)")
     p.add_argument("--seed", type=int)
     p.set_defaults(func=cmd_screenshot)
+    p = sub.add_parser("devices", help="list connected HID devices and their profiles; --test NAME shows one live")
+    p.add_argument("--test", metavar="NAME",
+                   help="show NAME's live readings on one line (a force device also plays a gentle test "
+                        "force); Ctrl-C stops, with zero force")
+    p.add_argument("--seconds", type=float, default=None, help="with --test: stop after this many seconds")
+    p.set_defaults(func=cmd_devices)
+    from app.study.commands import add_commands as add_study_commands
+
+    add_study_commands(sub)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))
@@ -157,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"vcreature: {error}", file=sys.stderr)
         return 2
     except RenderUnavailable as error:
+        print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+    except DeviceError as error:
         print(f"vcreature: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

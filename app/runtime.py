@@ -3,7 +3,9 @@
 `Runtime` builds the physics client, the world and the agent, and is the only caller of
 `physics.step()`.  Inputs (a scenario, a mouse, a device) are `Driver`s called once per
 control tick before the physics advances; everyone else reads `snapshot`.  `advance` turns
-wall time into whole control ticks with a catch-up cap, for windows.
+wall time into whole control ticks with a catch-up cap, for windows; `advance_steps` turns it
+into single physics steps (the same steps and ticks, in finer chunks), for a device loop that
+needs the hand's state fresh every millisecond.
 """
 
 from __future__ import annotations
@@ -81,6 +83,7 @@ class Runtime:
         self.world.set_joint_damping(self.agent.body.joint_damping())
         self.driver: Driver = driver or NoInput()
         self._wall_debt = 0.0
+        self._period_open = False  # the driver has run for the control period under way
         self.snapshot = self._think()
 
     def _think(self) -> Snapshot:
@@ -91,16 +94,29 @@ class Runtime:
         return Snapshot(state, thought)
 
     def tick(self) -> Snapshot:
-        """One control period: input, `control_steps` physics steps, then senses to motion."""
-        changes = self.driver.before_tick(self.clock.t, self.world, self.rng)
-        if changes:
-            self.reconfigure(changes, f"setting at t={self.clock.t:.3f}")
-        for _ in range(self.clock.control_steps):
-            self.world.before_step()
-            self.physics.step()
-            self.clock.step += 1
-        self.snapshot = self._think()
+        """One control period: input, `control_steps` physics steps, then senses to motion
+        (after `step` calls, the rest of the period under way)."""
+        while not self.step():
+            pass
         return self.snapshot
+
+    def step(self) -> bool:
+        """One physics step: the driver first when a control period starts, senses to motion when
+        it ends.  Any mix of `step` and `tick` runs the same sequence; True when a tick completed."""
+        clock = self.clock
+        if not self._period_open:
+            changes = self.driver.before_tick(clock.t, self.world, self.rng)
+            if changes:
+                self.reconfigure(changes, f"setting at t={clock.t:.3f}")
+            self._period_open = True
+        self.world.before_step()
+        self.physics.step()
+        clock.step += 1
+        if clock.step % clock.control_steps:
+            return False
+        self._period_open = False
+        self.snapshot = self._think()
+        return True
 
     def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
         """Change tuning keys live (attention, mind, gaze, reach, vision, touch)."""
@@ -118,6 +134,24 @@ class Runtime:
         for _ in range(ticks):
             self.tick()
         return ticks
+
+    def advance_steps(self, wall_seconds: float) -> int:
+        """Run the physics steps `wall_seconds` of real time owe, one `step` at a time, with the
+        catch-up cap of `advance` (in steps); returns the control ticks completed.  Called every
+        fraction of a millisecond, it keeps simulated time within a step of the wall clock."""
+        clock = self.clock
+        self._wall_debt += max(wall_seconds, 0.0)
+        cap = max(clock.control_steps, self.config.physics.max_catch_up_steps)
+        steps = min(int(self._wall_debt / clock.dt + 1e-9), cap)
+        self._wall_debt = min(self._wall_debt - steps * clock.dt, clock.control_dt)
+        ticks = 0
+        for _ in range(steps):
+            ticks += self.step()
+        return ticks
+
+    def next_step_in(self) -> float:
+        """Wall seconds until `advance_steps` owes the next physics step."""
+        return max(self.clock.dt - self._wall_debt, 0.0)
 
     def close(self) -> None:
         """Release the physics client."""

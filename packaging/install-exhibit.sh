@@ -106,9 +106,13 @@ RULE=/etc/udev/rules.d/70-vcreature-hid.rules
 if [[ -f "$RULE" ]] && cmp -s "$REPO/packaging/udev/70-vcreature-hid.rules" "$RULE"; then
   say "unchanged $RULE"
 else
-  run install -m 0644 "$REPO/packaging/udev/70-vcreature-hid.rules" "$RULE"
-  run udevadm control --reload-rules
-  run udevadm trigger --subsystem-match=hidraw
+  run install -D -m 0644 "$REPO/packaging/udev/70-vcreature-hid.rules" "$RULE"
+  if command -v udevadm >/dev/null 2>&1; then
+    run udevadm control --reload-rules
+    run udevadm trigger --subsystem-match=hidraw
+  else
+    say "udevadm not found: the rule applies from the next boot"
+  fi
 fi
 
 # 5. Site kiosk settings: created once, then the site's own (only pin_hash is ever updated).

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from app.kiosk import commands
@@ -10,7 +12,7 @@ from app.kiosk.pin import hash_pin
 from app.settings import SettingsError
 
 
-def test_shipped_file_loads_and_documents_every_key():
+def test_shipped_file_loads_and_documents_every_key() -> None:
     config = load_kiosk_config()
     assert config.idle.reset_after > config.idle.behaviour_after
     assert parse_chord(config.operator.chord) == (frozenset({"ctrl", "shift"}), "o")
@@ -31,7 +33,7 @@ def test_shipped_file_loads_and_documents_every_key():
     ("[watchdog]\nintervall = 1.0\n", "watchdog.intervall"),
     ("[nonsense]\nx = 1\n", "nonsense"),
 ])
-def test_bad_values_name_file_and_key(tmp_path, text, key):
+def test_bad_values_name_file_and_key(tmp_path: Path, text: str, key: str) -> None:
     site = tmp_path / "site.toml"
     site.write_text(text)
     with pytest.raises(SettingsError) as caught:
@@ -41,7 +43,7 @@ def test_bad_values_name_file_and_key(tmp_path, text, key):
     assert str(site) in str(caught.value) and key in str(caught.value)
 
 
-def test_site_file_overrides_and_env(tmp_path, monkeypatch):
+def test_site_file_overrides_and_env(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     site = tmp_path / "site.toml"
     stored = hash_pin("2468", iterations=10_000)
     site.write_text(f'[idle]\nreset_after = 30.0\n[operator]\npin_hash = "{stored}"\n')
@@ -51,7 +53,7 @@ def test_site_file_overrides_and_env(tmp_path, monkeypatch):
     assert config.source == str(site)
 
 
-def test_syntax_error_and_missing_file(tmp_path):
+def test_syntax_error_and_missing_file(tmp_path: Path) -> None:
     broken = tmp_path / "broken.toml"
     broken.write_text("[idle\n")
     with pytest.raises(SettingsError, match="not valid TOML"):
@@ -60,7 +62,7 @@ def test_syntax_error_and_missing_file(tmp_path):
         load_kiosk_config(tmp_path / "missing.toml")
 
 
-def test_cli_exits_2_with_one_line(tmp_path, capsys):
+def test_cli_exits_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     site = tmp_path / "site.toml"
     site.write_text("[counters]\nretention_days = 0\n")
     assert commands.main(["kiosk-stats", "--kiosk-config", str(site)]) == 2

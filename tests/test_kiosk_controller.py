@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from pathlib import Path
+
 import pytest
 
 from app.config import load_config
@@ -16,7 +19,7 @@ KIOSK = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin
 
 
 @pytest.fixture
-def controller():
+def controller() -> Iterator[KioskController]:
     c = KioskController(load_config(), KIOSK, profiles=("default", "paper"), devices=("mouse", "spacemouse"),
                         clock=lambda: 0.0)
     yield c
@@ -32,14 +35,14 @@ def pin(c: KioskController, digits: str = "1357") -> None:
     keys(c, CHORD, *(KeyPress(d) for d in digits), KeyPress("enter"))
 
 
-def test_quit_keys_do_not_quit(controller):
+def test_quit_keys_do_not_quit(controller: KioskController) -> None:
     c = controller
     keys(c, KeyPress("escape"), KeyPress("f4", frozenset({"alt"})), KeyPress("q", frozenset({"ctrl"})))
     result = c.frame((), wall=1.0)
     assert not result.quit and result.menu is None
 
 
-def test_menu_reset_quit_profile_device_overlay(controller):
+def test_menu_reset_quit_profile_device_overlay(controller: KioskController) -> None:
     c = controller
     pin(c)
     result = c.frame((), wall=1.0)
@@ -59,7 +62,7 @@ def test_menu_reset_quit_profile_device_overlay(controller):
     assert c.frame((), wall=1.4).quit
 
 
-def test_wrong_pin_keeps_it_locked(controller):
+def test_wrong_pin_keeps_it_locked(controller: KioskController) -> None:
     c = controller
     pin(c, "0000")
     result = c.frame((), wall=1.0)
@@ -68,9 +71,24 @@ def test_wrong_pin_keeps_it_locked(controller):
     assert not c.frame((), wall=1.0).quit
 
 
-def test_caption_shows_when_idle(controller):
+def test_caption_shows_when_idle(controller: KioskController) -> None:
     c = controller
     assert c.frame((), wall=0.0).caption is None
     for _ in range(10):
         c.runtime.tick()
     assert c.frame((), wall=0.2).caption == KIOSK.attract.caption
+
+
+def test_open_controller_owns_logs_counters_and_notifier(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    from app.kiosk.controller import open_controller
+    from app.kiosk.counters import Counters
+
+    kiosk = with_kiosk_overrides(KIOSK, counters={"db": str(tmp_path / "c.sqlite3")},
+                                 logs={"dir": str(tmp_path / "logs")})
+    monkeypatch.delenv("NOTIFY_SOCKET", raising=False)
+    c = open_controller(load_config(), kiosk)
+    c.runtime.tick()
+    c.frame(())
+    c.close()
+    assert "kiosk started" in (tmp_path / "logs" / "kiosk.log").read_text()
+    assert Counters(tmp_path / "c.sqlite3").totals()["restarts"] == 1

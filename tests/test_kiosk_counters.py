@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import sqlite3
+from pathlib import Path
+
+import pytest
 
 from app.kiosk import commands
 from app.kiosk.counters import NAMES, Counters, hour_key
@@ -19,7 +22,7 @@ class Clock:
         return self.t
 
 
-def test_count_flush_reopen(tmp_path):
+def test_count_flush_reopen(tmp_path: Path) -> None:
     path = tmp_path / "state" / "counters.sqlite3"
     clock = Clock(T0)
     counters = Counters(path, clock=clock)
@@ -38,7 +41,7 @@ def test_count_flush_reopen(tmp_path):
     again.close()
 
 
-def test_hourly_rows_and_pruning(tmp_path):
+def test_hourly_rows_and_pruning(tmp_path: Path) -> None:
     clock = Clock(T0)
     counters = Counters(tmp_path / "c.sqlite3", retention_days=2, clock=clock)
     for _ in range(5 * 24):
@@ -52,7 +55,7 @@ def test_hourly_rows_and_pruning(tmp_path):
     counters.close()
 
 
-def test_nothing_personal_is_stored(tmp_path):
+def test_nothing_personal_is_stored(tmp_path: Path) -> None:
     counters = Counters(tmp_path / "c.sqlite3", clock=Clock(T0))
     counters.add("throws")
     counters.close()
@@ -63,7 +66,7 @@ def test_nothing_personal_is_stored(tmp_path):
     db.close()
 
 
-def test_kiosk_stats_prints(tmp_path, capsys):
+def test_kiosk_stats_prints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "c.sqlite3"
     counters = Counters(path, clock=Clock(T0))
     counters.add("touches", 7)

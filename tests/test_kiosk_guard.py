@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,25 +15,26 @@ from app.kiosk.counters import Counters
 from app.kiosk.guard import InstabilityGuard
 from app.kiosk.idle import Input
 from app.kiosk.kiosk_config import load_kiosk_config
+from app.runtime import NoInput
 
 KIOSK = load_kiosk_config()
 
 
 @pytest.fixture
-def controller(tmp_path):
+def controller(tmp_path: Path) -> Iterator[KioskController]:
     c = KioskController(load_config(), KIOSK, counters=Counters(tmp_path / "c.sqlite3"))
     yield c
     c.close()
 
 
-def test_sound_state_passes(controller):
+def test_sound_state_passes(controller: KioskController) -> None:
     guard = InstabilityGuard(KIOSK.stability, controller.initial)
     for _ in range(5):
         assert guard.check(controller.runtime.tick().state) is None
 
 
 @pytest.mark.parametrize("field", ["obj_pos", "link_com", "ball_w", "hinge_q", "pointer_force"])
-def test_non_finite_is_found(controller, field):
+def test_non_finite_is_found(controller: KioskController, field: str) -> None:
     state = controller.runtime.snapshot.state
     bad = np.array(getattr(state, field), dtype=float)
     bad.flat[0] = np.nan
@@ -39,7 +42,7 @@ def test_non_finite_is_found(controller, field):
     assert trouble is not None and trouble.kind == "non-finite" and trouble.action == "rebuild"
 
 
-def test_joint_speed_needs_consecutive_ticks(controller):
+def test_joint_speed_needs_consecutive_ticks(controller: KioskController) -> None:
     guard = InstabilityGuard(KIOSK.stability, controller.initial)
     state = controller.runtime.snapshot.state
     fast = dataclasses.replace(state, hinge_w=np.full_like(state.hinge_w, 100.0))
@@ -49,7 +52,7 @@ def test_joint_speed_needs_consecutive_ticks(controller):
     assert results[-1] is not None and results[-1].kind == "joint-speed"
 
 
-def test_flung_link_is_found(controller):
+def test_flung_link_is_found(controller: KioskController) -> None:
     state = controller.runtime.snapshot.state
     link_com = state.link_com.copy()
     link_com[5] += [0.0, 0.0, 3.0]
@@ -57,7 +60,7 @@ def test_flung_link_is_found(controller):
     assert trouble is not None and trouble.kind == "flung" and trouble.action == "rebuild"
 
 
-def test_injected_non_finite_rebuilds_runtime(controller):
+def test_injected_non_finite_rebuilds_runtime(controller: KioskController) -> None:
     c = controller
     old = c.runtime
     for _ in range(10):
@@ -81,7 +84,7 @@ def test_injected_non_finite_rebuilds_runtime(controller):
     assert c.stats.rebuilds == 1 and len(c.stats.instability) == 1
 
 
-def test_flung_apple_is_brought_back(controller):
+def test_flung_apple_is_brought_back(controller: KioskController) -> None:
     c = controller
     world = c.runtime.world
     world.physics.resetBasePositionAndOrientation(world.thing("greenapple").body_id, [4.0, 2.0, -0.5], [0, 0, 0, 1])
@@ -99,7 +102,7 @@ def test_flung_apple_is_brought_back(controller):
     assert c.stats.rebuilds == 0 and c.counters.totals()["objects_lost"] == 1
 
 
-def test_a_flung_joint_in_the_simulation_is_repaired(controller):
+def test_a_flung_joint_in_the_simulation_is_repaired(controller: KioskController) -> None:
     c = controller
     ph, world = c.runtime.physics, c.runtime.world
     hinge = next(j for j in world.creature.joints if j.kind == "hinge")
@@ -112,3 +115,31 @@ def test_a_flung_joint_in_the_simulation_is_repaired(controller):
                 c.runtime.snapshot, state=c.runtime.world.read_state(c.runtime.clock.t, c.runtime.clock.step))
         rebuilt |= c.frame((), wall=c.now).rebuilt
     assert rebuilt and c.runtime is not old
+
+
+def test_an_exception_in_the_simulation_rebuilds(controller: KioskController) -> None:
+    c = controller
+
+    class Broken:
+        def before_tick(self, t: float, world: object, rng: object) -> dict:
+            raise np.linalg.LinAlgError("singular matrix")
+
+    old = c.runtime
+    c.driver.inner = Broken()
+    c.tick()
+    assert c.runtime is not old
+    c.driver.inner = NoInput()
+    result = c.frame((), wall=c.now)
+    assert result.rebuilt and "LinAlgError" in c.stats.instability[-1]
+    assert c.counters.totals()["instability_resets"] == 1
+
+
+def test_an_exception_that_keeps_coming_ends_the_program(controller: KioskController) -> None:
+    class Broken:
+        def before_tick(self, t: float, world: object, rng: object) -> dict:
+            raise RuntimeError("device driver bug")
+
+    controller.driver.inner = Broken()
+    with pytest.raises(RuntimeError):  # systemd's Restart=always then starts a fresh process
+        for _ in range(10):
+            controller.tick()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -13,13 +14,13 @@ from app.kiosk.idle import IdleBehaviour, IdleMonitor, Input
 from app.kiosk.kiosk_config import load_kiosk_config
 from app.kiosk.reset import RESET_OVERRIDES, InitialScene, SceneReset
 from app.runtime import Runtime
-from app.world.state import ContactReading
+from app.world.state import ContactReading, WorldState
 
 IDLE = load_kiosk_config().idle
 
 
 @pytest.fixture(scope="module")
-def state():
+def state() -> Iterator[WorldState]:
     runtime = Runtime(load_config())
     yield runtime.snapshot.state
     runtime.close()
@@ -30,7 +31,7 @@ def touch() -> ContactReading:
     return ContactReading("chest", 1, "pointer", "pointer", z, z, 2.0, z)
 
 
-def test_counts_touches_grabs_throws_and_sessions(state):
+def test_counts_touches_grabs_throws_and_sessions(state: WorldState) -> None:
     m = IdleMonitor(IDLE, 0.0)
     moved = dataclasses.replace(state, pointer_target=state.pointer_target + [0.05, 0, 0])
     assert m.observe(0.0, state, [Input("move")], True).new_session
@@ -50,7 +51,7 @@ def test_counts_touches_grabs_throws_and_sessions(state):
     assert m.observe(20.0 + IDLE.session_gap, moved, [Input("button")], True).new_session
 
 
-def test_lying_hand_touched_by_the_creature_is_not_a_visitor(state):
+def test_lying_hand_touched_by_the_creature_is_not_a_visitor(state: WorldState) -> None:
     m = IdleMonitor(IDLE, 0.0)
     for i in range(100):
         a = m.observe(5.0 + i * 0.02, dataclasses.replace(state, contacts=(touch(),)), [], True)
@@ -58,14 +59,14 @@ def test_lying_hand_touched_by_the_creature_is_not_a_visitor(state):
     assert m.idle_for(7.0) == 7.0
 
 
-def test_kiosk_motion_is_not_interaction(state):
+def test_kiosk_motion_is_not_interaction(state: WorldState) -> None:
     m = IdleMonitor(IDLE, 0.0)
     m.observe(0.0, state, [], False)
     moved = dataclasses.replace(state, pointer_target=state.pointer_target + [0.3, 0, 0], held="redapple")
     assert not m.observe(0.02, moved, [], False).interacted
 
 
-def test_driver_restores_config_it_changed():
+def test_driver_restores_config_it_changed() -> None:
     config = load_config()
     runtime = Runtime(config)
     try:

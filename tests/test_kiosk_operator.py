@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 from app.kiosk.kiosk_config import load_kiosk_config
 from app.kiosk.operator import KeyPress, OperatorMenu, is_quit_key
@@ -12,7 +13,7 @@ CHORD = KeyPress("o", frozenset({"ctrl", "shift"}))
 PIN = "2468"
 
 
-def menu(**changes) -> OperatorMenu:
+def menu(**changes: Any) -> OperatorMenu:
     config = replace(load_kiosk_config().operator, pin_hash=hash_pin(PIN, iterations=10_000), **changes)
     return OperatorMenu(config)
 
@@ -23,7 +24,7 @@ def type_pin(m: OperatorMenu, pin: str, now: float = 0.0) -> str | None:
     return m.key(KeyPress("enter"), now)
 
 
-def test_chord_then_pin_opens_menu():
+def test_chord_then_pin_opens_menu() -> None:
     m = menu()
     for press in (KeyPress("o"), KeyPress("o", frozenset({"ctrl"})), KeyPress("escape"), KeyPress("1")):
         assert m.key(press, 0.0) is None
@@ -40,7 +41,7 @@ def test_chord_then_pin_opens_menu():
     assert m.state == "menu" and len(m.view().items) == 7
 
 
-def test_menu_items_and_navigation():
+def test_menu_items_and_navigation() -> None:
     m = menu()
     m.key(CHORD, 0.0)
     type_pin(m, PIN)
@@ -59,7 +60,7 @@ def test_menu_items_and_navigation():
     assert m.key(KeyPress("7"), 3.1) == "quit"
 
 
-def test_wrong_pins_lock_out():
+def test_wrong_pins_lock_out() -> None:
     m = menu(max_attempts=3, lockout=60.0)
     m.key(CHORD, 0.0)
     assert type_pin(m, "1111") is None and m.view().message == "Wrong PIN"
@@ -74,7 +75,7 @@ def test_wrong_pins_lock_out():
     assert type_pin(m, PIN, 61.0) == "open"
 
 
-def test_abandoned_prompt_and_menu_close():
+def test_abandoned_prompt_and_menu_close() -> None:
     m = menu(pin_timeout=20.0, menu_timeout=120.0)
     m.key(CHORD, 0.0)
     m.tick(25.0)
@@ -87,13 +88,13 @@ def test_abandoned_prompt_and_menu_close():
     assert m.state == "locked"
 
 
-def test_no_pin_set_keeps_menu_locked():
+def test_no_pin_set_keeps_menu_locked() -> None:
     m = OperatorMenu(replace(load_kiosk_config().operator, pin_hash=""))
     m.key(CHORD, 0.0)
     assert m.state == "locked"
 
 
-def test_quit_keys():
+def test_quit_keys() -> None:
     assert is_quit_key(KeyPress("escape"))
     assert is_quit_key(KeyPress("f4", frozenset({"alt"})))
     assert is_quit_key(KeyPress("q", frozenset({"ctrl"})))

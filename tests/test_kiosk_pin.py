@@ -10,7 +10,7 @@ from app.kiosk import commands
 from app.kiosk.pin import PinFormatError, hash_pin, parse_hash, verify_pin
 
 
-def test_hash_verifies_and_is_salted():
+def test_hash_verifies_and_is_salted() -> None:
     a, b = hash_pin("4711", iterations=10_000), hash_pin("4711", iterations=10_000)
     assert a != b  # fresh salt each time
     assert verify_pin("4711", a) and verify_pin("4711", b)
@@ -20,7 +20,7 @@ def test_hash_verifies_and_is_salted():
     assert iterations == 10_000 and len(salt) == 16 and len(digest) == 32
 
 
-def test_known_vector():
+def test_known_vector() -> None:
     stored = hash_pin("1234", iterations=10_000, salt=bytes(16))
     assert stored.startswith("pbkdf2_sha256$10000$" + "00" * 16 + "$")
     assert verify_pin("1234", stored)
@@ -29,19 +29,19 @@ def test_known_vector():
 @pytest.mark.parametrize("bad", ["", "1234", "md5$1$00$00", "pbkdf2_sha256$x$00$00",
                                  "pbkdf2_sha256$100$" + "00" * 16 + "$" + "00" * 32,
                                  "pbkdf2_sha256$10000$zz$" + "00" * 32])
-def test_bad_formats(bad):
+def test_bad_formats(bad: str) -> None:
     with pytest.raises(PinFormatError):
         parse_hash(bad)
 
 
-def test_refuses_weak_settings():
+def test_refuses_weak_settings() -> None:
     with pytest.raises(ValueError):
         hash_pin("")
     with pytest.raises(ValueError):
         hash_pin("1234", iterations=10)
 
 
-def test_kiosk_pin_command(monkeypatch, capsys):
+def test_kiosk_pin_command(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setattr("sys.stdin", io.StringIO("86420\n"))
     assert commands.main(["kiosk-pin", "--stdin", "--iterations", "10000"]) == 0
     line = capsys.readouterr().out.strip()

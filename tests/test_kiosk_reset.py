@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Sequence
+
 import numpy as np
 import pytest
 
@@ -16,13 +18,13 @@ KIOSK = with_kiosk_overrides(load_kiosk_config(), idle={"behaviour_after": 0.5, 
 
 
 @pytest.fixture
-def controller():
+def controller() -> Iterator[KioskController]:
     c = KioskController(load_config(), KIOSK)
     yield c
     c.close()
 
 
-def run(c: KioskController, seconds: float, inputs=()) -> list:
+def run(c: KioskController, seconds: float, inputs: Sequence[Input] = ()) -> list:
     results = []
     end = c.now + seconds
     while c.now < end - 1e-9:
@@ -43,7 +45,7 @@ def mess_up(c: KioskController) -> None:
     world.spawn("greenapple", [0.6, 0.0, -0.2])
 
 
-def test_idle_reset_restores_start_up_scene(controller):
+def test_idle_reset_restores_start_up_scene(controller: KioskController) -> None:
     c = controller
     initial = c.initial
     before = {k: getattr(c.runtime.config.mind, k) for k in ("t_look", "t_touch")}
@@ -66,7 +68,7 @@ def test_idle_reset_restores_start_up_scene(controller):
     assert c.runtime.config.attention.k_T == pytest.approx(2 * load_config().attention.k_T)  # still idle
 
 
-def test_reset_is_smooth(controller):
+def test_reset_is_smooth(controller: KioskController) -> None:
     c = controller
     world = c.runtime.world
     world.physics.resetBasePositionAndOrientation(world.thing("greenapple").body_id, [0.7, -0.4, -0.26], [0, 0, 0, 1])
@@ -82,7 +84,7 @@ def test_reset_is_smooth(controller):
     assert np.linalg.norm(path[-1] - c.initial.positions["greenapple"]) < 0.01
 
 
-def test_interaction_leaves_idle_and_postpones_reset(controller):
+def test_interaction_leaves_idle_and_postpones_reset(controller: KioskController) -> None:
     c = controller
     run(c, 1.0)
     assert c.mode == "idle"
@@ -93,7 +95,7 @@ def test_interaction_leaves_idle_and_postpones_reset(controller):
     assert c.stats.idle_resets == 0
 
 
-def test_initial_scene_capture():
+def test_initial_scene_capture() -> None:
     c = KioskController(load_config(), KIOSK)
     try:
         initial = InitialScene.capture(c.runtime.snapshot.state)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from app.config import load_config
 from app.kiosk.counters import Counters
 from app.kiosk.headless import resident_bytes, run_headless
@@ -12,7 +14,7 @@ from app.kiosk.visitor import RandomVisitor
 WARMUP = 10.0
 
 
-def test_one_simulated_minute(tmp_path):
+def test_one_simulated_minute(tmp_path: Path) -> None:
     kiosk = with_kiosk_overrides(load_kiosk_config(), idle={"behaviour_after": 3.0, "reset_after": 8.0,
                                                              "session_gap": 6.0})
     counters = Counters(tmp_path / "counters.sqlite3")
@@ -32,5 +34,5 @@ def test_one_simulated_minute(tmp_path):
     assert stored["restarts"] == 1 and stored["uptime_s"] > 0
 
 
-def test_resident_memory_is_read():
+def test_resident_memory_is_read() -> None:
     assert resident_bytes() > 10 * 2**20

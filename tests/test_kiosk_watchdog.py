@@ -5,6 +5,8 @@ from __future__ import annotations
 import os
 import socket
 import time
+from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
@@ -15,7 +17,7 @@ from app.kiosk.notify import Heartbeat, NullNotifier, SdNotifier, notifier_from_
 
 
 @pytest.fixture
-def listener(tmp_path):
+def listener(tmp_path: Path) -> Iterator[tuple[str, socket.socket]]:
     path = str(tmp_path / "notify.sock")
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     sock.bind(path)
@@ -33,13 +35,13 @@ def received(sock: socket.socket) -> list[str]:
             return out
 
 
-def test_null_notifier_without_socket():
+def test_null_notifier_without_socket() -> None:
     notifier = notifier_from_env({})
     assert isinstance(notifier, NullNotifier) and not notifier.enabled
     assert notifier.watchdog() is False and notifier.ready() is False
 
 
-def test_datagrams_reach_the_socket(listener):
+def test_datagrams_reach_the_socket(listener: tuple[str, socket.socket]) -> None:
     path, sock = listener
     notifier = notifier_from_env({"NOTIFY_SOCKET": path})
     assert isinstance(notifier, SdNotifier)
@@ -51,7 +53,7 @@ def test_datagrams_reach_the_socket(listener):
     notifier.close()
 
 
-def test_abstract_namespace():
+def test_abstract_namespace() -> None:
     name = f"vcreature-test-{os.getpid()}"
     sock = socket.socket(socket.AF_UNIX, socket.SOCK_DGRAM)
     sock.bind("\0" + name)
@@ -64,12 +66,12 @@ def test_abstract_namespace():
         sock.close()
 
 
-def test_gone_socket_does_not_raise(tmp_path):
+def test_gone_socket_does_not_raise(tmp_path: Path) -> None:
     notifier = SdNotifier(str(tmp_path / "nobody.sock"))
     assert notifier.watchdog() is False and notifier.failed == 1
 
 
-def test_heartbeat_rate_in_real_time(listener):
+def test_heartbeat_rate_in_real_time(listener: tuple[str, socket.socket]) -> None:
     path, sock = listener
     beat = Heartbeat(SdNotifier(path), 0.05)
     start = time.monotonic()
@@ -80,14 +82,14 @@ def test_heartbeat_rate_in_real_time(listener):
     assert 9 <= len(pings) <= 11
 
 
-def test_interval_respects_systemd():
+def test_interval_respects_systemd() -> None:
     assert watchdog_interval(2.0, {}) == 2.0
     assert watchdog_interval(2.0, {"WATCHDOG_USEC": "10000000"}) == 2.0
     assert watchdog_interval(2.0, {"WATCHDOG_USEC": "1000000"}) == 0.5
     assert watchdog_interval(2.0, {"WATCHDOG_USEC": "junk"}) == 2.0
 
 
-def test_frame_loop_pings_at_configured_rate_and_stops_when_it_hangs(listener):
+def test_frame_loop_pings_at_configured_rate_and_stops_when_it_hangs(listener: tuple[str, socket.socket]) -> None:
     path, sock = listener
     kiosk = with_kiosk_overrides(load_kiosk_config(), watchdog={"interval": 0.5})
     controller = KioskController(load_config(), kiosk, notifier=SdNotifier(path), clock=lambda: 0.0)

@@ -21,12 +21,18 @@ CHOICES_HELP = "auto (the first connected device with a profile, else the mouse)
 
 @dataclass(frozen=True)
 class DeviceChoice:
-    """A device to open later: a HID profile (and serial), the simulated handle, or none (mouse)."""
+    """A device to open later: a HID profile (and serial), the simulated handle, or none (mouse).
+
+    `replay` (with a profile): recorded reports played back instead of hidapi (ReplayTransport
+    items: bytes, None or UNPLUG), so a recorded session, unplug included, runs the real loop.
+    """
 
     spec: DeviceSpec
     profile: Profile | None = None
     serial: str | None = None
     script: HandScript | None = None
+    replay: tuple[bytes | str | None, ...] | None = None
+    replay_fail_opens: int = 2
 
     @property
     def uses_loop(self) -> bool:
@@ -35,6 +41,10 @@ class DeviceChoice:
 
     def create(self) -> Device:
         """Build the device (not yet opened)."""
+        if self.profile is not None and self.replay is not None:
+            from app.devices.hid import HidDevice, ReplayTransport
+
+            return HidDevice(self.profile, ReplayTransport(self.replay, self.replay_fail_opens))
         if self.profile is not None:
             from app.devices.hid import open_hid_device
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import gc
 import math
 import multiprocessing as mp
+import os
 import signal
 import time
 from collections.abc import Sequence
@@ -39,6 +40,9 @@ class LoopSettings:
     spin: float = field(default=0.0002, metadata=rule(0.0, 0.01))         # s busy-waited before a tick
     stats_every: float = field(default=0.25, metadata=rule(0.01, 10.0))   # s between timing summaries
     window: int = field(default=2000, metadata=rule(10, 1000000))        # ticks the percentiles cover
+    # SCHED_FIFO priority the loop asks for (0: none); granted to root or with an rtprio limit
+    # (e.g. limits.conf "@audio - rtprio 20"), else the loop runs at normal priority.
+    realtime_priority: int = field(default=10, metadata=rule(0, 99))
 
 
 @dataclass(frozen=True)
@@ -114,7 +118,7 @@ OUT = Layout([
     ("orientation", 4), ("velocity", 3), ("buttons", 1), ("target", 3), ("target_velocity", 3),
     ("force", 3), ("reason", 1), ("level", 1), ("iterations", 1), ("rate_hz", 1), ("period_p50", 1),
     ("period_p99", 1), ("period_max", 1), ("age_p50", 1), ("age_p99", 1), ("overruns", 1),
-    ("parsed", 1), ("dropped", 1), ("reconnects", 1), ("errors", 1), ("stopped", 1),
+    ("parsed", 1), ("dropped", 1), ("reconnects", 1), ("errors", 1), ("stopped", 1), ("realtime", 1),
 ])
 
 
@@ -138,6 +142,7 @@ class LoopStats:
     dropped: int
     reconnects: int
     errors: int
+    realtime: bool = False   # the loop runs with real-time scheduling (LoopSettings.realtime_priority)
 
 
 @dataclass(frozen=True)
@@ -260,6 +265,18 @@ def _percentile(values: np.ndarray, q: float) -> float:
     return float(np.percentile(finite, q)) if finite.size else math.nan
 
 
+def raise_priority(priority: int) -> bool:
+    """Ask for real-time scheduling (SCHED_FIFO at `priority`) for this process, so a busy machine
+    does not delay its ticks; False (and normal scheduling) where it is not allowed."""
+    if priority <= 0 or not hasattr(os, "sched_setscheduler"):
+        return False
+    try:
+        os.sched_setscheduler(0, os.SCHED_FIFO, os.sched_param(priority))
+    except OSError:
+        return False
+    return True
+
+
 def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSettings, safety: SafetySettings,
               settings: LoopSettings, out_raw: Any, state_raw: Any, stop_raw: Any) -> None:
     """The child process: tick at `settings.rate_hz` until told to stop or the parent is gone."""
@@ -268,12 +285,13 @@ def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSett
     signal.signal(signal.SIGTERM, lambda *_: stop.__setitem__(0, 1))
     out, state_block = SeqBlock(OUT, out_raw), SeqBlock(STATE, state_raw)
     core = LoopCore(choice.create(), workspace, coupling, safety, settings.reopen_every)
+    realtime = float(raise_priority(settings.realtime_priority))
     parent = mp.parent_process()
     period = 1.0 / settings.rate_hz
     periods = np.full(settings.window, np.nan)
     ages = np.full(settings.window, np.nan)
     stats = {"rate_hz": 0.0, "period_p50": math.nan, "period_p99": math.nan, "period_max": math.nan,
-             "age_p50": math.nan, "age_p99": math.nan}
+             "age_p50": math.nan, "age_p99": math.nan, "realtime": realtime}
     iterations = overruns = 0
     gc.collect()
     gc.freeze()  # what exists now is never scanned again: shorter collections in the loop
@@ -296,7 +314,8 @@ def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSett
                 stats = {"rate_hz": 1.0 / float(np.mean(p)) if p.size else 0.0,
                          "period_p50": _percentile(p, 50), "period_p99": _percentile(p, 99),
                          "period_max": float(p.max()) if p.size else math.nan,
-                         "age_p50": _percentile(ages, 50), "age_p99": _percentile(ages, 99)}
+                         "age_p50": _percentile(ages, 50), "age_p99": _percentile(ages, 99),
+                         "realtime": realtime}
                 if parent is not None and not parent.is_alive():
                     break
             _publish(out, core, iterations, overruns, stats)
@@ -333,6 +352,47 @@ def _publish(out: SeqBlock, core: LoopCore, iterations: int, overruns: int, stat
     out.write(values)
 
 
+class DeviceLink:
+    """The simulation's side of the loop's shared state: publish the pointer, read the device.
+
+    It holds only the two shared blocks, so it can be handed to a child process when that
+    process is started (the physics process), which then publishes from where pybullet runs.
+    """
+
+    def __init__(self, out_raw: Any, state_raw: Any) -> None:
+        self._out = SeqBlock(OUT, out_raw)
+        self._state = SeqBlock(STATE, state_raw)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        """Pickle the shared blocks themselves (only while starting a process), not copies of them."""
+        return DeviceLink, (self._out.raw, self._state.raw)
+
+    def publish_state(self, position: Sequence[float], velocity: Sequence[float], sim_time: float,
+                      paused: bool = False) -> None:
+        """The pointer body's state, for the coupling; call after every physics step."""
+        self._state.write({"position": position, "velocity": velocity, "sim_time": sim_time,
+                           "stamp": time.monotonic(), "paused": float(paused)})
+
+    def latest(self) -> DeviceSample | None:
+        """The loop's latest publication, or None before its first."""
+        data = self._out.read()
+        if data is None:
+            return None
+        get = OUT.get
+        scalar = lambda name: float(get(data, name)[0])  # noqa: E731
+        reading = None
+        if scalar("has_reading"):
+            reading = DeviceReading.make(get(data, "position"), get(data, "orientation"),
+                                         get(data, "velocity"), int(scalar("buttons")), scalar("timestamp"))
+        stats = LoopStats(int(scalar("iterations")), scalar("rate_hz"), scalar("period_p50"),
+                          scalar("period_p99"), scalar("period_max"), scalar("age_p50"), scalar("age_p99"),
+                          int(scalar("overruns")), int(scalar("parsed")), int(scalar("dropped")),
+                          int(scalar("reconnects")), int(scalar("errors")), bool(scalar("realtime")))
+        return DeviceSample(bool(scalar("connected")), reading, get(data, "target").copy(),
+                            get(data, "target_velocity").copy(), get(data, "force").copy(),
+                            REASONS[int(scalar("reason"))], scalar("level"), stats, bool(scalar("stopped")))
+
+
 class DeviceLoop:
     """The app's handle on the device loop: start it, publish the pointer state, read the device.
 
@@ -352,6 +412,7 @@ class DeviceLoop:
         self._out = SeqBlock(OUT, self._context.RawArray("d", OUT.size + 1))
         self._state = SeqBlock(STATE, self._context.RawArray("d", STATE.size + 1))
         self._stop = self._context.RawArray("i", 1)
+        self._link = DeviceLink(self._out.raw, self._state.raw)
         self._process: Any = None
 
     def start(self, timeout: float = 20.0) -> None:
@@ -381,30 +442,19 @@ class DeviceLoop:
         """Whether the child is alive."""
         return self._process is not None and self._process.is_alive()
 
+    @property
+    def link(self) -> DeviceLink:
+        """The shared-state handle, to pass to the process that runs the simulation."""
+        return self._link
+
     def publish_state(self, position: Sequence[float], velocity: Sequence[float], sim_time: float,
                       paused: bool = False) -> None:
         """The pointer body's state, for the coupling; call after every physics step."""
-        self._state.write({"position": position, "velocity": velocity, "sim_time": sim_time,
-                           "stamp": time.monotonic(), "paused": float(paused)})
+        self._link.publish_state(position, velocity, sim_time, paused)
 
     def latest(self) -> DeviceSample | None:
         """The loop's latest publication, or None before its first."""
-        data = self._out.read()
-        if data is None:
-            return None
-        get = OUT.get
-        scalar = lambda name: float(get(data, name)[0])  # noqa: E731
-        reading = None
-        if scalar("has_reading"):
-            reading = DeviceReading.make(get(data, "position"), get(data, "orientation"),
-                                         get(data, "velocity"), int(scalar("buttons")), scalar("timestamp"))
-        stats = LoopStats(int(scalar("iterations")), scalar("rate_hz"), scalar("period_p50"),
-                          scalar("period_p99"), scalar("period_max"), scalar("age_p50"), scalar("age_p99"),
-                          int(scalar("overruns")), int(scalar("parsed")), int(scalar("dropped")),
-                          int(scalar("reconnects")), int(scalar("errors")))
-        return DeviceSample(bool(scalar("connected")), reading, get(data, "target").copy(),
-                            get(data, "target_velocity").copy(), get(data, "force").copy(),
-                            REASONS[int(scalar("reason"))], scalar("level"), stats, bool(scalar("stopped")))
+        return self._link.latest()
 
     def stop(self, timeout: float = 2.0) -> int | None:
         """Stop the child (it sends zero force and closes the device); its exit code."""

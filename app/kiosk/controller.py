@@ -1,7 +1,8 @@
 """The kiosk's per-frame brain: idle handling, resets, self-repair, counters, watchdog, operator keys.
 
-The window loop (or the headless kiosk loop) owns the frame; each frame it advances
-`controller.runtime` and then calls `controller.frame(now, inputs)`, passing input events,
+The window loop (or the headless kiosk loop) owns the frame; each frame it calls
+`controller.advance(dt)` (the runtime's catch-up, with exceptions repaired) and then
+`controller.frame(inputs)`, passing input events,
 and `controller.key(press, now)` for every key press (all of them: in a kiosk the window acts
 on no key of its own).  `frame` returns a `FrameResult` telling the window what to show and do.
 The runtime's driver is a `KioskDriver`, which wraps the visitor's driver (the mouse, a device,
@@ -31,6 +32,9 @@ from app.settings import SettingsError
 from app.world.scene import World
 
 log = logging.getLogger("vcreature.kiosk")
+#: More than MAX_CRASHES exceptions from the simulation within CRASH_WINDOW wall seconds end the program.
+MAX_CRASHES = 5
+CRASH_WINDOW = 60.0
 
 
 def dotted_value(config: Config, key: str) -> Any:
@@ -154,10 +158,13 @@ class KioskController:
         self.heartbeat = Heartbeat(notifier or NullNotifier(), watchdog_interval(kiosk.watchdog.interval))
         self.stats = KioskStats()
         self.show_overlay = False
+        self.owns_resources = False  # set by open_controller: close() then closes counters, notifier, logs
         self._last_reset = 0.0    # kiosk time the last reset ended
         self._offset = 0.0        # kiosk time = offset + runtime time, monotonic across rebuilds
         self._last_flush = clock()
         self._pending: dict[str, Any] = {}
+        self._crash_rebuilt = False
+        self._crashes: list[float] = []
         if counters is not None:
             counters.add("restarts")
         log.info("kiosk started: profile %s, idle reset after %.0f s", self.profile, kiosk.idle.reset_after)
@@ -176,6 +183,37 @@ class KioskController:
     def _count(self, name: str, amount: float = 1.0) -> None:
         if self.counters is not None and amount:
             self.counters.add(name, amount)
+
+    # -- advancing the runtime ------------------------------------------------------------------
+    def advance(self, wall_seconds: float) -> int:
+        """`runtime.advance`, but an exception inside the simulation (a solver or IK failure on a
+        broken state) rebuilds the runtime instead of ending the exhibit; returns ticks run."""
+        try:
+            return self.runtime.advance(wall_seconds)
+        except Exception as error:  # noqa: BLE001 - anything the simulation throws is repaired, not shown
+            self._crashed(error)
+            return 0
+
+    def tick(self) -> None:
+        """One control tick, protected like `advance` (the headless loop's step)."""
+        try:
+            self.runtime.tick()
+        except Exception as error:  # noqa: BLE001 - as in advance
+            self._crashed(error)
+
+    def _crashed(self, error: Exception) -> None:
+        """Rebuild after an exception; one that keeps coming is re-raised, so that the process
+        ends and systemd starts a fresh one (a rebuild cannot cure a broken driver)."""
+        wall = self.clock()
+        self._crashes = [t for t in self._crashes if wall - t < CRASH_WINDOW] + [wall]
+        if len(self._crashes) > MAX_CRASHES:
+            log.critical("the simulation raised %d times within %.0f s; giving up", len(self._crashes), CRASH_WINDOW)
+            raise error
+        self.stats.instability.append(f"{self.now:.1f}s exception: {type(error).__name__}: {error}")
+        self._count("instability_resets")
+        log.exception("the simulation raised %s; rebuilding", type(error).__name__)
+        self._rebuild(f"exception {type(error).__name__}")
+        self._crash_rebuilt = True
 
     # -- keys ----------------------------------------------------------------------------------
     def key(self, press: KeyPress, wall: float | None = None) -> bool:
@@ -257,6 +295,8 @@ class KioskController:
         self.stats.frames += 1
         self.menu.tick(wall)
         done = self._operator(wall)
+        if self._crash_rebuilt:
+            done["rebuilt"], self._crash_rebuilt = True, False
         for event in inputs:
             if event.kind == "device_lost":
                 self._count("device_disconnects")
@@ -333,9 +373,32 @@ class KioskController:
             self._last_flush = wall
 
     def close(self) -> None:
-        """Flush the counters, tell systemd we are stopping, release the runtime."""
+        """Flush the counters, tell systemd we are stopping, release the runtime (and, when
+        `open_controller` made them, the counters file, the notify socket and the log files)."""
         self.heartbeat.notifier.stopping()
         if self.counters is not None:
             self.counters.flush()
         self.runtime.close()
         log.info("kiosk stopped")
+        if self.owns_resources:
+            from app.kiosk.logs import close_logging
+
+            if self.counters is not None:
+                self.counters.close()
+            self.heartbeat.notifier.close()
+            close_logging()
+
+
+def open_controller(config: Config, kiosk: KioskConfig, inner: Driver | None = None,
+                    objects: Sequence[ObjectSpec] | None = None, profiles: Sequence[str] = ("default",),
+                    devices: Sequence[str] = ("mouse",), echo_log: bool = False) -> KioskController:
+    """A controller with everything a real exhibit has: rotating logs, the counters file from the
+    kiosk settings, and the systemd notifier from $NOTIFY_SOCKET (all closed by `close`)."""
+    from app.kiosk.logs import setup_logging
+    from app.kiosk.notify import notifier_from_env
+
+    setup_logging(kiosk.log_dir, kiosk.logs.max_bytes, kiosk.logs.backups, echo=echo_log)
+    counters = Counters(kiosk.counters_path, kiosk.counters.retention_days)
+    controller = KioskController(config, kiosk, inner, objects, counters, notifier_from_env(), profiles, devices)
+    controller.owns_resources = True
+    return controller

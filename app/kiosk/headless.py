@@ -100,7 +100,7 @@ def run_headless(config: Config, kiosk: KioskConfig, seconds: float, counters: C
     next_sample = 0.0
     try:
         while controller.now < seconds:
-            controller.runtime.tick()
+            controller.tick()
             if not _finite(controller):
                 report.non_finite_frames += 1
             result = controller.frame(visitor.drain(), time.monotonic())

@@ -13,18 +13,37 @@ import argparse
 import json
 import sys
 import tempfile
+import time
 from dataclasses import asdict, replace
 from pathlib import Path
 
 from app.config import load_config
+from app.kiosk.controller import FrameResult, KioskController
 from app.kiosk.counters import Counters
-from app.kiosk.headless import SoakReport, run_headless
+from app.kiosk.headless import SoakReport, resident_bytes, run_headless
 from app.kiosk.kiosk_config import load_kiosk_config
 from app.kiosk.logs import close_logging, setup_logging
 from app.kiosk.visitor import RandomVisitor
 from app.settings import SettingsError
 
 MAX_RSS_GROWTH = 0.05
+
+
+class Progress:
+    """Prints one line every `every` simulated seconds, so a long soak shows it is alive."""
+
+    def __init__(self, total: float, every: float = 300.0) -> None:
+        self.total, self.every, self.next = total, every, every
+        self.start = time.perf_counter()
+
+    def __call__(self, controller: KioskController, result: FrameResult) -> None:
+        """Called after every frame."""
+        if controller.now >= self.next:
+            self.next += self.every
+            stats = controller.stats
+            print(f"soak: {controller.now / 60:5.0f} of {self.total / 60:.0f} min simulated "
+                  f"({time.perf_counter() - self.start:.0f} s wall), {stats.idle_resets} idle resets, "
+                  f"{stats.rebuilds} rebuilds, {resident_bytes() / 2**20:.1f} MiB", flush=True)
 
 
 def failures(report: SoakReport, warmup: float) -> list[str]:
@@ -62,8 +81,10 @@ def main(argv: list[str] | None = None) -> int:
         setup_logging(Path(scratch) / "logs", kiosk.logs.max_bytes, kiosk.logs.backups)
         counters = Counters(Path(scratch) / "counters.sqlite3", kiosk.counters.retention_days)
         visitor = RandomVisitor(away_mean=args.away, stay=(10.0, 120.0))
+        progress = Progress(seconds)
         try:
-            report = run_headless(config, kiosk, seconds, counters=counters, visitor=visitor, sample_every=30.0)
+            report = run_headless(config, kiosk, seconds, counters=counters, visitor=visitor, sample_every=30.0,
+                                  on_frame=progress)
         finally:
             close_logging()
     print("\n".join(report.lines(warmup)))

@@ -175,6 +175,9 @@ def cmd_sessions(args: argparse.Namespace) -> int:
         return 0
     for s in found:
         flag = "finished" if s.finished else "UNFINISHED"
+        if s.end_reason is not None and s.end_reason.startswith("unreadable"):
+            print(f"{s.session_id:<28} UNREADABLE ({s.end_reason})")
+            continue
         if not s.finished and args.close:
             close_session(s.path)
             flag = "UNFINISHED, now closed"

@@ -345,7 +345,7 @@ def _check_scenario(scenario: Scenario, config: Config) -> None:
 
 def unfinished(root: Path) -> list[Path]:
     """Session folders under `root` without an end row."""
-    return [s.path for s in find_sessions(root) if not s.finished]
+    return [s.path for s in find_sessions(root) if not s.finished and not (s.end_reason or "").startswith("unreadable")]
 
 
 def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | None = None,
@@ -365,7 +365,11 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
                       "name": scenario.name}
     session = StudySession.start(root, code, protocol, setup, "scenario" if scenario else "none", input_info)
     inner: Driver = ScenarioDriver(scenario, setup.config.pointer.start) if scenario is not None else NoInput()
-    runtime = build_runtime(setup, session.wrap(inner))
+    try:
+        runtime = build_runtime(setup, session.wrap(inner))
+    except BaseException as error:
+        session.close(f"stopped by an error ({error})", complete=False)
+        raise
     ticks = round(protocol.duration / setup.config.physics.control_dt)
     dt = setup.config.physics.control_dt
     start = time.monotonic()
@@ -386,8 +390,8 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
     except SystemExit:
         session.close("terminated", complete=False)
         raise
-    except BaseException:
-        session.close("stopped by an error", complete=False)
+    except BaseException as error:
+        session.close(f"stopped by an error ({error})", complete=False)
         raise
     finally:
         runtime.close()

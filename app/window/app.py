@@ -24,6 +24,9 @@ from typing import Any
 import glfw
 import moderngl
 
+from app.devices.choice import DeviceChoice
+from app.devices.driver import LOST, DeviceDriver, start_device_loop
+from app.devices.loop import DeviceLoop, LoopSettings
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.runtime import Runtime, Snapshot
@@ -265,12 +268,13 @@ class ExhibitApp:
             self._target[0].use(0)
             self.blit["u_tex"].value = 0
             self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
-        if not self.overlay_shown and time.perf_counter() - self._last_move > HINT_AFTER_S:
-            self.overlay.build_hint(HINT, self.window.window_size, dt)
+        lost = self.sim.input_status == LOST
+        if not self.overlay_shown and (lost or time.perf_counter() - self._last_move > HINT_AFTER_S):
+            self.overlay.build_hint(LOST if lost else HINT, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
         elif self.overlay_shown:
             fps, rtf, hz = self.meter.figures()
-            status = Status(fps, rtf, hz, self.mouse.device, self.paused, "orbit" if self.orbit_view else "exhibit")
+            status = Status(fps, rtf, hz, self.sim.input_status, self.paused, "orbit" if self.orbit_view else "exhibit")
             self.overlay.build(snapshot, self.sim, status, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
 
@@ -346,31 +350,43 @@ class ExhibitApp:
         self.window.close()
 
 
-def inline_sim(config: Any) -> InlineSim:
-    """The default scene's runtime in this process, the mouse as the player's hand."""
+def inline_sim(config: Any, device: DeviceLoop | None = None) -> InlineSim:
+    """The default scene's runtime in this process, the mouse (or `device`, the mouse its fallback)
+    as the player's hand."""
     mouse = MouseDriver(config.pointer.start)
-    runtime = Runtime(config, None, mouse)
+    driver = DeviceDriver(device, mouse, device.choice.spec) if device is not None else mouse
+    runtime = Runtime(config, None, driver)
     runtime.world.set_pointer_target(mouse.target)
-    return InlineSim(runtime, mouse)
+    return InlineSim(runtime, mouse, device)
 
 
-def start_sim(profile: str | None, physics: str = "process") -> InlineSim | PhysicsProcess:
-    """The sim a window runs: 'process' (its own physics process) or 'inline'."""
+def start_sim(profile: str | None, physics: str = "process", device: DeviceChoice | None = None,
+              loop_settings: LoopSettings | None = None) -> InlineSim | PhysicsProcess:
+    """The sim a window runs: 'process' (its own physics process) or 'inline'; with a `device`
+    that needs one, its device loop is started first (a child of this process, at its priority)."""
     from app.config import load_config
 
     config = load_config(profile)
-    if physics == "inline":
-        return inline_sim(config)
-    return PhysicsProcess(profile, MouseDriver(config.pointer.start))
+    loop = None
+    if device is not None and device.uses_loop:
+        loop = start_device_loop(device, config.pointer, settings=loop_settings)
+    try:
+        if physics == "inline":
+            return inline_sim(config, loop)
+        return PhysicsProcess(profile, MouseDriver(config.pointer.start), loop)
+    except BaseException:
+        if loop is not None:
+            loop.stop()
+        raise
 
 
 def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), fullscreen: bool = False,
                operator: bool = False, backend: str = "glfw", render_scale: float | None = None,
-               physics: str = "process") -> int:
+               physics: str = "process", device: DeviceChoice | None = None) -> int:
     """`vcreature run`: open the exhibit window and run until it closes; returns the exit code."""
     from app.window.backends import open_window
 
-    sim = start_sim(profile, physics)  # first: the physics process starts while the window opens
+    sim = start_sim(profile, physics, device)  # first: the physics process starts while the window opens
     if physics == "process":
         favour_physics()
     try:

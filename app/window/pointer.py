@@ -31,6 +31,11 @@ class MouseDriver:
         self._sent: np.ndarray | None = None
         self.device = "mouse"
 
+    def hold(self, position: Sequence[float]) -> None:
+        """Take over the hand where it is (after a device let go of it): no jump, no fling."""
+        self.target = np.clip(np.asarray(position, dtype=float), BOX_LOW, BOX_HIGH)
+        self._sent = self.target.copy()
+
     def point(self, camera: Camera, pixel: tuple[float, float], size: tuple[int, int]) -> None:
         """Put the hand where the ray through `pixel` meets the camera-facing plane through it."""
         origin, direction = camera.ray(pixel, size)

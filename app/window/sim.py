@@ -7,6 +7,11 @@ frame.  `PhysicsProcess` runs the Runtime in a child process that advances it by
 a pipe; the window draws the latest one.  Input goes the other way: the hand's target,
 tuning changes, pause and single steps.  `InlineSim` is the same interface over a Runtime in
 this process (tests, screenshots), advanced by the window loop itself.
+
+With a device (a `DeviceLoop` started by the window's process), the runtime's driver is a
+`DeviceDriver` and the physics process paces the simulation step by step against the wall
+clock (`Runtime.advance_steps`, sleeping until the next step is due), so the hand's state the
+device loop couples to is never more than about a step (plus a control tick's thinking) old.
 """
 
 from __future__ import annotations
@@ -21,6 +26,9 @@ from typing import Any
 import numpy as np
 
 from app.config import Config, load_config
+from app.devices.base import DeviceSpec
+from app.devices.driver import DeviceDriver
+from app.devices.loop import DeviceLink, DeviceLoop
 from app.runtime import Runtime, Snapshot
 from app.window.pointer import MouseDriver
 from app.world.body import Creature
@@ -46,11 +54,20 @@ class InlineSim:
 
     inline = True
 
-    def __init__(self, runtime: Runtime, mouse: MouseDriver) -> None:
+    def __init__(self, runtime: Runtime, mouse: MouseDriver, device: DeviceLoop | None = None) -> None:
         self.runtime = runtime
         self.mouse = mouse
+        self.device = device
+        self.driver = runtime.driver if isinstance(runtime.driver, DeviceDriver) else None
+        if self.driver is not None:
+            self.driver.attach(runtime.world, runtime.clock)
         self.paused = False
         self._last_t = -1.0
+
+    @property
+    def input_status(self) -> str:
+        """What drives the hand (the status line's 'input:')."""
+        return self.driver.status if self.driver is not None else self.mouse.device
 
     @property
     def snapshot(self) -> Snapshot:
@@ -68,8 +85,12 @@ class InlineSim:
         return self.runtime.world.creature
 
     def advance(self, dt: float) -> int:
-        """Run the ticks `dt` of wall time owes (none while paused)."""
-        return 0 if self.paused else self.runtime.advance(dt)
+        """Run the ticks `dt` of wall time owes (none while paused); step by step with a device."""
+        if self.paused:
+            if self.driver is not None:
+                self.driver.publish_paused()
+            return 0
+        return self.runtime.advance_steps(dt) if self.driver is not None else self.runtime.advance(dt)
 
     def step(self) -> None:
         """One control tick (while paused)."""
@@ -78,6 +99,8 @@ class InlineSim:
     def set_paused(self, paused: bool) -> None:
         """Stop or restart time."""
         self.paused = paused
+        if self.driver is not None:
+            self.driver.set_paused(paused)
 
     def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
         """Change tuning keys live."""
@@ -95,18 +118,26 @@ class InlineSim:
         return [snap]
 
     def close(self) -> None:
-        """Release the physics client."""
+        """Release the physics client and stop the device loop (it sends zero force)."""
         self.runtime.close()
+        if self.device is not None:
+            self.device.stop()
 
 
-def _serve(conn: Any, profile: str | None) -> None:
-    """The physics process: build the runtime, then advance it by wall time and answer messages."""
+def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec: DeviceSpec | None = None) -> None:
+    """The physics process: build the runtime, then advance it by wall time and answer messages;
+    with a device link, step by step (see the module docstring) with a DeviceDriver."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the window's to handle
     config = load_config(profile)
     mouse = MouseDriver(config.pointer.start)
-    runtime = Runtime(config, None, mouse)
+    driver = DeviceDriver(link, mouse, spec) if link is not None and spec is not None else None
+    runtime = Runtime(config, None, driver or mouse)
+    if driver is not None:
+        driver.attach(runtime.world, runtime.clock)
     runtime.world.set_pointer_target(mouse.target)
     conn.send(("snap", runtime.snapshot, 0))
+    status = driver.status if driver is not None else mouse.device
+    conn.send(("input", status))
     paused = False
     last = time.perf_counter()
     try:
@@ -122,15 +153,30 @@ def _serve(conn: Any, profile: str | None) -> None:
                     runtime.reconfigure(message[1], message[2])
                 elif kind == "pause":
                     paused = bool(message[1])
+                    if driver is not None:
+                        driver.set_paused(paused)
                 elif kind == "step" and paused:
                     conn.send(("snap", runtime.tick(), 1))
             now = time.perf_counter()
             dt, last = now - last, now
-            ticks = 0 if paused else runtime.advance(dt)
+            if driver is None:
+                ticks = 0 if paused else runtime.advance(dt)
+                if ticks:
+                    conn.send(("snap", runtime.snapshot, ticks))
+                else:
+                    time.sleep(0.002)
+                continue
+            if paused:
+                driver.publish_paused()
+                ticks = 0
+            else:
+                ticks = runtime.advance_steps(dt)
             if ticks:
                 conn.send(("snap", runtime.snapshot, ticks))
-            else:
-                time.sleep(0.002)
+                if driver.status != status:
+                    status = driver.status
+                    conn.send(("input", status))
+            time.sleep(0.002 if paused else runtime.next_step_in())
     except (EOFError, BrokenPipeError, ConnectionResetError):
         return  # the window went away
     finally:
@@ -142,16 +188,20 @@ class PhysicsProcess:
 
     inline = False
 
-    def __init__(self, profile: str | None, mouse: MouseDriver) -> None:
+    def __init__(self, profile: str | None, mouse: MouseDriver, device: DeviceLoop | None = None) -> None:
         from app.physics import Physics
         from app.world.body import load_body_spec
         from app.world.scene import World
 
         self.mouse = mouse
+        self.device = device
+        self.input_status = mouse.device
         self.config = load_config(profile)
         context = multiprocessing.get_context("spawn")  # never fork a process holding a GL context
         self.conn, child = context.Pipe()
-        self.proc = context.Process(target=_serve, args=(child, profile), name="vcreature-physics", daemon=True)
+        link, spec = (device.link, device.choice.spec) if device is not None else (None, None)
+        self.proc = context.Process(target=_serve, args=(child, profile, link, spec), name="vcreature-physics",
+                                    daemon=True)
         self.proc.start()
         child.close()
         # The renderer needs the creature's shapes: build the same world here, never stepped.
@@ -176,7 +226,11 @@ class PhysicsProcess:
         ticks = 0
         try:
             while self.conn.poll():
-                _, snap, n = self.conn.recv()
+                message = self.conn.recv()
+                if message[0] == "input":
+                    self.input_status = message[1]
+                    continue
+                _, snap, n = message
                 self.snapshot = snap
                 self._pending.append(snap)
                 ticks += n
@@ -228,3 +282,5 @@ class PhysicsProcess:
             self.proc.join(timeout=5)
         self.conn.close()
         self._physics.close()
+        if self.device is not None:
+            self.device.stop()  # after the physics: the loop's state goes stale, then it exits at zero force

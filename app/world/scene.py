@@ -10,7 +10,7 @@ each step).  Once per control tick it calls `read_state`.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +22,14 @@ from app.world.body import BodySpec, Creature, Shape, build_creature
 from app.world.state import ContactReading, WorldState
 
 POINTER = "pointer"
+
+
+StepObserver = Callable[[tuple[float, float, float], tuple[float, float, float]], None]
+"""Called every physics step with the hand's position and velocity (as `before_step` read them)."""
+
+
+def no_observer(position: tuple[float, float, float], velocity: tuple[float, float, float]) -> None:
+    """The default step observer: nobody needs the hand's state between control ticks."""
 
 
 class GrabError(Exception):
@@ -85,6 +93,8 @@ class World:
         self._target = list(pc.start)
         self._target_vel = [0.0, 0.0, 0.0]
         self._force = (0.0, 0.0, 0.0)
+        #: Sees the hand's state every physics step (a device loop's coupling); a no-op by default.
+        self.step_observer: StepObserver = no_observer
         self._held: Thing | None = None
         self._grasp: int | None = None
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
@@ -178,6 +188,11 @@ class World:
         self._target = [float(v) for v in position]
         self._target_vel = [float(v) for v in velocity]
 
+    @property
+    def pointer_target(self) -> tuple[float, ...]:
+        """Where the input wants the hand now."""
+        return tuple(self._target)
+
     def gap(self, name: str) -> float:
         """Distance between the surfaces of the hand and the named object (m)."""
         thing = self._by_name[name]
@@ -245,11 +260,15 @@ class World:
     def before_step(self) -> None:
         """Apply the hand's coupling force and the held joint torques for the coming step.
 
-        This runs every physics step, so it is written for speed: plain floats, four calls."""
+        This runs every physics step, so it is written for speed: plain floats, four calls.  The
+        hand's state it reads is handed to `step_observer` too, so no one reads it again."""
         ph = self.physics
         pid = self.pointer.body_id
-        (px, py, pz), _ = ph.getBasePositionAndOrientation(pid)
-        (vx, vy, vz), _ = ph.getBaseVelocity(pid)
+        position, _ = ph.getBasePositionAndOrientation(pid)
+        velocity, _ = ph.getBaseVelocity(pid)
+        self.step_observer(position, velocity)
+        px, py, pz = position
+        vx, vy, vz = velocity
         k, c = self._stiffness, self._damping
         t, tv = self._target, self._target_vel
         fx = k * (t[0] - px) + c * (tv[0] - vx)

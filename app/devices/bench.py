@@ -1,0 +1,156 @@
+"""`python -m app.devices.bench`: the device loop's timing while the window renders and the physics runs.
+
+Opens the exhibit window as `vcreature run --device simulated` does (glfw, under Xvfb when
+there is no display: a server is started on a free display number; the overlay shown; the
+physics in its own process, stepped against the wall clock; the device loop in its own
+process), with the simulated handle moved in a slow circle by its scripted hand so that the
+creature keeps looking and reaching.  Every 2 s (the loop's statistics window) it takes the
+loop's figures; it prints the achieved rate over the whole run, the period's p50 and p99
+(median of the windows, and the worst window), and the age of the coupling state the loop
+used, with the frame rate and the physics' real-time factor.  The first 2 s are not counted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import time
+from typing import Any
+
+import numpy as np
+
+from app.devices.choice import DeviceChoice
+from app.devices.loop import LoopSettings, LoopStats
+from app.devices.simulated import SIMULATED_SPEC, HandScript
+
+WARMUP_S = 2.0
+SAMPLE_EVERY_S = 2.0
+#: The scripted hand: a slow circle of 4 cm (device frame) so the hand sweeps in front of the creature.
+SCRIPT = HandScript(circle_radius=0.04, circle_hz=0.15)
+TARGETS = {"rate_hz": 950.0, "period_p99_ms": 2.0, "age_p99_ms": 3.0}
+
+
+def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, physics: str,
+          realtime: bool = True) -> dict[str, Any]:
+    """Run the window with the simulated device for WARMUP_S + `seconds`; the figures."""
+    from app.window.app import ExhibitApp, Options, start_sim
+    from app.window.backends import open_window
+    from app.window.sim import favour_physics
+
+    samples: list[tuple[float, LoopStats, str]] = []
+
+    class SamplingApp(ExhibitApp):
+        """The exhibit, taking the device loop's figures every SAMPLE_EVERY_S."""
+
+        next_sample = 0.0
+
+        def handle(self, events: list) -> None:
+            super().handle(events)
+            now = time.perf_counter()
+            if now >= self.next_sample and self.sim.device is not None:
+                self.next_sample = now + SAMPLE_EVERY_S
+                sample = self.sim.device.latest()
+                if sample is not None:
+                    samples.append((now, sample.stats, self.sim.input_status))
+
+    settings = LoopSettings() if realtime else LoopSettings(realtime_priority=0)
+    sim = start_sim(None, physics, DeviceChoice(SIMULATED_SPEC, script=SCRIPT), settings)
+    if physics == "process":
+        favour_physics()
+    try:
+        window = open_window(backend, size)
+    except BaseException:
+        sim.close()
+        raise
+    if window.kind == "glfw":
+        window.glfw.swap_interval(0)  # measure what the machine does, not the monitor's refresh
+    app = SamplingApp(sim, window, Options(operator=overlay, max_seconds=WARMUP_S))
+    try:
+        app.run()
+        app.frame_times.clear()
+        samples.clear()
+        app.next_sample = 0.0
+        app.options.max_seconds = seconds
+        t0, wall0 = sim.snapshot.state.t, time.perf_counter()
+        app.run()
+        wall = time.perf_counter() - wall0
+        sim_seconds = sim.snapshot.state.t - t0
+        final = sim.device.latest() if sim.device is not None else None
+        if final is not None:
+            samples.append((time.perf_counter(), final.stats, sim.input_status))
+        frames = np.asarray(app.frame_times[1:])
+        renderer = str(window.ctx.info.get("GL_RENDERER", "?"))
+    finally:
+        app.close()
+        sim.close()
+    if len(samples) < 2:
+        raise RuntimeError("the device loop published too few figures to measure")
+    (w0, s0, _), (w1, s1, _) = samples[0], samples[-1]
+    windows = [s for _, s, _ in samples[1:]]
+    return {
+        "rate_hz": (s1.iterations - s0.iterations) / (w1 - w0),
+        "period_p50_ms": 1e3 * float(np.median([s.period_p50 for s in windows])),
+        "period_p99_ms": 1e3 * float(np.median([s.period_p99 for s in windows])),
+        "period_p99_worst_ms": 1e3 * max(s.period_p99 for s in windows),
+        "period_max_ms": 1e3 * max(s.period_max for s in windows),
+        "age_p50_ms": 1e3 * float(np.median([s.age_p50 for s in windows])),
+        "age_p99_ms": 1e3 * float(np.median([s.age_p99 for s in windows])),
+        "age_p99_worst_ms": 1e3 * max(s.age_p99 for s in windows),
+        "overruns": s1.overruns - s0.overruns, "ticks": s1.iterations - s0.iterations,
+        "inputs": sorted({status for _, _, status in samples}),
+        "fps_median": float(1.0 / np.median(frames)) if frames.size else 0.0, "realtime": s1.realtime,
+        "realtime_factor": sim_seconds / wall, "renderer": renderer, "windows": len(windows),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the options, start Xvfb when needed, run the bench and print the figures."""
+    from app.window.bench import start_xvfb
+
+    parser = argparse.ArgumentParser(prog="python -m app.devices.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT")
+    parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
+    parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))
+    parser.add_argument("--no-overlay", action="store_true", help="the exhibit view without the overlay")
+    parser.add_argument("--physics", default="process", choices=("process", "inline"),
+                        help="physics in its own process (as `vcreature run`) or in the window's")
+    parser.add_argument("--no-realtime", action="store_true",
+                        help="do not ask real-time scheduling for the device loop (as for a user without rtprio)")
+    args = parser.parse_args(argv)
+    width, height = (int(v) for v in args.size.lower().split("x"))
+    xvfb = None
+    if args.backend == "glfw" and not os.environ.get("DISPLAY"):
+        if shutil.which("Xvfb") is None:
+            print("no DISPLAY and no Xvfb: benchmarking the null (EGL offscreen) backend instead")
+            args.backend = "null"
+        else:
+            xvfb, display = start_xvfb((width, height))
+            os.environ["DISPLAY"] = display
+    try:
+        r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.physics, not args.no_realtime)
+    finally:
+        if xvfb is not None:
+            xvfb.terminate()
+            xvfb.wait(timeout=10)
+    where = f"{args.backend} window under Xvfb" if xvfb is not None else f"{args.backend} window"
+    print(f"device loop, simulated device, while the exhibit window renders ({width}x{height}, {where}, overlay "
+          f"{'off' if args.no_overlay else 'on'}, renderer: {r['renderer']}) and the physics runs ({args.physics}); "
+          f"loop scheduling {'real-time (SCHED_FIFO)' if r['realtime'] else 'normal'}; "
+          f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
+    ok = {True: "ok", False: "MISSED"}
+    print(f"device loop rate:            {r['rate_hz']:7.1f} Hz   (target >= {TARGETS['rate_hz']:.0f}: "
+          f"{ok[r['rate_hz'] >= TARGETS['rate_hz']]}; {r['ticks']} ticks, {r['overruns']} overruns)")
+    print(f"period p50 / p99:            {r['period_p50_ms']:7.3f} / {r['period_p99_ms']:.3f} ms   (p99 target < "
+          f"{TARGETS['period_p99_ms']:.0f} ms: {ok[r['period_p99_ms'] < TARGETS['period_p99_ms']]}; worst 2 s window "
+          f"{r['period_p99_worst_ms']:.3f} ms, max {r['period_max_ms']:.2f} ms)")
+    print(f"coupling state age p50 / p99: {r['age_p50_ms']:6.3f} / {r['age_p99_ms']:.3f} ms   (p99 target < "
+          f"{TARGETS['age_p99_ms']:.0f} ms: {ok[r['age_p99_ms'] < TARGETS['age_p99_ms']]}; worst 2 s window "
+          f"{r['age_p99_worst_ms']:.3f} ms)")
+    print(f"window: {r['fps_median']:.1f} fps median; physics real-time factor {r['realtime_factor']:.2f}; "
+          f"input: {', '.join(r['inputs'])}; {r['windows']} windows of {SAMPLE_EVERY_S:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,286 @@
+"""The device wired into the runtime: the DeviceDriver over the real device loop (a push on the
+creature pushes the device back; unplug and replug switch to the mouse and back), the
+step-by-step runtime against tick(), and the `vcreature devices` / `--device` command line."""
+
+from __future__ import annotations
+
+import struct
+import time
+
+import numpy as np
+import pytest
+
+from app.config import load_config
+from app.devices.choice import DeviceChoice
+from app.devices.coupling import Workspace, coupling_for_pointer
+from app.devices.driver import EXHIBIT_BASIS, LOST, DeviceDriver, exhibit_workspace
+from app.devices.hid import UNPLUG
+from app.devices.loop import DeviceLoop, LoopSettings
+from app.devices.profiles import PROFILE_DIR, load_profile
+from app.devices.safety import SafetySettings
+from app.devices.simulated import SIMULATED_SPEC, HandScript
+from app.runtime import Runtime
+from app.window.pointer import MouseDriver
+
+HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
+
+
+class Sweep:
+    """A driver whose hand target moves with simulated time (so when it runs matters)."""
+
+    def before_tick(self, t: float, world, rng) -> dict:
+        """Move the target; now and then change a tuning key (a reconfigure between periods)."""
+        world.set_pointer_target((0.3 + 0.1 * np.cos(3 * t), 0.2 * np.sin(2 * t), -0.15), (0.0, 0.0, 0.0))
+        return {"mind.t_look": 0.05 + 0.001 * (int(t * 50) % 3)} if int(t * 50) % 7 == 0 else {}
+
+
+def trace(runtime: Runtime) -> tuple:
+    """The latest snapshot, exactly (the config may already hold the next period's changes)."""
+    s, thought = runtime.snapshot.state, runtime.snapshot.thought
+    return (s.t, s.step, s.obj_pos.tobytes(), s.link_com.tobytes(), s.ball_q.tobytes(), s.pointer_force.tobytes(),
+            thought.decision.focus, thought.decision.rules)
+
+
+def test_step_by_step_runtime_gives_the_same_trace_as_tick() -> None:
+    """advance_steps in uneven wall-clock chunks, single steps and ticks mixed: bit for bit the
+    same snapshots as tick() alone, one per control period."""
+    config = load_config()
+    ticks = 30
+    a = Runtime(config, driver=Sweep())
+    b = Runtime(config, driver=Sweep())
+    expected = [trace(a) for _ in range(ticks) if a.tick()]
+    got = []
+    chunks = [0.00031, 0.0011, 0.00005, 0.0024, 0.019, 0.00025]
+    i = 0
+    while len(got) < ticks:
+        if i % 11 == 5:
+            b.tick()
+            got.append(trace(b))
+        elif i % 11 == 8:
+            if b.step():
+                got.append(trace(b))
+        elif b.advance_steps(chunks[i % len(chunks)]):
+            got.append(trace(b))
+        i += 1
+    assert got == expected
+    a.close()
+    b.close()
+
+
+def paced(runtime: Runtime, seconds: float, each: object = None) -> None:
+    """Step the runtime against the wall clock for `seconds`, as the physics process does."""
+    end = last = time.perf_counter()
+    end += seconds
+    while (now := time.perf_counter()) < end:
+        runtime.advance_steps(now - last)
+        last = now
+        if each is not None:
+            each()
+        time.sleep(runtime.next_step_in())
+
+
+def test_push_on_the_creature_pushes_the_device_back() -> None:
+    """The simulated hand pushes the handle towards the creature (device +y, world -x); the hand
+    meets the chest and stops, the device's target goes on into it, and the device is pushed
+    back out (device -y), opposite to the penetration and to the coupling force on the hand."""
+    config = load_config()
+    script = HandScript(centre=(0.0, -0.05, 0.0), stiffness=0.0, damping=2.0, push=(0.0, 1.0, 0.0))
+    workspace = Workspace(scale=1.0, offset=(0.09, 0.0, -0.2), basis=EXHIBIT_BASIS)  # start 7 cm off the chest
+    p = config.pointer
+    loop = DeviceLoop(DeviceChoice(SIMULATED_SPEC, script=script), workspace,
+                      coupling_for_pointer(p.stiffness, p.damping_ratio, p.mass),
+                      SafetySettings(ramp_time=0.0, engage_below=100.0, engage_hold=0.0, stale_after=0.05))
+    mouse = MouseDriver(p.start)
+    driver = DeviceDriver(loop, mouse, SIMULATED_SPEC)
+    runtime = Runtime(config, driver=driver)
+    driver.attach(runtime.world, runtime.clock)
+    loop.start()
+    try:
+        paced(runtime, 1.5)
+        sample = loop.latest()
+        state = runtime.snapshot.state
+    finally:
+        loop.stop()
+        runtime.close()
+    assert driver.using_device and driver.status.startswith("simulated")
+    hand = state.obj_pos[state.names.index("pointer")]
+    print(f"\nhand {hand}, device target {sample.target}, device force {sample.force} ({sample.reason}), "
+          f"coupling on the hand {state.pointer_force}, contacts {[(c.part, c.other) for c in state.contacts]}")
+    assert ("chest", "pointer") in [(c.part, c.other) for c in state.contacts]  # the hand is on the chest...
+    assert sample.target[0] < hand[0] - 0.002  # ...and the device's target went on into it
+    assert sample.force[1] < -0.3  # the device is pushed back towards the visitor (device -y = world +x)
+    world_force = workspace.matrix @ sample.force
+    coupling = state.pointer_force
+    assert world_force[0] > 0.0 and coupling[0] < 0.0
+    assert world_force @ -coupling / (np.linalg.norm(world_force) * np.linalg.norm(coupling)) > 0.9
+
+
+def report(x_mm: float) -> bytes:
+    """The example haptic profile's input report: the handle at x mm, upright, no buttons."""
+    return struct.pack("<B3f4fB", 1, x_mm, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0)
+
+
+def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None:
+    """A replayed haptic device drives the hand, is unplugged (the mouse takes over at the next
+    control tick, the hand held where the device left it, the status says so), then comes back."""
+    config = load_config()
+    script = tuple([report(10.0), None] * 300 + [UNPLUG] + [report(10.0), None] * 20000)
+    choice = DeviceChoice(HAPTIC.spec, HAPTIC, replay=script, replay_fail_opens=4)
+    p = config.pointer
+    loop = DeviceLoop(choice, exhibit_workspace(HAPTIC.spec),
+                      coupling_for_pointer(p.stiffness, p.damping_ratio, p.mass),
+                      settings=LoopSettings(reopen_every=0.05))
+    mouse = MouseDriver(p.start)
+    driver = DeviceDriver(loop, mouse, HAPTIC.spec)
+    runtime = Runtime(config, driver=driver)
+    driver.attach(runtime.world, runtime.clock)
+    events: dict[str, float] = {}
+    device_target: list[np.ndarray] = []
+
+    def watch() -> None:
+        now = time.perf_counter()
+        sample = loop.latest()
+        if sample is not None and sample.connected and "used" not in events and driver.using_device:
+            events["used"] = now
+            device_target.append(sample.target.copy())
+        if "used" in events and sample is not None and not sample.connected and "unplugged" not in events:
+            events["unplugged"] = now
+        if "unplugged" in events and not driver.using_device and "mouse" not in events:
+            events["mouse"] = now
+            events["status_lost"] = float(driver.status == LOST)
+            events["held"] = float(np.allclose(mouse.target, device_target[0]))
+        if "mouse" in events and driver.using_device and "back" not in events:
+            events["back"] = now
+
+    loop.start()
+    try:
+        paced(runtime, 1.5, watch)
+    finally:
+        loop.stop()
+        runtime.close()
+    assert {"used", "unplugged", "mouse", "back"} <= set(events), events
+    assert events["mouse"] - events["unplugged"] < 0.1
+    assert events["status_lost"] and events["held"]
+    assert events["back"] > events["mouse"] and driver.status.startswith(HAPTIC.name) and driver.switches == 2
+
+
+def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
+    """`vcreature devices` with nothing plugged in: says so, exit 0."""
+    import hid
+
+    from app.cli import main
+
+    monkeypatch.setattr(hid, "enumerate", lambda *args: [])
+    assert main(["devices"]) == 0
+    assert "no HID devices found" in capsys.readouterr().out
+
+
+def test_devices_test_runs_the_simulated_device_and_stops_at_zero_force(capsys: pytest.CaptureFixture) -> None:
+    """`vcreature devices --test simulated`: live readings with the force, zero force at the end."""
+    from app.cli import main
+
+    assert main(["devices", "--test", "simulated", "--seconds", "0.6"]) == 0
+    out = capsys.readouterr().out
+    assert "testing simulated" in out and "pos mm" in out and "force N" in out
+    assert "stopped: zero force sent" in out
+
+
+def test_bad_device_name_is_one_message_and_exit_2(capsys: pytest.CaptureFixture) -> None:
+    """`vcreature run --device nosuch` and `devices --test nosuch`: the choices, exit 2, no window."""
+    from app.cli import main
+
+    for argv in (["run", "--device", "nosuch", "--backend", "null"], ["devices", "--test", "nosuch"]):
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "'nosuch'" in err
+        for choice in ("auto", "mouse", "simulated", "spacemouse-compact", "example-haptic"):
+            assert choice in err
+
+
+def test_physics_process_with_a_device_follows_it_and_keeps_its_state_fresh() -> None:
+    """`vcreature run --device simulated`'s sim: the physics process, stepped against the wall
+    clock, drives the hand to the device's target, publishes the hand's state every step (the
+    loop sees it young), and says what drives the hand; closing stops the loop at zero force."""
+    from app.devices.choice import SIMULATED_CHOICE
+    from app.window.app import start_sim
+
+    sim = start_sim(None, "process", SIMULATED_CHOICE)
+    try:
+        deadline = time.monotonic() + 3.0
+        while time.monotonic() < deadline:
+            sim.advance(0.0)
+            if sim.input_status.startswith("simulated") and sim.snapshot.state.t > 0.5:
+                break
+            time.sleep(0.02)
+        sample = sim.device.latest()
+        target = sim.snapshot.state.pointer_target
+    finally:
+        sim.close()
+    assert sim.input_status.startswith("simulated")
+    assert np.allclose(target, sample.target, atol=1e-3)  # the handle rests: the hand's target is the device's
+    assert sample.stats.iterations > 100 and np.isfinite(sample.stats.age_p50) and sample.stats.age_p50 < 0.005
+    final = sim.device.latest()
+    assert final.stopped and not final.force.any()
+
+
+class Link:
+    """A stand-in device loop: connected while `connected`, the handle at the workspace centre."""
+
+    def __init__(self) -> None:
+        self.connected = True
+        self.published = 0
+
+    def publish_state(self, position, velocity, sim_time, paused=False) -> None:
+        """Count the hand's states published."""
+        self.published += 1
+
+    def latest(self):
+        """A sample of the handle at rest, or of no device."""
+        from app.devices.base import DeviceReading
+        from app.devices.loop import DeviceSample, LoopStats
+
+        stats = LoopStats(1, 1000.0, 0.001, 0.001, 0.001, 0.0, 0.0, 0, 0, 0, 0, 0)
+        return DeviceSample(self.connected, DeviceReading.make((0, 0, 0)) if self.connected else None,
+                            np.array([0.4, 0.1, -0.1]), np.zeros(3), np.zeros(3), "ok", 1.0, stats, False)
+
+
+def test_window_shows_the_device_and_the_lost_notice(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The status line names the device; unplugged, visitors see 'device lost: using the mouse'."""
+    from app.window.app import ExhibitApp, Options
+    from app.window.backends import WindowUnavailable, open_window
+    from app.window.sim import InlineSim
+
+    try:
+        window = open_window("null", (320, 180))
+    except WindowUnavailable as exc:
+        pytest.skip(str(exc))
+    config = load_config()
+    link = Link()
+    mouse = MouseDriver(config.pointer.start)
+    spacemouse = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
+    runtime = Runtime(config, driver=DeviceDriver(link, mouse, spacemouse.spec))
+    sim = InlineSim(runtime, mouse)
+    app = ExhibitApp(sim, window, Options(max_frames=3))
+    hints: list[str] = []
+    statuses: list[str] = []
+    build_hint, build = app.overlay.build_hint, app.overlay.build
+    monkeypatch.setattr(app.overlay, "build_hint", lambda text, *a: (hints.append(text), build_hint(text, *a)))
+    monkeypatch.setattr(app.overlay, "build", lambda snap, rt, status, *a: (statuses.append(status.device),
+                                                                            build(snap, rt, status, *a)))
+    try:
+        app.overlay_shown = True
+        sim.step()
+        app.run()
+        assert statuses[-1] == "spacemouse-compact" and link.published >= 80
+        assert np.allclose(runtime.world.pointer_target, (0.4, 0.1, -0.1))
+        link.connected = False
+        sim.step()
+        app.run()
+        assert statuses[-1] == LOST
+        app.overlay_shown = False
+        app.run()
+        assert hints and hints[-1] == LOST
+        assert np.allclose(mouse.target, (0.4, 0.1, -0.1))  # the mouse took the hand where the device left it
+    finally:
+        app.close()
+        sim.close()
