@@ -8,9 +8,28 @@ with this client's id bound, so code reads like pybullet's own documentation.
 from __future__ import annotations
 
 import functools
+import os
+import sys
+from types import ModuleType
 from typing import Any
 
-import pybullet
+
+def _quiet_import() -> ModuleType:
+    """Import pybullet without the build-time banner it writes to stderr on import."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    devnull = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(devnull, 2)
+        import pybullet as module
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(devnull)
+    return module
+
+
+pybullet = _quiet_import()
 
 #: Gravity along z (m/s^2); the creature's gravity compensation uses the same number.
 GRAVITY = -9.81
