@@ -149,9 +149,9 @@ class Runtime:
             ticks += self.step()
         return ticks
 
-    def next_step_in(self) -> float:
-        """Wall seconds until `advance_steps` owes the next physics step."""
-        return max(self.clock.dt - self._wall_debt, 0.0)
+    def next_step_in(self, steps: int = 1) -> float:
+        """Wall seconds until `advance_steps` owes `steps` physics steps (the next chunk to run)."""
+        return max(steps * self.clock.dt - self._wall_debt, 0.0)
 
     def close(self) -> None:
         """Release the physics client."""

@@ -159,6 +159,8 @@ def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None
         loop.stop()
         runtime.close()
     assert {"used", "unplugged", "mouse", "back"} <= set(events), events
+    print(f"\nunplugged -> mouse in {1e3 * (events['mouse'] - events['unplugged']):.1f} ms; "
+          f"back on the device {1e3 * (events['back'] - events['mouse']):.0f} ms later")
     assert events["mouse"] - events["unplugged"] < 0.1
     assert events["status_lost"] and events["held"]
     assert events["back"] > events["mouse"] and driver.status.startswith(HAPTIC.name) and driver.switches == 2
@@ -284,3 +286,29 @@ def test_window_shows_the_device_and_the_lost_notice(monkeypatch: pytest.MonkeyP
     finally:
         app.close()
         sim.close()
+
+
+def test_devices_test_stops_cleanly_on_ctrl_c() -> None:
+    """Ctrl-C during `vcreature devices --test simulated`: zero force, the device closed, exit 0."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    proc = subprocess.Popen([sys.executable, "-m", "app", "devices", "--test", "simulated"], cwd=root,
+                            env={**os.environ, "PYTHONPATH": str(root)}, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    try:
+        seen = b""
+        deadline = time.monotonic() + 20
+        while b"pos mm" not in seen and time.monotonic() < deadline:
+            seen += os.read(proc.stdout.fileno(), 4096)
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0
+    assert b"stopped: zero force sent, device closed (loop exit code 0)" in seen + out

@@ -7,7 +7,10 @@ process), with the simulated handle moved in a slow circle by its scripted hand 
 creature keeps looking and reaching.  Every 2 s (the loop's statistics window) it takes the
 loop's figures; it prints the achieved rate over the whole run, the period's p50 and p99
 (median of the windows, and the worst window), and the age of the coupling state the loop
-used, with the frame rate and the physics' real-time factor.  The first 2 s are not counted.
+used, how often the safety filter's force ramp was at full level or restarted (a state older
+than its stale limit restarts it), with the frame rate and the physics' real-time factor.  The
+first 2 s are not counted.  `--no-realtime`: no real-time scheduling asked for, as for a user
+without an rtprio limit.
 """
 
 from __future__ import annotations
@@ -36,9 +39,10 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
     """Run the window with the simulated device for WARMUP_S + `seconds`; the figures."""
     from app.window.app import ExhibitApp, Options, start_sim
     from app.window.backends import open_window
-    from app.window.sim import favour_physics
+    from app.window.sim import DEVICE_WINDOW_NICENESS, favour_physics
 
     samples: list[tuple[float, LoopStats, str]] = []
+    levels: list[tuple[float, str]] = []  # the force ramp and the safety filter's reason, every frame
 
     class SamplingApp(ExhibitApp):
         """The exhibit, taking the device loop's figures every SAMPLE_EVERY_S."""
@@ -48,16 +52,18 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
         def handle(self, events: list) -> None:
             super().handle(events)
             now = time.perf_counter()
-            if now >= self.next_sample and self.sim.device is not None:
+            sample = self.sim.device.latest() if self.sim.device is not None else None
+            if sample is None:
+                return
+            levels.append((sample.level, sample.reason))
+            if now >= self.next_sample:
                 self.next_sample = now + SAMPLE_EVERY_S
-                sample = self.sim.device.latest()
-                if sample is not None:
-                    samples.append((now, sample.stats, self.sim.input_status))
+                samples.append((now, sample.stats, self.sim.input_status))
 
     settings = LoopSettings() if realtime else LoopSettings(realtime_priority=0)
     sim = start_sim(None, physics, DeviceChoice(SIMULATED_SPEC, script=SCRIPT), settings)
     if physics == "process":
-        favour_physics()
+        favour_physics(DEVICE_WINDOW_NICENESS)
     try:
         window = open_window(backend, size)
     except BaseException:
@@ -70,6 +76,7 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
         app.run()
         app.frame_times.clear()
         samples.clear()
+        levels.clear()
         app.next_sample = 0.0
         app.options.max_seconds = seconds
         t0, wall0 = sim.snapshot.state.t, time.perf_counter()
@@ -101,6 +108,9 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
         "inputs": sorted({status for _, _, status in samples}),
         "fps_median": float(1.0 / np.median(frames)) if frames.size else 0.0, "realtime": s1.realtime,
         "realtime_factor": sim_seconds / wall, "renderer": renderer, "windows": len(windows),
+        "full_force_share": float(np.mean([level >= 1.0 for level, _ in levels])) if levels else 0.0,
+        "ramp_restarts": int(sum(b < a for (a, _), (b, _) in zip(levels, levels[1:], strict=False))),
+        "stale_share": float(np.mean([reason == "stale" for _, reason in levels])) if levels else 0.0,
     }
 
 
@@ -116,7 +126,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--physics", default="process", choices=("process", "inline"),
                         help="physics in its own process (as `vcreature run`) or in the window's")
     parser.add_argument("--no-realtime", action="store_true",
-                        help="do not ask real-time scheduling for the device loop (as for a user without rtprio)")
+                        help="ask no real-time scheduling for the device loop and the physics (as for a user "
+                             "without an rtprio limit)")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.lower().split("x"))
     xvfb = None
@@ -136,7 +147,8 @@ def main(argv: list[str] | None = None) -> int:
     where = f"{args.backend} window under Xvfb" if xvfb is not None else f"{args.backend} window"
     print(f"device loop, simulated device, while the exhibit window renders ({width}x{height}, {where}, overlay "
           f"{'off' if args.no_overlay else 'on'}, renderer: {r['renderer']}) and the physics runs ({args.physics}); "
-          f"loop scheduling {'real-time (SCHED_FIFO)' if r['realtime'] else 'normal'}; "
+          f"device loop scheduling {'real-time (SCHED_FIFO)' if r['realtime'] else 'normal'} (the physics "
+          f"process asks for the same); "
           f"{os.cpu_count()} CPUs, load average {os.getloadavg()[0]:.2f}")
     ok = {True: "ok", False: "MISSED"}
     print(f"device loop rate:            {r['rate_hz']:7.1f} Hz   (target >= {TARGETS['rate_hz']:.0f}: "
@@ -147,6 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"coupling state age p50 / p99: {r['age_p50_ms']:6.3f} / {r['age_p99_ms']:.3f} ms   (p99 target < "
           f"{TARGETS['age_p99_ms']:.0f} ms: {ok[r['age_p99_ms'] < TARGETS['age_p99_ms']]}; worst 2 s window "
           f"{r['age_p99_worst_ms']:.3f} ms)")
+    print(f"force ramp at full level in {100 * r['full_force_share']:.0f} % of frames, 'stale' in "
+          f"{100 * r['stale_share']:.1f} %; the ramp restarted {r['ramp_restarts']} times (stale state restarts it)")
     print(f"window: {r['fps_median']:.1f} fps median; physics real-time factor {r['realtime_factor']:.2f}; "
           f"input: {', '.join(r['inputs'])}; {r['windows']} windows of {SAMPLE_EVERY_S:.0f} s")
     return 0

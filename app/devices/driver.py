@@ -32,8 +32,9 @@ LOST = "device lost: using the mouse"
 """The status (and the visitors' notice) while a device that was driving the hand is gone."""
 
 #: Where the device's workspace sits in the world: its centre in front of the creature, over the
-#: table, where the hand meets the apples and the creature's reach.
-EXHIBIT_CENTRE = (0.42, 0.0, -0.12)
+#: table, so that the hand reaches the apples, the table top and (at the far edge, 2 cm past
+#: the chest's front at x = 0.01 + the hand's radius) can push the creature's chest and head.
+EXHIBIT_CENTRE = (0.32, 0.0, -0.12)
 #: World metres the device's workspace radius spans (the hand's reach around EXHIBIT_CENTRE).
 EXHIBIT_REACH = 0.3
 #: The visitor stands at +x looking at the creature (-x): device x (right) is world +y, device y

@@ -43,6 +43,9 @@ class LoopSettings:
     # SCHED_FIFO priority the loop asks for (0: none); granted to root or with an rtprio limit
     # (e.g. limits.conf "@audio - rtprio 20"), else the loop runs at normal priority.
     realtime_priority: int = field(default=10, metadata=rule(0, 99))
+    # s busy-waited before a tick when real-time scheduling was granted: it wakes on time, so the
+    # spin (a quarter of a core at 200 us) can be short and the CPU goes to the physics.
+    realtime_spin: float = field(default=0.00005, metadata=rule(0.0, 0.01))
 
 
 @dataclass(frozen=True)
@@ -286,6 +289,7 @@ def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSett
     out, state_block = SeqBlock(OUT, out_raw), SeqBlock(STATE, state_raw)
     core = LoopCore(choice.create(), workspace, coupling, safety, settings.reopen_every)
     realtime = float(raise_priority(settings.realtime_priority))
+    spin = settings.realtime_spin if realtime else settings.spin
     parent = mp.parent_process()
     period = 1.0 / settings.rate_hz
     periods = np.full(settings.window, np.nan)
@@ -298,10 +302,13 @@ def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSett
     start = last = next_tick = time.monotonic()
     next_stats = start + settings.stats_every
     out.write({"started": 1.0})
+    state = None
     try:
         while not stop[0]:
             now = time.monotonic()
-            core.step(now, _state_from(state_block))
+            # No clean read (the writer was preempted mid-write): the last state, its age honest.
+            state = _state_from(state_block) or state
+            core.step(now, state)
             if iterations:
                 periods[iterations % settings.window] = now - last
                 overruns += now - last > 1.5 * period
@@ -323,8 +330,8 @@ def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSett
             after = time.monotonic()
             if after > next_tick + period:  # fell behind: skip the missed ticks, do not burst
                 next_tick = after
-            if next_tick - after > settings.spin:
-                time.sleep(next_tick - after - settings.spin)
+            if next_tick - after > spin:
+                time.sleep(next_tick - after - spin)
             while time.monotonic() < next_tick:
                 pass
     finally:

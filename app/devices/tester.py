@@ -10,6 +10,7 @@ Ctrl-C (or --seconds) stops the loop, which sends zero force and closes the devi
 from __future__ import annotations
 
 import math
+import signal
 import sys
 import time
 from typing import TextIO
@@ -32,6 +33,11 @@ REFRESH_HZ = 20.0
 def trial_force(t: float, max_force: float) -> float:
     """The test force along device x at `t` s: a slow sine starting at zero."""
     return min(TEST_FORCE, TEST_FORCE_SHARE * max_force) * math.sin(2.0 * math.pi * TEST_HZ * t)
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    """SIGTERM as Ctrl-C: stop the test the same clean way."""
+    raise KeyboardInterrupt
 
 
 def describe(sample: DeviceSample | None, has_force: bool) -> str:
@@ -64,11 +70,12 @@ def run_device_test(name: str, seconds: float | None = None, out: TextIO = sys.s
     force = f"up to {spec.max_force:.1f} N (test force {peak:.2f} N)" if spec.has_force else "no"
     print(f"testing {spec.name}: position {'yes' if spec.has_position else 'no'}, rotation "
           f"{'yes' if spec.has_rotation else 'no'}, force {force}; Ctrl-C stops", file=out, flush=True)
-    loop.start()
-    start = time.monotonic()
-    next_line = start
+    start = next_line = time.monotonic()
     width = 0
+    previous = signal.getsignal(signal.SIGTERM)
+    signal.signal(signal.SIGTERM, _interrupt)  # a TERM stops as cleanly as Ctrl-C
     try:
+        loop.start()
         while seconds is None or time.monotonic() - start < seconds:
             now = time.monotonic()
             sample = loop.latest()
@@ -88,6 +95,7 @@ def run_device_test(name: str, seconds: float | None = None, out: TextIO = sys.s
     except KeyboardInterrupt:
         pass
     finally:
+        signal.signal(signal.SIGTERM, previous)
         code = loop.stop()
         final = loop.latest()
         sent = "zero force sent" if final is None or not final.force.any() else f"last force {final.force}"

@@ -35,6 +35,8 @@ log = logging.getLogger("vcreature.kiosk")
 #: More than MAX_CRASHES exceptions from the simulation within CRASH_WINDOW wall seconds end the program.
 MAX_CRASHES = 5
 CRASH_WINDOW = 60.0
+#: A body not yet home after the settle time is given this much longer (s) before the runtime is rebuilt.
+SETTLE_GRACE = 1.0
 
 
 def dotted_value(config: Config, key: str) -> Any:
@@ -327,10 +329,12 @@ class KioskController:
         idle = self.kiosk.idle
         idle_for = self.monitor.idle_for(now)
         reset = self.driver.reset
+        ok, why = False, ""
         if reset is not None and reset.holding:
             ok, why = restored(state, self.initial, idle.object_tolerance, idle.joint_tolerance_deg)
+        if reset is not None and reset.holding and (ok or reset.held_for(state.t) >= idle.settle + SETTLE_GRACE):
             self.stats.restores.append((self.initial.displacement(state), joint_deviation_deg(state)))
-            reset.finish()
+            reset.finish(self.runtime.world)
             self.driver.reset = None
             self.monitor.interacted_since_reset = False
             done["reset_done"] = True

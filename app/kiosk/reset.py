@@ -7,7 +7,8 @@ shoved on the way; the creature passes through the table meanwhile, so that a ha
 its edge comes home too) to its start pose, glides the hand's target home, and asks for config
 changes that silence the creature's rules and strengthen its posture pull, so that the body
 controller itself brings the body back to the rest pose.  Apples are then held at home for
-`settle` seconds and until the caller has checked the result (`finish`).
+`settle` seconds and until the caller has checked the result (`finish`); the creature touches
+nothing until then.
 """
 
 from __future__ import annotations
@@ -113,16 +114,18 @@ def _slerp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _set_collisions(world: World, body: int, enable: bool) -> None:
-    """Turn collisions of `body` with every other body of the world off or back on."""
+def _set_collisions(world: World, body: int, enable: bool, scenery: bool = True, creature: bool = True) -> None:
+    """Turn collisions of `body` with the other bodies (`scenery`) and/or the creature off or back on."""
     ph = world.physics
-    others = [world.thing(n).body_id for n in world.object_names] + [world.floor_id, world.stand_id]
-    for other in others:
-        if other != body:
-            ph.setCollisionFilterPair(body, other, -1, -1, int(enable))
-    creature = world.creature.body_id
-    for link in range(-1, ph.getNumJoints(creature)):
-        ph.setCollisionFilterPair(body, creature, -1, link, int(enable))
+    if scenery:
+        others = [world.thing(n).body_id for n in world.object_names] + [world.floor_id, world.stand_id]
+        for other in others:
+            if other != body:
+                ph.setCollisionFilterPair(body, other, -1, -1, int(enable))
+    if creature:
+        cid = world.creature.body_id
+        for link in range(-1, ph.getNumJoints(cid)):
+            ph.setCollisionFilterPair(body, cid, -1, link, int(enable))
 
 
 def _creature_vs_table(world: World, enable: bool) -> None:
@@ -156,8 +159,17 @@ class SceneReset:
         """True once everything is home and waiting for `finish`."""
         return self.phase == "hold"
 
-    def finish(self) -> None:
-        """Let go of the held scene: the creature may look and reach again."""
+    def held_for(self, t: float) -> float:
+        """Seconds the scene has been held at home past the settle time (0 before)."""
+        return max(t - self._t0 - self.blend - self.settle, 0.0) if self.phase == "hold" else 0.0
+
+    def finish(self, world: World) -> None:
+        """Let go of the held scene: the creature touches things again and may look and reach."""
+        for name in self._paths:
+            if name in world.object_names:
+                _set_collisions(world, world.thing(name).body_id, True, scenery=False)
+        _set_collisions(world, world.pointer.body_id, True, scenery=False)
+        _creature_vs_table(world, True)
         self.phase = "done"
 
     def _begin(self, t: float, world: World) -> None:
@@ -213,10 +225,11 @@ class SceneReset:
         s = (t - self._t0) / self.blend
         if self.phase == "glide" and s >= 1.0:
             self._place(world, 1.0)
+            # Apples and hand collide with the scenery again; with the creature only at `finish`,
+            # once its body is home, so that nothing it passes on the way can trap a limb.
             for name in self._paths:
-                _set_collisions(world, world.thing(name).body_id, True)
-            _set_collisions(world, world.pointer.body_id, True)
-            _creature_vs_table(world, True)
+                _set_collisions(world, world.thing(name).body_id, True, creature=False)
+            _set_collisions(world, world.pointer.body_id, True, creature=False)
             world.physics.resetBaseVelocity(world.pointer.body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
             self.phase = "settle"
         elif self.phase == "glide":

@@ -32,7 +32,7 @@ from app.render.common import Aids, RenderUnavailable, as_point
 from app.runtime import Runtime, Snapshot
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
 from app.window.pointer import MouseDriver
-from app.window.sim import InlineSim, PhysicsProcess, favour_physics
+from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
@@ -269,7 +269,9 @@ class ExhibitApp:
             self.blit["u_tex"].value = 0
             self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
         lost = self.sim.input_status == LOST
-        if not self.overlay_shown and (lost or time.perf_counter() - self._last_move > HINT_AFTER_S):
+        mouse_drives = lost or self.sim.input_status.startswith("mouse")  # a device's visitor holds it already
+        idle = mouse_drives and time.perf_counter() - self._last_move > HINT_AFTER_S
+        if not self.overlay_shown and (lost or idle):
             self.overlay.build_hint(LOST if lost else HINT, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
         elif self.overlay_shown:
@@ -388,7 +390,7 @@ def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), 
 
     sim = start_sim(profile, physics, device)  # first: the physics process starts while the window opens
     if physics == "process":
-        favour_physics()
+        favour_physics(DEVICE_WINDOW_NICENESS if sim.device is not None else WINDOW_NICENESS)
     try:
         window = open_window(backend, size, fullscreen, "vcreature")
     except BaseException:

@@ -10,8 +10,10 @@ this process (tests, screenshots), advanced by the window loop itself.
 
 With a device (a `DeviceLoop` started by the window's process), the runtime's driver is a
 `DeviceDriver` and the physics process paces the simulation step by step against the wall
-clock (`Runtime.advance_steps`, sleeping until the next step is due), so the hand's state the
-device loop couples to is never more than about a step (plus a control tick's thinking) old.
+clock (`Runtime.advance_steps`, sleeping until the next PACE_STEPS steps are due), publishing
+the hand's state after every step, so the state the device loop couples to is never much more
+than 0.5 ms old (plus, once per control tick, the time the creature takes to think); it asks
+for real-time scheduling then (PHYSICS_REALTIME_PRIORITY) so nothing preempts it mid-tick.
 """
 
 from __future__ import annotations
@@ -28,23 +30,36 @@ import numpy as np
 from app.config import Config, load_config
 from app.devices.base import DeviceSpec
 from app.devices.driver import DeviceDriver
-from app.devices.loop import DeviceLink, DeviceLoop
+from app.devices.loop import DeviceLink, DeviceLoop, raise_priority
 from app.runtime import Runtime, Snapshot
 from app.window.pointer import MouseDriver
 from app.world.body import Creature
 
 #: Longest wait for the physics process's first snapshot (imports, building the world).
 START_TIMEOUT_S = 60.0
+#: With a device, the physics process runs the steps it owes in chunks of this many (0.5 ms at
+#: 4 kHz): fresh enough for the device loop, a third of the wake-ups' cost of single steps.
+PACE_STEPS = 2
+#: With a device, the physics process asks for SCHED_FIFO at this priority (below the device
+#: loop's, LoopSettings.realtime_priority), granted to root or with an rtprio limit: then no
+#: window thread or other job preempts it mid-tick, and the loop's state stays fresh (measured
+#: on a loaded 2-core machine: state age p99 4.4 ms without, 1.6 ms with).  It paces itself by
+#: the wall clock and sleeps between chunks; the kernel's real-time throttling bounds it anyway.
+PHYSICS_REALTIME_PRIORITY = 5
 #: How much nicer than the physics process the window's threads are: when the CPU is short,
 #: frames are dropped before simulated time is.
 WINDOW_NICENESS = 4
+#: The same with a device: a window thread that preempts the physics while the creature thinks
+#: leaves the device loop's coupling state stale (measured: 4 gives a state age p99 of ~3.3 ms
+#: with the window drawing, 12 gives ~2.3 ms, at the same frame rate).
+DEVICE_WINDOW_NICENESS = 12
 
 
-def favour_physics() -> None:
+def favour_physics(niceness: int = WINDOW_NICENESS) -> None:
     """Lower this thread's scheduling priority (and that of the threads it starts afterwards, such
     as a software rasteriser's) below the physics process's; call once the process has started."""
     try:
-        os.nice(WINDOW_NICENESS)
+        os.nice(niceness)
     except (OSError, AttributeError):  # not allowed, or not a POSIX system: keep the priority
         pass
 
@@ -124,13 +139,16 @@ class InlineSim:
             self.device.stop()
 
 
-def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec: DeviceSpec | None = None) -> None:
+def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec: DeviceSpec | None = None,
+           priority: int = 0) -> None:
     """The physics process: build the runtime, then advance it by wall time and answer messages;
     with a device link, step by step (see the module docstring) with a DeviceDriver."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the window's to handle
     config = load_config(profile)
     mouse = MouseDriver(config.pointer.start)
     driver = DeviceDriver(link, mouse, spec) if link is not None and spec is not None else None
+    if driver is not None:
+        raise_priority(priority)
     runtime = Runtime(config, None, driver or mouse)
     if driver is not None:
         driver.attach(runtime.world, runtime.clock)
@@ -176,7 +194,7 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
                 if driver.status != status:
                     status = driver.status
                     conn.send(("input", status))
-            time.sleep(0.002 if paused else runtime.next_step_in())
+            time.sleep(0.002 if paused else runtime.next_step_in(PACE_STEPS))
     except (EOFError, BrokenPipeError, ConnectionResetError):
         return  # the window went away
     finally:
@@ -200,8 +218,10 @@ class PhysicsProcess:
         context = multiprocessing.get_context("spawn")  # never fork a process holding a GL context
         self.conn, child = context.Pipe()
         link, spec = (device.link, device.choice.spec) if device is not None else (None, None)
-        self.proc = context.Process(target=_serve, args=(child, profile, link, spec), name="vcreature-physics",
-                                    daemon=True)
+        # Real time for the physics only where the device loop asks for it too (0: neither does).
+        priority = PHYSICS_REALTIME_PRIORITY if device is not None and device.settings.realtime_priority else 0
+        self.proc = context.Process(target=_serve, args=(child, profile, link, spec, priority),
+                                    name="vcreature-physics", daemon=True)
         self.proc.start()
         child.close()
         # The renderer needs the creature's shapes: build the same world here, never stepped.
