@@ -4,7 +4,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 BIN := $(VENV)/bin
 
-.PHONY: run test bench lint clean
+.PHONY: run test bench soak lint clean
 
 $(STAMP): requirements.lock pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -23,6 +23,9 @@ bench: $(STAMP)
 	$(BIN)/python -m app.bench
 	$(BIN)/python -m app.window.bench
 	$(BIN)/python -m app.devices.bench
+
+soak: $(STAMP)
+	$(BIN)/python -m app.kiosk.soak --hours 1
 
 lint: $(STAMP)
 	$(BIN)/ruff check app tests

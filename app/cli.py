@@ -178,6 +178,9 @@ def main(argv: list[str] | None = None) -> int:
     from app.study.commands import add_commands as add_study_commands
 
     add_study_commands(sub)
+    from app.kiosk.commands import add_commands as add_kiosk_commands
+
+    add_kiosk_commands(sub)
     args = parser.parse_args(argv)
     try:
         return int(args.func(args))

@@ -8,7 +8,9 @@ here only collects its snapshots) or in this process (tests: the advance runs th
 while a software rasteriser's threads draw the flushed scene).
 
 Keys: F1/Tab overlay, O exhibit/orbit camera (orbit: right-drag or arrow keys), Space pause,
-period one control tick while paused, V visual aids, F12 screenshot, Esc quit.
+period one control tick while paused, V visual aids, F12 screenshot, Esc quit.  Mouse: moving
+moves the hand (with Shift held, level), left-drag grasps the nearest apple in reach and
+releasing lets it go (thrown when moving); a touch screen's single touches arrive the same way.
 """
 
 from __future__ import annotations
@@ -140,6 +142,8 @@ class ExhibitApp:
         self.step_once = False
         self.meter = Meter()
         self._right_drag: tuple[float, float] | None = None
+        self._left_down = False  # the left button (or a touch) is down and asked for a grasp
+        self._shift = False  # a Shift key is held: the hand moves level
         self._shots = 0
         self._last_move = -1e9  # the visitors' hint shows until the mouse first moves
         self._cursor_seen: tuple[float, float] | None = None
@@ -179,6 +183,8 @@ class ExhibitApp:
                 feed(io, event)
             gui_mouse = self.overlay_shown and io.want_capture_mouse
             gui_keys = self.overlay_shown and io.want_text_input
+            if event.kind in ("key", "button"):
+                self._note_shift(event)
             if event.kind == "close":
                 self.window.request_close()
             elif event.kind == "key" and event.action in (glfw.PRESS, glfw.REPEAT):
@@ -193,12 +199,35 @@ class ExhibitApp:
                     self.orbit.orbit(-(event.x - x0) * 0.4, (event.y - y0) * 0.3)
                     self._right_drag = (event.x, event.y)
                 elif not gui_mouse:
-                    self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size)
+                    self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size, self._shift)
                     self._moved(event.x, event.y)
             elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_RIGHT:
                 self._right_drag = self.window.cursor() if event.action == glfw.PRESS else None
+            elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_LEFT:
+                self._left_button(event.action == glfw.PRESS, gui_mouse)
             elif event.kind == "scroll" and not gui_mouse:
                 self.mouse.push(self.camera(), event.dy)
+
+    def _note_shift(self, event: Event) -> None:
+        """Follow the Shift keys (move events carry no modifiers): from their own key events, and
+        from a button's modifiers, which catch a Shift pressed while the window had no focus."""
+        if event.kind == "key" and event.key in (glfw.KEY_LEFT_SHIFT, glfw.KEY_RIGHT_SHIFT):
+            self._shift = event.action != glfw.RELEASE
+        elif event.kind == "button":
+            self._shift = bool(event.mods & glfw.MOD_SHIFT)
+
+    def _left_button(self, press: bool, gui_mouse: bool) -> None:
+        """Left press: put the hand under the cursor (a touch arrives with no move before it), then
+        ask for a grasp; release: let go (a throw when moving).  Presses on the overlay are its own."""
+        if press and not gui_mouse:
+            x, y = self.window.cursor()
+            self.mouse.point(self.camera(), (x, y), self.window.window_size, self._shift)
+            self._moved(x, y)
+            self.sim.grab()
+            self._left_down = True
+        elif not press and self._left_down:
+            self.sim.release()
+            self._left_down = False
 
     def _moved(self, x: float, y: float) -> None:
         """Note a visitor's mouse move (the window's first cursor report and jitter do not count)."""

@@ -4,8 +4,9 @@ pybullet holds Python's GIL while it steps, and at real time the creature's phys
 about half of one core; in the window's process that half is taken from drawing every
 frame.  `PhysicsProcess` runs the Runtime in a child process that advances it by wall time
 (`Runtime.advance`, which owns catch-up) and sends each new snapshot (about 9 kB) back over
-a pipe; the window draws the latest one.  Input goes the other way: the hand's target,
-tuning changes, pause and single steps.  `InlineSim` is the same interface over a Runtime in
+a pipe; the window draws the latest one.  Input goes the other way: the hand's target, grasp
+and release requests (applied by the MouseDriver at its next tick), tuning changes, pause and
+single steps.  `InlineSim` is the same interface over a Runtime in
 this process (tests, screenshots), advanced by the window loop itself.
 
 With a device (a `DeviceLoop` started by the window's process), the runtime's driver is a
@@ -124,6 +125,14 @@ class InlineSim:
     def send_pointer(self) -> None:
         """The mouse driver is the runtime's own driver: nothing to send."""
 
+    def grab(self) -> None:
+        """Ask the mouse driver to grasp the nearest apple in reach at its next tick."""
+        self.mouse.grab()
+
+    def release(self) -> None:
+        """Ask the mouse driver to let go at its next tick."""
+        self.mouse.release()
+
     def drain(self) -> list[Snapshot]:
         """The snapshot, once per new simulated time."""
         snap = self.runtime.snapshot
@@ -167,6 +176,10 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
                     return
                 if kind == "pointer":
                     mouse.target = np.asarray(message[1], dtype=float)
+                elif kind == "grab":
+                    mouse.grab()
+                elif kind == "release":
+                    mouse.release()
                 elif kind == "set":
                     runtime.reconfigure(message[1], message[2])
                 elif kind == "pause":
@@ -278,6 +291,16 @@ class PhysicsProcess:
         if target != self._sent:
             self._send(("pointer", target))
             self._sent = target
+
+    def grab(self) -> None:
+        """Ask the physics process's mouse driver to grasp (after the hand's latest target)."""
+        self.send_pointer()
+        self._send(("grab",))
+
+    def release(self) -> None:
+        """Ask the physics process's mouse driver to let go (after the hand's latest target)."""
+        self.send_pointer()
+        self._send(("release",))
 
     def drain(self) -> list[Snapshot]:
         """Every snapshot received since the last drain."""

@@ -1,0 +1,186 @@
+"""The mouse's left button as the hand's grasp (and a touch screen's single touches, which glfw
+sends as left-button events), and Shift moving the hand level: on the null backend, events
+injected into the window, the runtime ticked in this process."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import glfw
+import numpy as np
+import pytest
+
+from app.config import load_config
+from app.window.backends import Event, WindowUnavailable
+
+SIZE = (480, 270)
+
+
+@pytest.fixture()
+def app() -> Iterator[object]:
+    """An ExhibitApp on the null backend with an InlineSim (skips where EGL has no OpenGL 3.3)."""
+    from app.window.app import ExhibitApp, Options, inline_sim
+    from app.window.backends import open_window
+
+    try:
+        window = open_window("null", SIZE)
+    except WindowUnavailable as exc:
+        pytest.skip(str(exc))
+    sim = inline_sim(load_config())
+    exhibit = ExhibitApp(sim, window, Options(max_frames=1))
+    yield exhibit
+    exhibit.close()
+    sim.close()
+
+
+def send(app, *events: Event) -> None:
+    """Inject events into the null window and let the app handle what it polls."""
+    for event in events:
+        app.window.inject(event)
+    app.handle(app.window.poll())
+
+
+def ticks(app, n: int) -> None:
+    """Run n control ticks."""
+    for _ in range(n):
+        app.sim.runtime.tick()
+
+
+def pixel_of(app, point: np.ndarray) -> tuple[float, float]:
+    """Where a world point shows in the window."""
+    x, y = app.camera().project(np.asarray(point)[None], SIZE)[0]
+    return float(x), float(y)
+
+
+def move_to(app, point: np.ndarray) -> Event:
+    """A mouse move to where `point` shows."""
+    x, y = pixel_of(app, point)
+    return Event("move", x=x, y=y)
+
+
+def body(app, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(position, velocity) of a named body in the latest snapshot."""
+    state = app.sim.runtime.snapshot.state
+    i = state.names.index(name)
+    return state.obj_pos[i].copy(), state.obj_vel[i].copy()
+
+
+def button(action: int, mods: int = 0) -> Event:
+    """A left-button event."""
+    return Event("button", button=glfw.MOUSE_BUTTON_LEFT, action=action, mods=mods)
+
+
+def test_touch_grabs_the_apple_carries_and_throws_it(app) -> None:
+    """A press with no move before it (a touch) brings the hand under it and grasps the apple there;
+    moving carries the apple; releasing while moving fast throws it."""
+    apple, _ = body(app, "redapple")
+    over = apple + np.array([0.0, 0.0, 0.075])  # the hand just above the apple: a 5 mm gap
+    right = app.camera().view[0, :3]
+    app.mouse.target = over + 0.25 * right  # on the camera-facing plane through `over`, away from it
+    ticks(app, 25)
+    assert app.sim.runtime.world.held is None
+    app.window._cursor = pixel_of(app, over)  # a touch: the cursor is there, no move event came
+    send(app, button(glfw.PRESS))
+    assert np.linalg.norm(app.mouse.target - over) < 0.01
+    ticks(app, 15)
+    assert app.sim.runtime.world.held == "redapple"
+    start, _ = body(app, "redapple")
+    for k in range(1, 11):  # carry it up and towards the creature's left (-y)
+        send(app, move_to(app, over + np.array([0.0, -0.02 * k, 0.01 * k])))
+        ticks(app, 2)
+    ticks(app, 10)
+    carried, _ = body(app, "redapple")
+    hand, _ = body(app, "pointer")
+    assert app.sim.runtime.world.held == "redapple"
+    assert np.linalg.norm(carried - start) > 0.15 and np.linalg.norm(carried - hand) < 0.12
+    base = over + np.array([0.0, -0.2, 0.1])
+    for k in range(1, 9):  # a fast swing to +y: 2.5 cm per 20 ms tick, about 1.25 m/s
+        send(app, move_to(app, base + np.array([0.0, 0.025 * k, 0.0])))
+        ticks(app, 1)
+    send(app, button(glfw.RELEASE))
+    ticks(app, 1)
+    _, velocity = body(app, "redapple")
+    assert app.sim.runtime.world.held is None
+    assert np.linalg.norm(velocity) > 0.5, velocity
+
+
+def test_press_far_from_apples_grabs_nothing(app) -> None:
+    """A press with no apple in reach grabs nothing, raises nothing, and the drag still moves the hand."""
+    hand = app.mouse.target.copy()
+    send(app, move_to(app, hand), button(glfw.PRESS))
+    ticks(app, 20)
+    assert app.sim.runtime.world.held is None
+    send(app, move_to(app, hand + np.array([0.0, 0.1, 0.05])))
+    assert app.mouse.target[1] > hand[1] + 0.05
+    send(app, button(glfw.RELEASE))
+    ticks(app, 2)
+    assert app.sim.runtime.world.held is None
+
+
+def test_shift_moves_the_hand_level(app) -> None:
+    """With Shift held, moving the cursor up the screen moves the hand away on its level plane."""
+    ticks(app, 20)
+    z0 = body(app, "pointer")[0][2]
+    x, y = pixel_of(app, app.mouse.target)
+    send(app, Event("key", key=glfw.KEY_LEFT_SHIFT, action=glfw.PRESS))
+    start = app.mouse.target.copy()
+    for k in range(1, 11):  # straight up the screen
+        send(app, Event("move", x=x, y=y - 4.0 * k))
+        ticks(app, 2)
+        assert abs(app.mouse.target[2] - z0) < 0.01
+    ticks(app, 15)
+    assert np.linalg.norm(app.mouse.target[:2] - start[:2]) > 0.05  # it went somewhere, level
+    assert abs(body(app, "pointer")[0][2] - z0) < 0.01
+    send(app, Event("key", key=glfw.KEY_LEFT_SHIFT, action=glfw.RELEASE))
+    send(app, Event("move", x=x, y=y - 60.0))
+    assert app.mouse.target[2] > z0 + 0.02  # without Shift, up the screen is up
+
+
+def test_release_still_puts_the_apple_down(app) -> None:
+    """Carried over the table and let go at rest, the apple lands and stays on the table."""
+    apple, _ = body(app, "greenapple")
+    over = apple + np.array([0.0, 0.0, 0.075])
+    app.mouse.target = over.copy()
+    ticks(app, 25)
+    send(app, move_to(app, over), button(glfw.PRESS))
+    ticks(app, 5)
+    assert app.sim.runtime.world.held == "greenapple"
+    send(app, move_to(app, over + np.array([0.0, -0.15, 0.08])))  # lift it and carry it aside
+    ticks(app, 30)
+    send(app, button(glfw.RELEASE))
+    ticks(app, 50)
+    position, velocity = body(app, "greenapple")
+    config = app.sim.config
+    assert app.sim.runtime.world.held is None
+    assert position[1] < apple[1] - 0.1 and np.linalg.norm(velocity) < 0.05
+    assert position[2] == pytest.approx(config.scene.table_top + config.scene.kinds["greenapple"].radius, abs=0.01)
+
+
+def test_physics_process_grabs_and_releases() -> None:
+    """The grasp messages reach the mouse driver in the physics process."""
+    import time
+
+    from app.window.pointer import MouseDriver
+    from app.window.sim import PhysicsProcess
+
+    config = load_config()
+    sim = PhysicsProcess(None, MouseDriver(config.pointer.start))
+    try:
+        apple = next(o.position for o in config.scene.objects if o.label == "redapple")
+        sim.mouse.target = np.asarray(apple) + np.array([0.0, 0.0, 0.075])
+        sim.grab()  # sends the target first, then the grasp; it waits for the hand to get there
+
+        def held_becomes(name: str | None) -> bool:
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                sim.advance(0.0)
+                if sim.snapshot.state.held == name:
+                    return True
+                time.sleep(0.02)
+            return False
+
+        assert held_becomes("redapple")
+        sim.release()
+        assert held_becomes(None)
+    finally:
+        sim.close()
