@@ -19,11 +19,11 @@ def configure(scenario: Scenario, profile: str | None = None, seed: int | None =
         config = config.with_overrides(scenario.set, f"{scenario.source} [set]")
     chosen = seed if seed is not None else scenario.seed
     config = replace(config, seed=chosen) if chosen is not None else config
-    _check_events(scenario, config)
+    check_scenario(scenario, config)
     return config
 
 
-def _check_events(scenario: Scenario, config: Config) -> None:
+def check_scenario(scenario: Scenario, config: Config) -> None:
     """Refuse at load time what would fail mid-run: unknown kinds, bad `set` keys or values."""
     trial = config
     for i, event in enumerate(scenario.events):

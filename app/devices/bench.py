@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import shutil
 import time
 from typing import Any
 
@@ -116,7 +115,7 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the options, start Xvfb when needed, run the bench and print the figures."""
-    from app.window.bench import start_xvfb
+    from app.window.bench import bench_display
 
     parser = argparse.ArgumentParser(prog="python -m app.devices.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT")
@@ -130,21 +129,9 @@ def main(argv: list[str] | None = None) -> int:
                              "without an rtprio limit)")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.lower().split("x"))
-    xvfb = None
-    if args.backend == "glfw" and not os.environ.get("DISPLAY"):
-        if shutil.which("Xvfb") is None:
-            print("no DISPLAY and no Xvfb: benchmarking the null (EGL offscreen) backend instead")
-            args.backend = "null"
-        else:
-            xvfb, display = start_xvfb((width, height))
-            os.environ["DISPLAY"] = display
-    try:
+    with bench_display(args.backend, (width, height)) as (args.backend, own_xvfb):
         r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.physics, not args.no_realtime)
-    finally:
-        if xvfb is not None:
-            xvfb.terminate()
-            xvfb.wait(timeout=10)
-    where = f"{args.backend} window under Xvfb" if xvfb is not None else f"{args.backend} window"
+    where = f"{args.backend} window under Xvfb" if own_xvfb else f"{args.backend} window"
     print(f"device loop, simulated device, while the exhibit window renders ({width}x{height}, {where}, overlay "
           f"{'off' if args.no_overlay else 'on'}, renderer: {r['renderer']}) and the physics runs ({args.physics}); "
           f"device loop scheduling {'real-time (SCHED_FIFO)' if r['realtime'] else 'normal'} (the physics "

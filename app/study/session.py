@@ -26,6 +26,7 @@ import numpy as np
 
 import app
 from app.config import Config, ObjectSpec, load_config
+from app.headless import check_scenario
 from app.runtime import Driver, NoInput, Runtime, Snapshot
 from app.scenario import Scenario, ScenarioDriver, load_scenario
 from app.settings import SettingsError, to_plain
@@ -323,24 +324,10 @@ def setup_for(protocol: Protocol, scenario: Scenario | None, seed: int | None = 
     objects = None
     start = None
     if scenario is not None:
-        _check_scenario(scenario, config)
+        check_scenario(scenario, config)
         objects = scenario.objects
         start = tuple(float(v) for v in ScenarioDriver(scenario, config.pointer.start).target(0.0))
     return Setup(config, objects, start)
-
-
-def _check_scenario(scenario: Scenario, config: Config) -> None:
-    """Refuse at start what would fail mid-session: unknown kinds, bad `set` keys or values."""
-    trial = config
-    for i, event in enumerate(scenario.events):
-        if event.set:
-            trial = trial.with_overrides(event.set, f"{scenario.source} events[{i}].set")
-    known = ", ".join(config.scene.kinds)
-    placed = [(f"objects[{i}].label", o.label) for i, o in enumerate(scenario.objects or ())]
-    spawned = [(f"events[{i}].spawn.label", e.spawn.label) for i, e in enumerate(scenario.events) if e.spawn]
-    for key, label in placed + spawned:
-        if label not in config.scene.kinds:
-            raise SettingsError(scenario.source, key, f"unknown label {label!r}; known: {known}")
 
 
 def unfinished(root: Path) -> list[Path]:

@@ -12,11 +12,13 @@ seconds (shader compilation, the first catch-up) are not counted.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import math
 import os
 import shutil
 import subprocess
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -47,6 +49,26 @@ def start_xvfb(size: tuple[int, int]) -> tuple[subprocess.Popen[bytes], str]:
             break
         time.sleep(0.05)
     return proc, display
+
+
+@contextlib.contextmanager
+def bench_display(backend: str, size: tuple[int, int]) -> Iterator[tuple[str, bool]]:
+    """A display for a windowed bench: the current one, an Xvfb of its own (second value True),
+    or none, falling back to the null (EGL offscreen) backend."""
+    if backend != "glfw" or os.environ.get("DISPLAY"):
+        yield backend, False
+        return
+    if shutil.which("Xvfb") is None:
+        print("no DISPLAY and no Xvfb: benchmarking the null (EGL offscreen) backend instead")
+        yield "null", False
+        return
+    xvfb, display = start_xvfb(size)
+    os.environ["DISPLAY"] = display
+    try:
+        yield backend, True
+    finally:
+        xvfb.terminate()
+        xvfb.wait(timeout=10)
 
 
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
@@ -107,22 +129,10 @@ def main(argv: list[str] | None = None) -> int:
                         help="physics in its own process (as `vcreature run`) or in the window's")
     args = parser.parse_args(argv)
     width, height = (int(v) for v in args.size.lower().split("x"))
-    xvfb = None
-    if args.backend == "glfw" and not os.environ.get("DISPLAY"):
-        if shutil.which("Xvfb") is None:
-            print("no DISPLAY and no Xvfb: benchmarking the null (EGL offscreen) backend instead")
-            args.backend = "null"
-        else:
-            xvfb, display = start_xvfb((width, height))
-            os.environ["DISPLAY"] = display
-    try:
+    with bench_display(args.backend, (width, height)) as (args.backend, own_xvfb):
         r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.render_scale, args.physics,
                   args.aids)
-    finally:
-        if xvfb is not None:
-            xvfb.terminate()
-            xvfb.wait(timeout=10)
-    where = f"{args.backend} window under Xvfb" if xvfb is not None else f"{args.backend} window"
+    where = f"{args.backend} window under Xvfb" if own_xvfb else f"{args.backend} window"
     print(f"exhibit window {width}x{height}, overlay {'off' if args.no_overlay else 'on'}, "
           f"aids {'on' if args.aids else 'off'}, {where}, "
           f"physics {args.physics}, renderer: {r['renderer']}, 3D scene at {r['render_scale']:.2f} of the window size")
