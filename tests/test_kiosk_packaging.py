@@ -39,7 +39,11 @@ def test_install_refuses_bad_options(tmp_path: Path) -> None:
     assert out.returncode == 2 and "kiosk-pin" in out.stderr
 
 
-def test_headless_kiosk_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_headless_kiosk_command(tmp_path: Path, capsys: pytest.CaptureFixture[str],
+                                monkeypatch: pytest.MonkeyPatch) -> None:
     assert commands.main(["kiosk", "--headless", "--seconds", "0.5", "--scratch"]) == 0
     assert "simulated" in capsys.readouterr().out
-    assert commands.main(["kiosk"]) == 2
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert commands.main(["kiosk"]) == 2  # the window kiosk without a display: a clear error, exit code 2
+    assert "display" in capsys.readouterr().err

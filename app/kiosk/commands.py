@@ -1,4 +1,4 @@
-"""The kiosk's subcommands: `kiosk-stats`, `kiosk-pin` and `kiosk --headless --seconds N`.
+"""The kiosk's subcommands: `kiosk-stats`, `kiosk-pin`, `kiosk` (the exhibit window) and `kiosk --headless`.
 
 `add_commands(subparsers)` registers them on the `vcreature` parser; each sets `func`, which
 returns the exit code.  Bad settings raise `SettingsError`, which the CLI prints as one line
@@ -15,6 +15,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+from app.render.common import RenderUnavailable
 from app.settings import SettingsError
 
 
@@ -61,10 +62,16 @@ def cmd_pin(args: argparse.Namespace) -> int:
 
 
 def cmd_kiosk(args: argparse.Namespace) -> int:
-    """Run the kiosk loop; with --headless, simulated visitors for --seconds of simulated time."""
+    """Run the kiosk: the exhibit window until the operator quits; with --headless, simulated
+    visitors for --seconds of simulated time."""
     if not args.headless:
-        raise SettingsError("vcreature kiosk", "", "the windowed kiosk is started by the window app; "
-                            "use --headless --seconds N here")
+        from app.window.kiosk_app import run_kiosk_window
+
+        width, _, height = args.size.partition("x")
+        if not (width.isdigit() and height.isdigit()):
+            raise SettingsError("--size", args.size, "expected WIDTHxHEIGHT, e.g. 1280x720")
+        return run_kiosk_window(_kiosk_config(args), args.profile, windowed=args.windowed,
+                                size=(int(width), int(height)), verbose=args.verbose)
     from app.config import load_config
     from app.kiosk.counters import Counters
     from app.kiosk.headless import run_headless
@@ -106,10 +113,13 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--stdin", action="store_true", help="read the PIN from one line of stdin (for scripts)")
     p.add_argument("--iterations", type=int, default=200_000, help="PBKDF2 iterations (default 200000)")
     p.set_defaults(func=cmd_pin)
-    p = subparsers.add_parser("kiosk", help="run as an unattended exhibit (here: --headless soak runs)")
+    p = subparsers.add_parser("kiosk", help="run as an unattended exhibit (fullscreen window; --headless: soak runs)")
     p.add_argument("--kiosk-config", help="site kiosk settings laid over config/kiosk.toml")
     p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
     p.add_argument("--headless", action="store_true", help="no window: random simulated visitors")
+    p.add_argument("--windowed", action="store_true",
+                   help="an ordinary window instead of fullscreen (for testing the kiosk on a desktop)")
+    p.add_argument("--size", default="1280x720", help="with --windowed: window size WIDTHxHEIGHT")
     p.add_argument("--seconds", type=float, default=60.0, help="with --headless: simulated seconds to run")
     p.add_argument("--seed", type=int)
     p.add_argument("--scratch", action="store_true",
@@ -129,6 +139,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"vcreature: {error}", file=sys.stderr)
         return 2
     except ValueError as error:  # hash_pin refusing its arguments
+        print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+    except RenderUnavailable as error:  # no display or no OpenGL 3.3 for the kiosk window
         print(f"vcreature: {error}", file=sys.stderr)
         return 2
 

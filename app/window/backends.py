@@ -100,6 +100,12 @@ class Window:
     def set_title(self, title: str) -> None:
         """The window's title, where there is one."""
 
+    def set_cursor_visible(self, visible: bool) -> None:
+        """Show or hide the mouse cursor, where there is one."""
+
+    def cancel_close(self) -> None:
+        """Undo a close request from the window system (a kiosk ignores it)."""
+
     def close(self) -> None:
         """Release the context and the window."""
 
@@ -163,6 +169,10 @@ class NullWindow(Window):
         """End the loop."""
         self._close = True
 
+    def cancel_close(self) -> None:
+        """Forget a close request."""
+        self._close = False
+
     def close(self) -> None:
         """Release the framebuffer and the context."""
         self.fbo.release()
@@ -175,7 +185,8 @@ class GlfwWindow(Window):
     kind = "glfw"
 
     def __init__(self, size: tuple[int, int] = (1280, 720), fullscreen: bool = False,
-                 title: str = "vcreature", vsync: bool = True) -> None:
+                 title: str = "vcreature", vsync: bool = True, monitor_index: int = 0,
+                 decorated: bool = True, auto_iconify: bool = True) -> None:
         try:
             import glfw
         except Exception as exc:  # noqa: BLE001 - the glfw wheel raises ImportError or a library error
@@ -193,7 +204,12 @@ class GlfwWindow(Window):
         glfw.window_hint(glfw.OPENGL_FORWARD_COMPAT, True)
         glfw.window_hint(glfw.DOUBLEBUFFER, True)
         glfw.window_hint(glfw.DEPTH_BITS, 24)
-        monitor = glfw.get_primary_monitor() if fullscreen else None
+        glfw.window_hint(glfw.DECORATED, bool(decorated))
+        glfw.window_hint(glfw.AUTO_ICONIFY, bool(auto_iconify))
+        monitor = None
+        if fullscreen:
+            monitors = glfw.get_monitors() or []
+            monitor = monitors[monitor_index] if 0 <= monitor_index < len(monitors) else glfw.get_primary_monitor()
         width, height = size
         if monitor is not None:
             mode = glfw.get_video_mode(monitor)
@@ -304,6 +320,15 @@ class GlfwWindow(Window):
     def set_title(self, title: str) -> None:
         """Set the title bar text."""
         self.glfw.set_window_title(self.window, title)
+
+    def set_cursor_visible(self, visible: bool) -> None:
+        """Show or hide the mouse cursor over the window."""
+        self.glfw.set_input_mode(self.window, self.glfw.CURSOR,
+                                 self.glfw.CURSOR_NORMAL if visible else self.glfw.CURSOR_HIDDEN)
+
+    def cancel_close(self) -> None:
+        """Undo a close request (the kiosk ignores the window manager's close)."""
+        self.glfw.set_window_should_close(self.window, False)
 
     def close(self) -> None:
         """Destroy the window and end glfw."""

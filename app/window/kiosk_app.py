@@ -1,0 +1,311 @@
+"""The windowed kiosk: the exhibit window driven by a `KioskController`.
+
+The runtime runs in this process (`controller.runtime`, advanced by `controller.advance(dt)`),
+the mouse is the visitor's hand, and every key press goes to the controller: the window acts
+on no key of its own, so Esc, Alt+F4, Ctrl+Q, Ctrl+W and the window manager's close request do
+nothing.  The operator chord and PIN open the operator menu, drawn here with imgui; its Quit
+ends the loop with exit code 0.  While nobody interacts the attract caption is shown.
+"""
+
+from __future__ import annotations
+
+import logging
+import signal
+import time
+from typing import Any
+
+import glfw
+
+from app.config import Config, load_config
+from app.kiosk.controller import FrameResult, KioskController, open_controller
+from app.kiosk.idle import Input
+from app.kiosk.kiosk_config import KioskConfig
+from app.kiosk.operator import MenuView, key_from_glfw
+from app.runtime import Snapshot
+from app.window.app import ExhibitApp, Options
+from app.window.backends import Event, Window
+from app.window.pointer import MouseDriver
+
+MENU_TITLE = "Operator"
+log = logging.getLogger("vcreature.kiosk")
+
+
+class KioskSim:
+    """The sim interface `ExhibitApp` draws from, over the controller's (replaceable) runtime."""
+
+    inline = True
+    device = None
+
+    def __init__(self, controller: KioskController, mouse: MouseDriver) -> None:
+        self.controller = controller
+        self.mouse = mouse
+        self._last_t = -1.0
+        self.attach()
+
+    def attach(self) -> None:
+        """Let the (new) runtime's world show the mouse hand's target."""
+        self.controller.runtime.world.set_pointer_target(self.mouse.target)
+
+    @property
+    def runtime(self) -> Any:
+        """The controller's runtime now."""
+        return self.controller.runtime
+
+    @property
+    def input_status(self) -> str:
+        """What drives the hand."""
+        return self.mouse.device
+
+    @property
+    def snapshot(self) -> Snapshot:
+        """The latest snapshot."""
+        return self.controller.runtime.snapshot
+
+    @property
+    def config(self) -> Config:
+        """The config the runtime runs with now."""
+        return self.controller.runtime.config
+
+    @property
+    def creature(self) -> Any:
+        """The creature (for the renderer)."""
+        return self.controller.runtime.world.creature
+
+    def advance(self, dt: float) -> int:
+        """The controller's protected advance."""
+        return self.controller.advance(dt)
+
+    def step(self) -> None:
+        """One protected control tick."""
+        self.controller.tick()
+
+    def set_paused(self, paused: bool) -> None:
+        """A kiosk never pauses."""
+
+    def reconfigure(self, changes: Any, source: str) -> None:
+        """Change tuning keys live."""
+        self.controller.runtime.reconfigure(changes, source)
+
+    def send_pointer(self) -> None:
+        """The mouse driver runs inside the runtime: nothing to send."""
+
+    def grab(self) -> None:
+        """Grasp the nearest apple in reach at the next tick."""
+        self.mouse.grab()
+
+    def release(self) -> None:
+        """Let go at the next tick."""
+        self.mouse.release()
+
+    def drain(self) -> list[Snapshot]:
+        """The snapshot, once per new simulated time."""
+        snap = self.snapshot
+        if snap.state.t == self._last_t:
+            return []
+        self._last_t = snap.state.t
+        return [snap]
+
+    def close(self) -> None:
+        """Nothing: the controller owns the runtime and closes it."""
+
+
+class KioskApp(ExhibitApp):
+    """The exhibit window in kiosk operation (see the module docstring)."""
+
+    def __init__(self, controller: KioskController, sim: KioskSim, window: Window,
+                 options: Options | None = None) -> None:
+        super().__init__(sim, window, options)
+        self.controller = controller
+        self.kiosk_sim = sim
+        self.inputs: list[Input] = []
+        self.result: FrameResult | None = None
+        self.quit = False
+        self.overlay_shown = False
+        self.aids_shown = False
+        self._show_cursor()
+
+    def _show_cursor(self) -> None:
+        """The cursor is shown only while the mouse is the input device."""
+        self.window.set_cursor_visible(self.controller.device == "mouse")
+
+    def handle(self, events: list[Event]) -> None:
+        """Keys to the controller, the close request ignored, the mouse moves the hand."""
+        for event in events:
+            if event.kind in ("key", "button"):
+                self._note_shift(event)
+            if event.kind == "close":
+                log.info("window close request ignored")
+                self.window.cancel_close()
+            elif event.kind == "key" and event.action == glfw.PRESS:
+                self.controller.key(key_from_glfw(event.key, event.mods, glfw))
+            elif event.kind == "move":
+                self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size, self._shift)
+                self._moved(event.x, event.y)
+                self.inputs.append(Input("move"))
+            elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_LEFT:
+                self._left_button(event.action == glfw.PRESS, False)
+                self.inputs.append(Input("button"))
+            elif event.kind == "scroll":
+                self.mouse.push(self.camera(), event.dy)
+                self.inputs.append(Input("scroll"))
+        if self.window.should_close() and not self.quit:
+            self.window.cancel_close()
+
+    def apply(self, result: FrameResult) -> None:
+        """Act on what the controller decided this frame."""
+        self.result = result
+        if result.rebuilt:
+            self.kiosk_sim.attach()
+        if result.reset_done:
+            self.mouse.hold(self.controller.initial.pointer)
+        if result.device is not None:
+            self._show_cursor()
+        self.overlay_shown = result.show_overlay
+        if result.quit:
+            self.quit = True
+            self.window.request_close()
+
+    def draw_front(self, snapshot: Snapshot, dt: float) -> None:
+        """The scene is drawn; add the overlay (if the operator wants it), the caption and the menu."""
+        from imgui_bundle import imgui
+
+        super_overlay = self.overlay_shown
+        if super_overlay:
+            super().draw_front(snapshot, dt)  # brings the scene to the window and draws the overlay
+        else:
+            self._blit()
+        result = self.result
+        caption = result.caption if result is not None and result.menu is None else None
+        menu = result.menu if result is not None else None
+        if caption is None and menu is None:
+            return
+        size = self.window.window_size
+        io = imgui.get_io()
+        io.display_size = imgui.ImVec2(float(size[0]), float(size[1]))
+        io.delta_time = max(dt, 1e-4)
+        if caption is not None and not super_overlay:
+            self.overlay.build_hint(caption, size, dt)
+            self.gui.render(imgui.get_draw_data(), self.window.framebuffer_size)
+        if menu is not None:
+            imgui.new_frame()
+            draw_menu(menu, size)
+            imgui.render()
+            self.gui.render(imgui.get_draw_data(), self.window.framebuffer_size)
+
+    def _blit(self) -> None:
+        """Bring a reduced-size scene to the window (what the base class does before its overlay)."""
+        import moderngl
+
+        if self._target is not None and self.render_scale < 0.999:
+            self.window.begin_frame()
+            self.ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+            self._target[0].use(0)
+            self.blit["u_tex"].value = 0
+            self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def run(self) -> int:
+        """Run until the operator chooses Quit (or SIGTERM, or the option limits); returns 0."""
+        previous = signal.getsignal(signal.SIGTERM)
+        try:
+            signal.signal(signal.SIGTERM, lambda *_: self._stop())
+        except ValueError:  # not the main thread (tests)
+            previous = None
+        start = last = time.perf_counter()
+        frames = 0
+        try:
+            while not (self.quit and self.window.should_close()):
+                self.handle(self.window.poll())
+                now = time.perf_counter()
+                dt, last = now - last, now
+                snapshot = self.sim.snapshot
+                self.draw_scene(snapshot)
+                self.window.flush()
+                ticks = self.sim.advance(dt)
+                inputs, self.inputs = self.inputs, []
+                self.apply(self.controller.frame(inputs))
+                for snap in self.sim.drain():
+                    self.overlay.history.record(snap)
+                self.draw_front(snapshot, dt)
+                self.window.end_frame()
+                self.meter.add(time.perf_counter(), max(self.sim.snapshot.state.t - snapshot.state.t, 0.0), ticks)
+                frames += 1
+                if self.options.max_frames is not None and frames >= self.options.max_frames:
+                    break
+                if self.options.max_seconds is not None and now - start >= self.options.max_seconds:
+                    break
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+        return 0
+
+    def _stop(self) -> None:
+        """SIGTERM (systemd stopping the unit): end the loop cleanly."""
+        self.quit = True
+        self.window.request_close()
+
+
+def draw_menu(menu: MenuView, size: tuple[int, int]) -> None:
+    """The operator's PIN prompt or menu as one centred imgui window (inside a new_frame)."""
+    from imgui_bundle import imgui
+
+    width = min(520.0, size[0] - 40.0)
+    imgui.set_next_window_pos(imgui.ImVec2(size[0] / 2, size[1] / 2), imgui.Cond_.always, imgui.ImVec2(0.5, 0.5))
+    imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
+    flags = (imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
+             | imgui.WindowFlags_.no_saved_settings)
+    imgui.begin(MENU_TITLE, None, flags)
+    if menu.state == "pin":
+        imgui.text(menu.message or "Enter PIN")
+        imgui.text(f"PIN: {menu.pin_mask}_")
+        imgui.text_disabled("digits, Enter; Esc cancels")
+    elif menu.state == "lockout":
+        imgui.text("Locked after wrong PINs; try again later.")
+    else:
+        for i, item in enumerate(menu.items):
+            if i == menu.selected:
+                imgui.text_colored(imgui.ImVec4(1.0, 0.85, 0.3, 1.0), f"> {item}")
+            else:
+                imgui.text(f"  {item}")
+        imgui.text_disabled("Up/Down and Enter, or a digit; Esc resumes")
+        if menu.message:
+            imgui.text(menu.message)
+        for line in menu.status:
+            imgui.text_wrapped(line)
+    imgui.end()
+
+
+def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: bool = False,
+                     size: tuple[int, int] = (1280, 720), backend: str = "glfw",
+                     render_scale: float | None = None, max_seconds: float | None = None,
+                     verbose: bool = False) -> int:
+    """`vcreature kiosk`: the exhibit window in kiosk operation until the operator quits; the exit code."""
+    from app.window.backends import GlfwWindow, open_window
+
+    config = load_config(profile)
+    fullscreen = kiosk.display.fullscreen and not windowed
+    # The window first: where none can open, nothing (logs, counters) is touched.
+    if backend == "glfw":
+        window: Window = GlfwWindow(size, fullscreen, "vcreature", monitor_index=kiosk.display.monitor,
+                                    decorated=windowed, auto_iconify=False)
+    else:
+        window = open_window(backend, size, fullscreen, "vcreature")
+    mouse = MouseDriver(config.pointer.start)
+    try:
+        controller = open_controller(config, kiosk, inner=mouse, profiles=[profile or "default"], devices=["mouse"],
+                                     echo_log=verbose)
+    except BaseException:
+        window.close()
+        raise
+    try:
+        try:
+            app = KioskApp(controller, KioskSim(controller, mouse), window,
+                           Options(render_scale=render_scale, profile=profile, max_seconds=max_seconds))
+        except BaseException:
+            window.close()
+            raise
+        try:
+            return app.run()
+        finally:
+            app.close()
+    finally:
+        controller.close()

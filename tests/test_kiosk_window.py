@@ -1,0 +1,146 @@
+"""The real `vcreature kiosk --windowed` under Xvfb: the quit keys and the window manager's close
+request do nothing; the operator chord, the PIN and Quit end it with exit code 0."""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from app.kiosk.pin import MIN_ITERATIONS, hash_pin
+from tests.test_window import ROOT, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+
+PIN = "2468"
+
+
+def send_wm_delete(display: str, window: int) -> None:
+    """Send the window the WM_DELETE_WINDOW client message a window manager sends for its close button."""
+    x11 = ctypes.CDLL("libX11.so.6")
+    x11.XOpenDisplay.restype = ctypes.c_void_p
+    x11.XOpenDisplay.argtypes = [ctypes.c_char_p]
+    x11.XInternAtom.restype = ctypes.c_ulong
+    x11.XInternAtom.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
+    x11.XSendEvent.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.c_int, ctypes.c_long, ctypes.c_void_p]
+    x11.XFlush.argtypes = [ctypes.c_void_p]
+    x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+
+    class ClientMessage(ctypes.Structure):
+        _fields_ = [("type", ctypes.c_int), ("serial", ctypes.c_ulong), ("send_event", ctypes.c_int),
+                    ("display", ctypes.c_void_p), ("window", ctypes.c_ulong), ("message_type", ctypes.c_ulong),
+                    ("format", ctypes.c_int), ("data", ctypes.c_long * 5), ("pad", ctypes.c_long * 16)]
+
+    dpy = x11.XOpenDisplay(display.encode())
+    assert dpy, f"cannot open {display}"
+    try:
+        event = ClientMessage()
+        event.type = 33  # ClientMessage
+        event.window = window
+        event.message_type = x11.XInternAtom(dpy, b"WM_PROTOCOLS", 0)
+        event.format = 32
+        event.data[0] = x11.XInternAtom(dpy, b"WM_DELETE_WINDOW", 0)
+        event.data[1] = 0  # CurrentTime
+        x11.XSendEvent(dpy, window, 0, 0, ctypes.byref(event))
+        x11.XFlush(dpy)
+    finally:
+        x11.XCloseDisplay(dpy)
+
+
+def test_kiosk_window_ignores_quit_keys_and_quits_from_the_menu(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
+    """Esc, Alt+F4, Ctrl+Q, Ctrl+W and a close request leave the kiosk running; chord + PIN + Quit exits 0."""
+    site = tmp_path / "kiosk.toml"
+    site.write_text(f'[operator]\npin_hash = "{hash_pin(PIN, MIN_ITERATIONS)}"\n'
+                    f'[counters]\ndb = "{tmp_path / "counters.sqlite3"}"\n'
+                    f'[logs]\ndir = "{tmp_path / "logs"}"\n')
+    env = {**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(ROOT)}
+    env.pop("NOTIFY_SOCKET", None)
+    proc = subprocess.Popen([sys.executable, "-m", "app", "kiosk", "--windowed", "--size", "640x360",
+                             "--kiosk-config", str(site)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+    try:
+        window = ""
+        deadline = time.monotonic() + 20
+        while not window and time.monotonic() < deadline and proc.poll() is None:
+            window = xdo(xvfb, "search", "--name", "^vcreature$").strip()
+            time.sleep(0.2)
+        assert window, f"no window appeared: {proc.stderr.read() if proc.poll() is not None else ''}"
+        wid = window.splitlines()[0]
+        time.sleep(1.0)
+        for keys in ("Escape", "alt+F4", "ctrl+q", "ctrl+w"):
+            xdo(xvfb, "key", "--window", wid, keys)
+            time.sleep(0.3)
+        send_wm_delete(xvfb, int(wid))
+        time.sleep(1.5)
+        assert proc.poll() is None, f"the kiosk ended on a quit key or close request: {proc.stderr.read()}"
+        xdo(xvfb, "key", "--window", wid, "ctrl+shift+o")
+        time.sleep(0.3)
+        for digit in PIN:
+            xdo(xvfb, "key", "--window", wid, digit)
+            time.sleep(0.1)
+        xdo(xvfb, "key", "--window", wid, "Return")
+        time.sleep(0.5)
+        xdo(xvfb, "key", "--window", wid, "7")  # the 7th item: Quit the exhibit
+        code = proc.wait(timeout=8)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        _, err = proc.communicate(timeout=10)
+    assert code == 0, err
+    assert "Traceback" not in err
+    log = (tmp_path / "logs").glob("*.log*")
+    text = "".join(p.read_text() for p in log)
+    assert "operator quit the exhibit" in text
+    assert "quit key" in text
+    assert "window close request ignored" in text
+
+
+def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> None:
+    """The chord and PIN (as glfw key events) open the menu, which is drawn over the scene; Quit ends the loop."""
+    import glfw
+    import pytest
+
+    from app.config import load_config
+    from app.kiosk.controller import KioskController
+    from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
+    from app.window.app import Options
+    from app.window.backends import Event, WindowUnavailable, open_window
+    from app.window.kiosk_app import KioskApp, KioskSim
+    from app.window.pointer import MouseDriver
+    from tests.test_window import panel_mask
+
+    kiosk = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin(PIN, MIN_ITERATIONS)},
+                                 attract={"after": 0.0})
+    try:
+        window = open_window("null", (480, 270))
+    except WindowUnavailable as exc:
+        pytest.skip(str(exc))
+    config = load_config()
+    mouse = MouseDriver(config.pointer.start)
+    controller = KioskController(config, kiosk, mouse)
+    app = KioskApp(controller, KioskSim(controller, mouse), window, Options(max_frames=3))
+    try:
+        def press(k: int, mods: int = 0) -> None:
+            window.inject(Event("key", key=k, action=glfw.PRESS, mods=mods))
+            window.inject(Event("key", key=k, action=glfw.RELEASE, mods=mods))
+
+        window.inject(Event("close"))
+        press(glfw.KEY_ESCAPE)
+        app.run()
+        assert not app.quit and app.result is not None and app.result.caption  # idle: the caption shows
+        press(glfw.KEY_O, glfw.MOD_CONTROL | glfw.MOD_SHIFT)
+        for digit in PIN:
+            press(glfw.KEY_0 + int(digit))
+        press(glfw.KEY_ENTER)
+        app.run()
+        assert app.result.menu is not None and app.result.menu.state == "menu"
+        image = window.read_pixels()
+        assert panel_mask(image[100:170, 160:320]).mean() > 0.3  # the menu panel, centred
+        press(glfw.KEY_7)
+        app.options.max_frames = 50
+        app.run()
+        assert app.quit and window.should_close()
+    finally:
+        app.close()
+        controller.close()
