@@ -182,26 +182,16 @@ def main(argv: list[str] | None = None) -> int:
 
     add_kiosk_commands(sub)
     args = parser.parse_args(argv)
+    from app.scenario import ScenarioError
+
+    bad_input = (SettingsError, RenderUnavailable, DeviceError, ScenarioError)
     try:
         return int(args.func(args))
-    except SettingsError as error:
-        print(f"vcreature: {error}", file=sys.stderr)
-        return 2
-    except RenderUnavailable as error:
-        print(f"vcreature: {error}", file=sys.stderr)
-        return 2
-    except DeviceError as error:
+    except bad_input as error:
         print(f"vcreature: {error}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130
-    except Exception as error:  # noqa: BLE001 - scenario events that cannot happen
-        from app.scenario import ScenarioError
-
-        if isinstance(error, ScenarioError):
-            print(f"vcreature: {error}", file=sys.stderr)
-            return 2
-        raise
 
 
 if __name__ == "__main__":

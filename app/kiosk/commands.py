@@ -15,7 +15,6 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from app.render.common import RenderUnavailable
 from app.settings import SettingsError
 
 
@@ -57,7 +56,11 @@ def cmd_pin(args: argparse.Namespace) -> int:
             raise SettingsError("kiosk-pin", "", "the two PINs differ")
     if not pin.isdigit() or not 4 <= len(pin) <= 12:
         raise SettingsError("kiosk-pin", "", "the PIN must be 4 to 12 digits (the menu takes digits only)")
-    print(f'pin_hash = "{hash_pin(pin, args.iterations)}"')
+    try:
+        line = f'pin_hash = "{hash_pin(pin, args.iterations)}"'
+    except ValueError as error:  # too few iterations
+        raise SettingsError("kiosk-pin", "--iterations", str(error)) from None
+    print(line)
     return 0
 
 
@@ -129,21 +132,10 @@ def add_commands(subparsers: Any) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run one kiosk subcommand; bad settings exit with code 2 (as `vcreature` does)."""
-    parser = argparse.ArgumentParser(prog="vcreature")
-    add_commands(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    try:
-        return int(args.func(args))
-    except SettingsError as error:
-        print(f"vcreature: {error}", file=sys.stderr)
-        return 2
-    except ValueError as error:  # hash_pin refusing its arguments
-        print(f"vcreature: {error}", file=sys.stderr)
-        return 2
-    except RenderUnavailable as error:  # no display or no OpenGL 3.3 for the kiosk window
-        print(f"vcreature: {error}", file=sys.stderr)
-        return 2
+    """`python -m app.kiosk.commands ...` is `vcreature ...` (one place turns bad input into exit 2)."""
+    from app.cli import main as cli_main
+
+    return cli_main(argv)
 
 
 if __name__ == "__main__":
