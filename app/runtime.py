@@ -5,12 +5,13 @@
 control tick before the physics advances; everyone else reads `snapshot`.  `advance` turns
 wall time into whole control ticks with a catch-up cap, for windows; `advance_steps` turns it
 into single physics steps (the same steps and ticks, in finer chunks), for a device loop that
-needs the hand's state fresh every millisecond.
+needs the hand's state fresh every millisecond.  Whoever must see every tick (a study's
+log) adds a callable to `on_tick`; it gets each new snapshot, however the ticks were run.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -82,6 +83,7 @@ class Runtime:
         self.agent = Agent(self.world.creature, config)
         self.world.set_joint_damping(self.agent.body.joint_damping())
         self.driver: Driver = driver or NoInput()
+        self.on_tick: list[Callable[[Snapshot], None]] = []
         self._wall_debt = 0.0
         self._period_open = False  # the driver has run for the control period under way
         self.snapshot = self._think()
@@ -116,6 +118,8 @@ class Runtime:
             return False
         self._period_open = False
         self.snapshot = self._think()
+        for observer in self.on_tick:
+            observer(self.snapshot)
         return True
 
     def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:

@@ -71,19 +71,7 @@ def cmd_study(args: argparse.Namespace) -> int:
         print(f"vcreature study: unfinished session {path} (cut off, no end row); close and keep it with "
               f"'sessions --close', export it with 'export {path} ...'", file=sys.stderr)
     if not args.headless:
-        if args.input:
-            raise SettingsError("--input", "", "is for --headless runs (a scenario file drives the session)")
-        device = args.device or "mouse"
-        from app.devices.base import DeviceError
-        from app.devices.choice import choose_device
-
-        try:
-            choose_device(device)
-        except DeviceError as error:
-            raise SettingsError("--device", "", str(error)) from None
-        raise SettingsError("--headless", "", "the windowed study is not wired into the exhibit window yet: "
-                            "run with --headless --input SCENARIO.toml, or attach a StudySession to the window's "
-                            "runtime (app/study/session.py: StudySession.wrap and .log)")
+        return _study_window(args, protocol_path, root)
     if args.device not in (None, "scenario"):
         raise SettingsError("--device", "", "a headless study is driven by --input; leave --device out")
     input_path = Path(args.input) if args.input else None
@@ -92,6 +80,45 @@ def cmd_study(args: argparse.Namespace) -> int:
     path = run_headless(args.participant, protocol_path, root, input_path, args.seed, args.realtime)
     print(path)
     return 0
+
+
+def _study_window(args: argparse.Namespace, protocol_path: Path, root: Path) -> int:
+    """The windowed session: the exhibit window with the experimenter panel; prints the folder."""
+    from app.cli import parse_size
+    from app.devices.base import DeviceError
+    from app.devices.choice import choose_device
+    from app.study.live import StudySpec
+    from app.study.store import SessionError
+    from app.window.app import run_window
+    from app.window.sim import StartError
+
+    if args.input:
+        raise SettingsError("--input", "", "is for --headless runs (a scenario file drives the session)")
+    if args.realtime:
+        raise SettingsError("--realtime", "", "is for --headless runs (a window always runs in real time)")
+    device_name = args.device or "mouse"
+    try:
+        device = choose_device(device_name)
+    except DeviceError as error:
+        raise SettingsError("--device", "", str(error)) from None
+    if root.exists() and not root.is_dir():
+        raise SessionError(f"{root}: is not a folder; --sessions needs a folder for the session databases")
+    from app.settings import to_plain
+
+    info = {"device_spec": to_plain(device.spec),
+            "device_profile": None if device.profile is None else to_plain(device.profile)}
+    spec = StudySpec(args.participant, str(protocol_path), str(root), device.spec.name, args.seed, info)
+    try:
+        code = run_window(None, parse_size(args.size), args.fullscreen, False, args.backend, None, args.physics,
+                          device, spec, args.max_seconds)
+    except StartError as error:
+        raise SessionError(f"the session could not start: {error}") from None
+    from app.study.store import find_sessions
+
+    started = [s for s in find_sessions(root) if s.participant == args.participant]
+    if started:
+        print(max(started, key=lambda s: s.start_wall).path)
+    return code
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -207,6 +234,13 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--realtime", action="store_true", help="with --headless: pace ticks to the wall clock")
     p.add_argument("--seed", type=int, help="seed (default: the protocol's)")
     p.add_argument("--sessions", help="folder of session databases (default: $VCREATURE_SESSIONS or out/sessions)")
+    p.add_argument("--size", default="1280x720", help="windowed: window size WIDTHxHEIGHT (default 1280x720)")
+    p.add_argument("--fullscreen", action="store_true", help="windowed: fullscreen on the primary monitor")
+    p.add_argument("--backend", default="glfw", choices=("glfw", "null"),
+                   help="windowed: glfw (a real window) or null (EGL offscreen, for tests)")
+    p.add_argument("--physics", default="process", choices=("process", "inline"),
+                   help="windowed: the simulation (and the session's log) in its own process, or in the window's")
+    p.add_argument("--max-seconds", type=float, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=guarded(cmd_study))
     p = subparsers.add_parser("export", help="export a session's tables as CSV or Parquet")
     p.add_argument("session", help="session folder or its session.sqlite")

@@ -274,6 +274,12 @@ class StudySession:
         """An experimenter's marker, logged with the next tick."""
         self._markers.append(str(text))
 
+    def note(self, kind: str, subject: str | None, detail: Mapping[str, Any]) -> None:
+        """An event written now, at the last tick (a marker or a pause while no tick runs)."""
+        if not self.closed:
+            self.logger._events.append(self.logger.event(self.tick, self.logger.last_t, kind, subject, detail))
+            self.logger.flush()
+
     def log(self, snapshot: Snapshot, creature: Creature) -> None:
         """After each control tick: write its state, inputs and events."""
         self.tick += 1

@@ -7,7 +7,9 @@ Panels (Dear ImGui + ImPlot, drawn over the exhibit frame):
 - History: each item's total attention over the last 10 s, and the focus as a timeline;
 - Tuning: top-down weight per label and the gains and thresholds, applied live through
   `Runtime.reconfigure`; save the values as a profile TOML, or reload one;
-- a status line: frame rate, physics real-time factor, control rate, input device.
+- a status line: frame rate, physics real-time factor, control rate, input device;
+- any extra `Panel`s the window adds (a study's experimenter panel, a replay's controls),
+  also drawn on their own when the rest is hidden.
 The overlay only reads snapshots; it changes the creature only through `reconfigure`.
 """
 
@@ -15,7 +17,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -59,6 +61,14 @@ class Tunable(Protocol):
 
     def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
         """Change tuning keys live."""
+        ...
+
+
+class Panel(Protocol):
+    """An extra panel drawn in the overlay's frame."""
+
+    def draw(self, size: tuple[int, int]) -> None:
+        """Lay the panel out (inside an ImGui frame)."""
         ...
 
 
@@ -198,12 +208,18 @@ class Overlay:
 
     # -- the frame -----------------------------------------------------------------------------
     def build(self, snapshot: Snapshot, runtime: Tunable | None, status: Status, size: tuple[int, int],
-              dt: float) -> None:
-        """Lay out every panel for this frame (between imgui.new_frame and imgui.render)."""
+              dt: float, panels: Sequence[Panel] = (), full: bool = True) -> None:
+        """Lay out every panel for this frame (between imgui.new_frame and imgui.render); with
+        `full` False only the extra `panels`."""
         io = imgui.get_io()
         io.display_size = imgui.ImVec2(float(size[0]), float(size[1]))
         io.delta_time = max(dt, 1e-4)
         imgui.new_frame()
+        for panel in panels:
+            panel.draw(size)
+        if not full:
+            imgui.render()
+            return
         width, height = size
         left_w = min(430.0, 0.36 * width)
         right_w = min(340.0, 0.30 * width)

@@ -7,10 +7,11 @@ run`: it advances itself by wall time, `Runtime.advance` owning catch-up, and th
 here only collects its snapshots) or in this process (tests: the advance runs the ticks,
 while a software rasteriser's threads draw the flushed scene).
 
-Keys: F1/Tab overlay, O exhibit/orbit camera (orbit: right-drag or arrow keys), Space pause,
-period one control tick while paused, V visual aids, F12 screenshot, Esc quit.  Mouse: moving
-moves the hand (with Shift held, level), left-drag grasps the nearest apple in reach and
-releasing lets it go (thrown when moving); a touch screen's single touches arrive the same way.
+Keys: F1/Tab overlay, F2 extra panels (a study's experimenter panel), O exhibit/orbit camera
+(orbit: right-drag or arrow keys), Space pause, period one control tick while paused, V visual
+aids, F12 screenshot, Esc quit.  Mouse: moving moves the hand (with Shift held, level), left-drag
+grasps the nearest apple in reach and releasing lets it go (thrown when moving); a touch
+screen's single touches arrive the same way.
 """
 
 from __future__ import annotations
@@ -32,6 +33,8 @@ from app.devices.loop import DeviceLoop, LoopSettings
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.runtime import Runtime, Snapshot
+from app.study.live import LiveStudy, StudySpec
+from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
 from app.window.pointer import MouseDriver
 from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
@@ -70,6 +73,7 @@ class Options:
     profile: str | None = None
     max_frames: int | None = None
     max_seconds: float | None = None
+    hint: bool = True          # the visitors' idle hint (off in studies: every participant hears the same)
 
 
 def aids_for(snapshot: Snapshot) -> Aids:
@@ -148,6 +152,8 @@ class ExhibitApp:
         self._last_move = -1e9  # the visitors' hint shows until the mouse first moves
         self._cursor_seen: tuple[float, float] | None = None
         self.frame_times: list[float] = []
+        self.panels: list[Panel] = []    # extra overlay panels (F2 shows or hides them)
+        self.panels_shown = True
         self.overlay: Any = None
         self.gui: Any = None
         self._init_overlay()
@@ -179,10 +185,11 @@ class ExhibitApp:
 
         io = imgui.get_io()
         for event in events:
-            if self.overlay_shown:
+            gui = self.overlay_shown or bool(self.panels and self.panels_shown)
+            if gui:
                 feed(io, event)
-            gui_mouse = self.overlay_shown and io.want_capture_mouse
-            gui_keys = self.overlay_shown and io.want_text_input
+            gui_mouse = gui and io.want_capture_mouse
+            gui_keys = gui and io.want_text_input
             if event.kind in ("key", "button"):
                 self._note_shift(event)
             if event.kind == "close":
@@ -191,6 +198,9 @@ class ExhibitApp:
                 if event.key == glfw.KEY_F1 or (event.key == glfw.KEY_TAB and not gui_keys):
                     if event.action == glfw.PRESS:
                         self.overlay_shown = not self.overlay_shown
+                elif event.key == glfw.KEY_F2:
+                    if event.action == glfw.PRESS:
+                        self.panels_shown = not self.panels_shown
                 elif not gui_keys:
                     self._key(event)
             elif event.kind == "move":
@@ -244,8 +254,7 @@ class ExhibitApp:
         elif key == glfw.KEY_O and press:
             self.orbit_view = not self.orbit_view
         elif key == glfw.KEY_SPACE and press:
-            self.paused = not self.paused
-            self.sim.set_paused(self.paused)
+            self.set_paused(not self.paused)
         elif key == glfw.KEY_PERIOD and self.paused:
             self.step_once = True
         elif key == glfw.KEY_V and press:
@@ -256,6 +265,11 @@ class ExhibitApp:
             d = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
                  glfw.KEY_DOWN: (0.0, -3.0)}[key]
             self.orbit.orbit(*d)
+
+    def set_paused(self, paused: bool) -> None:
+        """Stop or restart simulated time (Space, or a panel's Pause button)."""
+        self.paused = paused
+        self.sim.set_paused(paused)
 
     # -- drawing ---------------------------------------------------------------------------------
     def _scene_target(self, size: tuple[int, int]) -> Any:
@@ -299,15 +313,22 @@ class ExhibitApp:
             self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
         lost = self.sim.input_status == LOST
         mouse_drives = lost or self.sim.input_status.startswith("mouse")  # a device's visitor holds it already
-        idle = mouse_drives and time.perf_counter() - self._last_move > HINT_AFTER_S
-        if not self.overlay_shown and (lost or idle):
+        idle = self.options.hint and mouse_drives and time.perf_counter() - self._last_move > HINT_AFTER_S
+        panels = self.panels if self.panels_shown else []
+        if not self.overlay_shown and not panels and (lost or idle):
             self.overlay.build_hint(LOST if lost else HINT, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
-        elif self.overlay_shown:
+        elif self.overlay_shown or panels:
             fps, rtf, hz = self.meter.figures()
             status = Status(fps, rtf, hz, self.sim.input_status, self.paused, "orbit" if self.orbit_view else "exhibit")
-            self.overlay.build(snapshot, self.sim, status, self.window.window_size, dt)
+            self.overlay.build(snapshot, self.tunable, status, self.window.window_size, dt, panels,
+                               full=self.overlay_shown)
             self.gui.render(imgui.get_draw_data(), size)
+
+    @property
+    def tunable(self) -> Any:
+        """What the overlay's tuning panel changes: the sim (a replay has none to change)."""
+        return self.sim if getattr(self.sim, "tunable", True) else None
 
     def draw(self, dt: float) -> None:
         """Draw the latest snapshot and the overlay into the window's framebuffer."""
@@ -381,30 +402,35 @@ class ExhibitApp:
         self.window.close()
 
 
-def inline_sim(config: Any, device: DeviceLoop | None = None) -> InlineSim:
+def inline_sim(config: Any, device: DeviceLoop | None = None, study: StudySpec | None = None) -> InlineSim:
     """The default scene's runtime in this process, the mouse (or `device`, the mouse its fallback)
-    as the player's hand."""
+    as the player's hand; with `study`, a session logging every tick (its config the protocol's)."""
+    live = LiveStudy(study) if study is not None else None
+    if live is not None:
+        config = live.config
     mouse = MouseDriver(config.pointer.start)
     driver = DeviceDriver(device, mouse, device.choice.spec) if device is not None else mouse
-    runtime = Runtime(config, None, driver)
+    runtime = live.build_runtime(driver) if live is not None else Runtime(config, None, driver)
     runtime.world.set_pointer_target(mouse.target)
-    return InlineSim(runtime, mouse, device)
+    return InlineSim(runtime, mouse, device, live)
 
 
 def start_sim(profile: str | None, physics: str = "process", device: DeviceChoice | None = None,
-              loop_settings: LoopSettings | None = None) -> InlineSim | PhysicsProcess:
+              loop_settings: LoopSettings | None = None, study: StudySpec | None = None) -> InlineSim | PhysicsProcess:
     """The sim a window runs: 'process' (its own physics process) or 'inline'; with a `device`
-    that needs one, its device loop is started first (a child of this process, at its priority)."""
+    that needs one, its device loop is started first (a child of this process, at its priority);
+    with `study`, the session runs with the runtime."""
     from app.config import load_config
+    from app.window.sim import study_config
 
-    config = load_config(profile)
+    config = study_config(study) if study is not None else load_config(profile)
     loop = None
     if device is not None and device.uses_loop:
         loop = start_device_loop(device, config.pointer, settings=loop_settings)
     try:
         if physics == "inline":
-            return inline_sim(config, loop)
-        return PhysicsProcess(profile, MouseDriver(config.pointer.start), loop)
+            return inline_sim(config, loop, study)
+        return PhysicsProcess(profile, MouseDriver(config.pointer.start), loop, study)
     except BaseException:
         if loop is not None:
             loop.stop()
@@ -413,20 +439,27 @@ def start_sim(profile: str | None, physics: str = "process", device: DeviceChoic
 
 def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), fullscreen: bool = False,
                operator: bool = False, backend: str = "glfw", render_scale: float | None = None,
-               physics: str = "process", device: DeviceChoice | None = None) -> int:
-    """`vcreature run`: open the exhibit window and run until it closes; returns the exit code."""
+               physics: str = "process", device: DeviceChoice | None = None, study: StudySpec | None = None,
+               max_seconds: float | None = None) -> int:
+    """`vcreature run` (and the windowed `vcreature study`, with `study`): open the exhibit window
+    and run until it closes; returns the exit code."""
+    from app.ui.study_panel import StudyPanel
     from app.window.backends import open_window
 
-    sim = start_sim(profile, physics, device)  # first: the physics process starts while the window opens
+    sim = start_sim(profile, physics, device, study=study)  # first: the physics process starts meanwhile
     if physics == "process":
         favour_physics(DEVICE_WINDOW_NICENESS if sim.device is not None else WINDOW_NICENESS)
+    title = "vcreature" if study is None else f"vcreature study {study.participant}"
     try:
-        window = open_window(backend, size, fullscreen, "vcreature")
+        window = open_window(backend, size, fullscreen, title)
     except BaseException:
         sim.close()
         raise
     try:
-        app = ExhibitApp(sim, window, Options(operator=operator, render_scale=render_scale, profile=profile))
+        app = ExhibitApp(sim, window, Options(operator=operator, render_scale=render_scale, profile=profile,
+                                              max_seconds=max_seconds, hint=study is None))
+        if study is not None:
+            app.panels.append(StudyPanel(sim.study, app.set_paused))
     except BaseException:
         window.close()
         sim.close()

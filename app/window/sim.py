@@ -33,6 +33,7 @@ from app.devices.base import DeviceSpec
 from app.devices.driver import DeviceDriver
 from app.devices.loop import DeviceLink, DeviceLoop, raise_priority
 from app.runtime import Runtime, Snapshot
+from app.study.live import LiveStudy, NoStudy, StudySpec, StudyStatus, worth_sending
 from app.window.pointer import MouseDriver
 from app.world.body import Creature
 
@@ -65,15 +66,31 @@ def favour_physics(niceness: int = WINDOW_NICENESS) -> None:
         pass
 
 
+class StartError(RuntimeError):
+    """The physics process could not build the runtime (or start the session); says why."""
+
+
+def study_config(spec: StudySpec) -> Config:
+    """The config a study's runtime runs with (its protocol's profile and seed), for this side's mirror."""
+    from pathlib import Path
+
+    from app.study.protocol import load_protocol
+    from app.study.session import setup_for
+
+    return setup_for(load_protocol(Path(spec.protocol)), None, spec.seed).config
+
+
 class InlineSim:
     """The runtime in this process, advanced by the caller's loop."""
 
     inline = True
 
-    def __init__(self, runtime: Runtime, mouse: MouseDriver, device: DeviceLoop | None = None) -> None:
+    def __init__(self, runtime: Runtime, mouse: MouseDriver, device: DeviceLoop | None = None,
+                 study: LiveStudy | NoStudy | None = None) -> None:
         self.runtime = runtime
         self.mouse = mouse
         self.device = device
+        self.study = study or NoStudy()
         self.driver = runtime.driver if isinstance(runtime.driver, DeviceDriver) else None
         if self.driver is not None:
             self.driver.attach(runtime.world, runtime.clock)
@@ -101,8 +118,9 @@ class InlineSim:
         return self.runtime.world.creature
 
     def advance(self, dt: float) -> int:
-        """Run the ticks `dt` of wall time owes (none while paused); step by step with a device."""
-        if self.paused:
+        """Run the ticks `dt` of wall time owes (none while paused or after the session ended);
+        step by step with a device."""
+        if self.paused or self.study.finished:
             if self.driver is not None:
                 self.driver.publish_paused()
             return 0
@@ -115,12 +133,13 @@ class InlineSim:
     def set_paused(self, paused: bool) -> None:
         """Stop or restart time."""
         self.paused = paused
+        self.study.set_paused(paused)
         if self.driver is not None:
             self.driver.set_paused(paused)
 
     def reconfigure(self, changes: Mapping[str, Any], source: str) -> None:
-        """Change tuning keys live."""
-        self.runtime.reconfigure(changes, source)
+        """Change tuning keys live (in a study, as an input of the next tick)."""
+        self.study.reconfigure(self.runtime, changes, source)
 
     def send_pointer(self) -> None:
         """The mouse driver is the runtime's own driver: nothing to send."""
@@ -142,24 +161,34 @@ class InlineSim:
         return [snap]
 
     def close(self) -> None:
-        """Release the physics client and stop the device loop (it sends zero force)."""
+        """End the session, release the physics client and stop the device loop (zero force)."""
+        self.study.close()
         self.runtime.close()
         if self.device is not None:
             self.device.stop()
 
 
 def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec: DeviceSpec | None = None,
-           priority: int = 0) -> None:
+           priority: int = 0, study_spec: StudySpec | None = None) -> None:
     """The physics process: build the runtime, then advance it by wall time and answer messages;
-    with a device link, step by step (see the module docstring) with a DeviceDriver."""
+    with a device link, step by step (see the module docstring) with a DeviceDriver; with a
+    study, the session logs every tick here."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the window's to handle
-    config = load_config(profile)
-    mouse = MouseDriver(config.pointer.start)
-    driver = DeviceDriver(link, mouse, spec) if link is not None and spec is not None else None
+    study: LiveStudy | NoStudy = NoStudy()
+    try:
+        if study_spec is not None:
+            study = LiveStudy(study_spec)
+        config = study.config if isinstance(study, LiveStudy) else load_config(profile)
+        mouse = MouseDriver(config.pointer.start)
+        driver = DeviceDriver(link, mouse, spec) if link is not None and spec is not None else None
+        runtime = study.build_runtime(driver or mouse) if isinstance(study, LiveStudy) \
+            else Runtime(config, None, driver or mouse)
+    except Exception as error:  # reported to the window, which raises it there
+        study.close(f"stopped by an error ({error})")
+        conn.send(("error", f"{type(error).__name__}: {error}"))
+        return
     if driver is not None:
         raise_priority(priority)
-    runtime = Runtime(config, None, driver or mouse)
-    if driver is not None:
         driver.attach(runtime.world, runtime.clock)
     runtime.world.set_pointer_target(mouse.target)
     conn.send(("snap", runtime.snapshot, 0))
@@ -167,6 +196,8 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
     conn.send(("input", status))
     paused = False
     last = time.perf_counter()
+    reported = study.status()
+    conn.send(("study", reported))
     try:
         while True:
             while conn.poll():
@@ -181,23 +212,33 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
                 elif kind == "release":
                     mouse.release()
                 elif kind == "set":
-                    runtime.reconfigure(message[1], message[2])
+                    study.reconfigure(runtime, message[1], message[2])
                 elif kind == "pause":
                     paused = bool(message[1])
+                    study.set_paused(paused)
                     if driver is not None:
                         driver.set_paused(paused)
-                elif kind == "step" and paused:
+                elif kind == "step" and paused and not study.finished:
                     conn.send(("snap", runtime.tick(), 1))
+                elif kind == "mark":
+                    study.mark(message[1])
+                elif kind == "stop":
+                    study.stop()
             now = time.perf_counter()
             dt, last = now - last, now
+            current = study.status()
+            if worth_sending(reported, current):
+                conn.send(("study", current))
+                reported = current
+            stopped = paused or study.finished
             if driver is None:
-                ticks = 0 if paused else runtime.advance(dt)
+                ticks = 0 if stopped else runtime.advance(dt)
                 if ticks:
                     conn.send(("snap", runtime.snapshot, ticks))
                 else:
                     time.sleep(0.002)
                 continue
-            if paused:
+            if stopped:
                 driver.publish_paused()
                 ticks = 0
             else:
@@ -207,11 +248,32 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
                 if driver.status != status:
                     status = driver.status
                     conn.send(("input", status))
-            time.sleep(0.002 if paused else runtime.next_step_in(PACE_STEPS))
+            time.sleep(0.002 if stopped else runtime.next_step_in(PACE_STEPS))
     except (EOFError, BrokenPipeError, ConnectionResetError):
         return  # the window went away
     finally:
+        study.close()
         runtime.close()
+
+
+class StudyLink:
+    """The window's side of a session in the physics process: its latest status, and requests."""
+
+    def __init__(self, sim: PhysicsProcess) -> None:
+        self.sim = sim
+        self.latest: StudyStatus | None = None
+
+    def status(self) -> StudyStatus | None:
+        """The status the physics process last sent."""
+        return self.latest
+
+    def mark(self, text: str) -> None:
+        """Ask for a marker (written there at once)."""
+        self.sim._send(("mark", str(text)))
+
+    def stop(self) -> None:
+        """Ask to end the session early."""
+        self.sim._send(("stop",))
 
 
 class PhysicsProcess:
@@ -219,7 +281,8 @@ class PhysicsProcess:
 
     inline = False
 
-    def __init__(self, profile: str | None, mouse: MouseDriver, device: DeviceLoop | None = None) -> None:
+    def __init__(self, profile: str | None, mouse: MouseDriver, device: DeviceLoop | None = None,
+                 study: StudySpec | None = None) -> None:
         from app.physics import Physics
         from app.world.body import load_body_spec
         from app.world.scene import World
@@ -227,13 +290,14 @@ class PhysicsProcess:
         self.mouse = mouse
         self.device = device
         self.input_status = mouse.device
-        self.config = load_config(profile)
+        self.config = study_config(study) if study is not None else load_config(profile)
+        self.study = StudyLink(self)
         context = multiprocessing.get_context("spawn")  # never fork a process holding a GL context
         self.conn, child = context.Pipe()
         link, spec = (device.link, device.choice.spec) if device is not None else (None, None)
         # Real time for the physics only where the device loop asks for it too (0: neither does).
         priority = PHYSICS_REALTIME_PRIORITY if device is not None and device.settings.realtime_priority else 0
-        self.proc = context.Process(target=_serve, args=(child, profile, link, spec, priority),
+        self.proc = context.Process(target=_serve, args=(child, profile, link, spec, priority, study),
                                     name="vcreature-physics", daemon=True)
         self.proc.start()
         child.close()
@@ -246,7 +310,11 @@ class PhysicsProcess:
         if not self.conn.poll(START_TIMEOUT_S):
             self.close()
             raise RuntimeError("the physics process did not start")
-        _, self.snapshot, _ = self.conn.recv()
+        first = self.conn.recv()
+        if first[0] == "error":
+            self.close()
+            raise StartError(first[1])
+        _, self.snapshot, _ = first
         self._pending.append(self.snapshot)
 
     @property
@@ -262,6 +330,9 @@ class PhysicsProcess:
                 message = self.conn.recv()
                 if message[0] == "input":
                     self.input_status = message[1]
+                    continue
+                if message[0] == "study":
+                    self.study.latest = message[1]
                     continue
                 _, snap, n = message
                 self.snapshot = snap

@@ -1,0 +1,175 @@
+"""The windowed study: the exhibit window with the experimenter panel, its session logged where
+the runtime runs (this process or the physics process), and what the panel does to the log."""
+
+from __future__ import annotations
+
+import json
+import sqlite3
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+
+import glfw
+import pytest
+
+from app.study.live import COMPLETE, STOPPED, StudySpec
+from app.study.replay import check
+from app.window.backends import Event, WindowUnavailable
+
+ROOT = Path(__file__).resolve().parents[1]
+SIZE = (640, 360)
+PROTOCOL = """name = "windowed"
+description = "a short windowed session: the red apple's interest raised every half second"
+profile = "paper"
+duration = {duration}
+seed = 11
+[[ramp]]
+key = "attention.top_down.redapple"
+start = 0.2
+step = 0.2
+every = 0.5
+"""
+
+
+def query(path: Path, sql: str) -> list[tuple]:
+    conn = sqlite3.connect(path / "session.sqlite")
+    try:
+        return conn.execute(sql).fetchall()
+    finally:
+        conn.close()
+
+
+def panel_pixels(img) -> int:
+    """Dark blue-grey panel pixels in the bottom-right quarter, where the experimenter panel sits."""
+    h, w = img.shape[:2]
+    part = img[h // 2:, w // 2:].astype(int)
+    r, g, b = part[..., 0], part[..., 1], part[..., 2]
+    return int(((r < 70) & (g < 80) & (b < 110) & (b >= r)).sum())
+
+
+def open_app(spec: StudySpec, physics: str) -> tuple[object, object]:
+    """A study's ExhibitApp on the null backend with the experimenter panel (skips without EGL)."""
+    from app.ui.study_panel import StudyPanel
+    from app.window.app import ExhibitApp, Options, start_sim
+    from app.window.backends import open_window
+
+    try:
+        window = open_window("null", SIZE)
+    except WindowUnavailable as exc:
+        pytest.skip(str(exc))
+    sim = start_sim(None, physics, study=spec)
+    app = ExhibitApp(sim, window, Options(max_seconds=0.5, hint=False))
+    panel = StudyPanel(sim.study, app.set_paused)
+    app.panels.append(panel)
+    return app, panel
+
+
+def run_for(app, seconds: float) -> None:
+    app.options.max_seconds = seconds
+    app.run()
+
+
+@pytest.fixture()
+def protocols(tmp_path) -> Iterator[Path]:
+    (tmp_path / "long.toml").write_text(PROTOCOL.format(duration=60.0), encoding="utf-8")
+    (tmp_path / "short.toml").write_text(PROTOCOL.format(duration=1.5), encoding="utf-8")
+    yield tmp_path
+
+
+def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(protocols):
+    spec = StudySpec("P07", str(protocols / "long.toml"), str(protocols / "sessions"))
+    app, panel = open_app(spec, "inline")
+    try:
+        run_for(app, 1.0)
+        app.draw(1 / 30)
+        shown = app.window.read_pixels()
+        assert panel_pixels(shown) > 0.05 * SIZE[0] * SIZE[1] / 4, "the experimenter panel is not drawn"
+        status = app.sim.study.status()
+        assert status.participant == "P07" and status.protocol == "windowed" and status.elapsed > 0
+        assert status.fired >= 1 and status.step_label.startswith("ramp attention.top_down.redapple")
+
+        panel.note = "participant laughed"
+        panel.mark()
+        panel.set_paused(True)  # the panel's Pause button
+        t_paused = app.sim.snapshot.state.t
+        run_for(app, 0.4)
+        assert app.sim.snapshot.state.t == t_paused, "time ran on while paused"
+        panel.mark()  # no note, while paused: written at once
+        panel.set_paused(False)
+        app.sim.reconfigure({"mind.t_look": 0.07}, "overlay")  # a slider moved during the session
+        run_for(app, 0.6)
+        assert app.sim.snapshot.state.t > t_paused
+        app.sim.study.stop()  # the panel's Stop, confirmed
+        t_stopped = app.sim.snapshot.state.t
+        run_for(app, 0.3)
+        assert app.sim.snapshot.state.t == t_stopped, "the runtime ran on after the session was stopped"
+        assert app.sim.study.status().state == STOPPED
+
+        app.handle([Event("key", key=glfw.KEY_F2, action=glfw.PRESS)])  # F2: the participant's clean view
+        app.draw(1 / 30)
+        assert panel_pixels(app.window.read_pixels()) < 0.1 * panel_pixels(shown)
+        path = Path(app.sim.study.status().path)
+    finally:
+        app.close()
+        app.sim.close()
+    events = query(path, "SELECT kind, subject, detail FROM events ORDER BY id")
+    kinds = [e[0] for e in events]
+    assert ("marker", "participant laughed") in [(k, s) for k, s, _ in events]
+    assert ("marker", "marker 2") in [(k, s) for k, s, _ in events]
+    assert kinds.index("pause") < kinds.index("resume")
+    end = [json.loads(d) for k, _, d in events if k == "end"]
+    assert end and end[0]["reason"] == "stopped by the experimenter" and end[0]["complete"] is False
+    sets = [json.loads(a) for (a,) in query(path, "SELECT args FROM inputs WHERE action = 'set'")]
+    assert any(s.get("mind.t_look") == 0.07 for s in sets), "the overlay's tuning change is not a recorded input"
+    ticks, mismatch = check(path)
+    assert mismatch is None and ticks > 50
+
+
+def test_session_in_the_physics_process_completes_at_the_protocol_duration(protocols):
+    spec = StudySpec("P08", str(protocols / "short.toml"), str(protocols / "sessions"))
+    app, panel = open_app(spec, "process")
+    try:
+        run_for(app, 0.5)
+        panel.note = "warm-up over"
+        panel.mark()
+        run_for(app, 3.5)  # past the 1.5 s protocol
+        status = app.sim.study.status()
+        assert status is not None and status.state == COMPLETE and status.markers == 1
+        assert abs(app.sim.snapshot.state.t - 1.5) < 1e-9, "the runtime did not stop at the protocol's end"
+        path = Path(status.path)
+    finally:
+        app.close()
+        app.sim.close()
+    manifest = dict(query(path, "SELECT key, value FROM manifest"))
+    assert json.loads(manifest["input"])["kind"] == "live"
+    assert json.loads(manifest["participant"]) == "P08"
+    assert query(path, "SELECT COUNT(*) FROM ticks")[0][0] == 75
+    assert ("marker", "warm-up over") in query(path, "SELECT kind, subject FROM events")
+    end = [json.loads(d) for (d,) in query(path, "SELECT detail FROM events WHERE kind = 'end'")]
+    assert end == [{"reason": "completed", "ticks": 75, "complete": True}]
+    assert check(path)[1] is None
+
+
+def study(*args: str) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "app", "study", *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=120)
+
+
+def test_windowed_study_command_runs_and_bad_options_exit_2(protocols):
+    sessions = protocols / "sessions"
+    done = study("--participant", "P09", "--protocol", str(protocols / "short.toml"), "--backend", "null",
+                 "--physics", "inline", "--max-seconds", "2", "--sessions", str(sessions))
+    if done.returncode != 0 and "EGL" in done.stderr:
+        pytest.skip(done.stderr)
+    assert done.returncode == 0, done.stderr
+    folder = Path(done.stdout.strip().splitlines()[-1])
+    assert folder.parent == sessions and folder.name.startswith("P09_")
+    assert query(folder, "SELECT COUNT(*) FROM ticks")[0][0] > 0
+    bad_device = study("--participant", "P09", "--protocol", str(protocols / "short.toml"), "--device", "nosuch",
+                       "--backend", "null", "--sessions", str(sessions))
+    assert bad_device.returncode == 2 and "--device" in bad_device.stderr
+    input_without_headless = study("--participant", "P09", "--protocol", str(protocols / "short.toml"),
+                                   "--input", "x.toml", "--sessions", str(sessions))
+    assert input_without_headless.returncode == 2 and "--input" in input_without_headless.stderr
+    assert len(list(sessions.iterdir())) == 1, "a refused session left a folder behind"
