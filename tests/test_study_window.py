@@ -11,6 +11,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import glfw
+import numpy as np
 import pytest
 
 from app.study.live import COMPLETE, STOPPED, StudySpec
@@ -65,6 +66,29 @@ def open_app(spec: StudySpec, physics: str) -> tuple[object, object]:
     return app, panel
 
 
+def participant_view(app) -> np.ndarray:
+    """The frame a participant sees (no overlay, no panel) at full resolution."""
+    scale, shown = app.render_scale, app.panels_shown
+    app.render_scale, app.panels_shown = 1.0, False
+    try:
+        app.draw(1 / 30)
+        return app.window.read_pixels().astype(int)
+    finally:
+        app.render_scale, app.panels_shown = scale, shown
+
+
+def video_frame(session: Path, t: float, out: Path) -> np.ndarray:
+    """The one frame `render-video` makes of the tick at `t` (50 fps: one frame per tick)."""
+    import imageio_ffmpeg
+
+    from app.study.video import render_video
+
+    render_video(session, out, t, t + 0.02, SIZE, 50.0, progress=False)
+    reader = imageio_ffmpeg.read_frames(str(out))
+    next(reader)
+    return np.frombuffer(next(reader), np.uint8).reshape(SIZE[1], SIZE[0], 3)
+
+
 def run_for(app, seconds: float) -> None:
     app.options.max_seconds = seconds
     app.run()
@@ -95,6 +119,7 @@ def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(proto
         t_paused = app.sim.snapshot.state.t
         run_for(app, 0.4)
         assert app.sim.snapshot.state.t == t_paused, "time ran on while paused"
+        live = participant_view(app)
         panel.mark()  # no note, while paused: written at once
         panel.set_paused(False)
         app.sim.reconfigure({"mind.t_look": 0.07}, "overlay")  # a slider moved during the session
@@ -124,6 +149,11 @@ def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(proto
     assert any(s.get("mind.t_look") == 0.07 for s in sets), "the overlay's tuning change is not a recorded input"
     ticks, mismatch = check(path)
     assert mismatch is None and ticks > 50
+    # The video of the paused moment shows what the participant saw then; a moment later differs.
+    same = video_frame(path, t_paused, protocols / "at-pause.mp4")
+    later = video_frame(path, t_paused - 0.5, protocols / "earlier.mp4")
+    assert np.abs(same.astype(int) - live).mean() < 3.0
+    assert np.abs(later.astype(int) - live).mean() > 2 * np.abs(same.astype(int) - live).mean()
 
 
 def test_session_in_the_physics_process_completes_at_the_protocol_duration(protocols):
@@ -173,3 +203,52 @@ def test_windowed_study_command_runs_and_bad_options_exit_2(protocols):
                                    "--input", "x.toml", "--sessions", str(sessions))
     assert input_without_headless.returncode == 2 and "--input" in input_without_headless.stderr
     assert len(list(sessions.iterdir())) == 1, "a refused session left a folder behind"
+
+
+def test_replay_window_seeks_pauses_and_changes_speed(protocols):
+    from app.study.player import ReplaySim
+    from app.study.session import run_headless, state_digest
+    from app.window.app import Options
+    from app.window.backends import open_window
+    from app.window.replay_app import ReplayApp
+
+    (protocols / "six.toml").write_text(PROTOCOL.format(duration=6.0), encoding="utf-8")
+    path = run_headless("P10", protocols / "six.toml", protocols / "sessions")
+    try:
+        window = open_window("null", SIZE)
+    except WindowUnavailable as exc:
+        pytest.skip(str(exc))
+    sim = ReplaySim(path)
+    app = ReplayApp(sim, window, Options(max_seconds=1.0, hint=False))
+    digests = dict(query(path, "SELECT tick, digest FROM ticks"))
+    try:
+        assert sim.duration == pytest.approx(6.0)
+        app.run()  # 1 s of wall time at 1x
+        assert 0.6 < sim.head < 1.3 and sim.snapshot.state.t == pytest.approx(sim.tick_at(sim.head) * sim.dt)
+        app.handle([Event("key", key=glfw.KEY_SPACE, action=glfw.PRESS)])
+        held = sim.head
+        run_for(app, 0.3)
+        assert sim.paused and sim.head == held, "the play head moved while paused"
+        app.handle([Event("key", key=glfw.KEY_PERIOD, action=glfw.PRESS)])  # one tick forward
+        assert sim.head == pytest.approx(held + sim.dt)
+        sim.seek(0.4)
+        assert sim.snapshot.state.t == pytest.approx(0.4)
+        assert state_digest(sim.snapshot) == digests[20], "the frame at 0.4 s is not the recorded tick 20"
+        app.handle([Event("key", key=glfw.KEY_RIGHT_BRACKET, action=glfw.PRESS)])
+        app.handle([Event("key", key=glfw.KEY_RIGHT_BRACKET, action=glfw.PRESS)])
+        assert sim.speed == 4.0
+        app.handle([Event("key", key=glfw.KEY_SPACE, action=glfw.PRESS)])
+        run_for(app, 0.6)
+        assert sim.head > 0.4 + 1.2, "4x did not play faster than real time"
+        app.handle([Event("key", key=glfw.KEY_HOME, action=glfw.PRESS)])
+        assert sim.head == 0.0 and sim.snapshot.state.t == 0.0
+        while not sim.done:
+            sim.receive()
+        app.handle([Event("key", key=glfw.KEY_RIGHT, action=glfw.PRESS)])
+        assert sim.head == pytest.approx(5.0)
+        assert state_digest(sim.snapshot) == digests[250]
+        marks = [e.kind for e in sim.events]
+        assert "schedule" in marks and "end" in marks
+    finally:
+        app.close()
+        sim.close()

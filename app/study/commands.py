@@ -2,7 +2,7 @@
 
     study --participant CODE --protocol FILE [--device NAME] [--headless --input SCENARIO.toml]
     export SESSION --format csv|parquet OUT/
-    replay SESSION [--check]
+    replay SESSION [--check | --window [--speed X --size WxH --fullscreen]]
     render-video SESSION OUT.mp4 [--from S --to S --size WxH --fps N --overlay]
     report SESSION [SESSION ...] OUT/
     sessions [--close]
@@ -137,6 +137,17 @@ def cmd_replay(args: argparse.Namespace) -> int:
     from app.study.replay import Replay, check
     from app.study.video import Progress
 
+    if args.window:
+        if args.check:
+            raise SettingsError("--window", "", "plays the session to watch; leave --check out (or --window)")
+        from app.cli import parse_size
+        from app.study.store import database_path
+        from app.window.replay_app import run_replay_window
+
+        database_path(args.session)  # a bad session path is reported before any window opens
+        Replay.open(args.session)
+        return run_replay_window(args.session, parse_size(args.size), args.fullscreen, args.backend, args.operator,
+                                 args.max_seconds, args.speed)
     start = time.perf_counter()
     replay = Replay.open(args.session)
     bar = Progress(replay.ticks, "replay")
@@ -223,6 +234,15 @@ def _float(name: str) -> Callable[[str], float]:
     return parse
 
 
+def _speed(text: str) -> float:
+    from app.study.player import SPEEDS
+
+    speed = _float("--speed")(text)
+    if speed not in SPEEDS:
+        raise argparse.ArgumentTypeError(f"--speed: {text!r} is not one of {', '.join(f'{s:g}' for s in SPEEDS)}")
+    return speed
+
+
 def add_commands(subparsers: Any) -> None:
     """Register study, export, replay, render-video, report and sessions on an argparse subparsers object."""
     p = subparsers.add_parser("study", help="run a participant's study session and record it")
@@ -248,9 +268,17 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--format", default="csv", choices=("csv", "parquet"))
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(func=guarded(cmd_export))
-    p = subparsers.add_parser("replay", help="re-simulate a session headless")
+    p = subparsers.add_parser("replay", help="re-simulate a session (headless, or --window to watch it)")
     p.add_argument("session", help="session folder or its session.sqlite")
     p.add_argument("--check", action="store_true", help="compare with the logged trace; exit 1 on any difference")
+    p.add_argument("--window", action="store_true",
+                   help="watch it in the exhibit window: seek, pause, speed (Space, Left/Right, [ ])")
+    p.add_argument("--speed", type=_speed, default=1.0, help="with --window: playback speed (default 1)")
+    p.add_argument("--operator", action="store_true", help="with --window: overlay and visual aids shown")
+    p.add_argument("--size", default="1280x720", help="with --window: window size WIDTHxHEIGHT")
+    p.add_argument("--fullscreen", action="store_true", help="with --window: fullscreen on the primary monitor")
+    p.add_argument("--backend", default="glfw", choices=("glfw", "null"), help="with --window: glfw or null (tests)")
+    p.add_argument("--max-seconds", type=float, default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=guarded(cmd_replay))
     p = subparsers.add_parser("render-video", help="render a session offline to MP4 (EGL)")
     p.add_argument("session", help="session folder or its session.sqlite")

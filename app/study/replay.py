@@ -77,10 +77,13 @@ class Replay:
             conn.close()
         return cls(Path(session), manifest, load_setup(manifest, str(session)), inputs, int(ticks))
 
-    def run(self, upto: int | None = None) -> Iterator[tuple[int, Runtime, Snapshot]]:
-        """Yield (tick, runtime, snapshot) after each re-simulated tick, to `upto` (default: all logged)."""
+    def run(self, upto: int | None = None, start: bool = False) -> Iterator[tuple[int, Runtime, Snapshot]]:
+        """Yield (tick, runtime, snapshot) after each re-simulated tick, to `upto` (default: all
+        logged); with `start`, first (0, runtime, the snapshot before the first tick)."""
         runtime = build_runtime(self.setup, ReplayDriver(self.inputs))
         try:
+            if start:
+                yield 0, runtime, runtime.snapshot
             for k in range(1, (self.ticks if upto is None else upto) + 1):
                 yield k, runtime, runtime.tick()
         finally:

@@ -1,10 +1,11 @@
-"""`render-video`: a session re-simulated headless and drawn offline through the EGL renderer to MP4.
+"""`render-video`: a session re-simulated headless and drawn offline through EGL to MP4.
 
 Frames are taken at `fps` from `--from` to `--to` (simulated seconds), each the state of the
-control tick nearest the frame's time, drawn from the fixed exhibit camera, and piped as raw
-RGB to the ffmpeg binary that the imageio-ffmpeg wheel ships (H.264, yuv420p).  `overlay`
-adds the visual aids (field of view, gaze ray, focus outline, contacts, reach targets) and
-a thin time bar along the bottom edge.
+control tick nearest the frame's time, drawn by the exhibit window's own code (`ExhibitApp`
+on an offscreen window, from the fixed exhibit camera), so a video shows the frames the live
+window shows; they are piped as raw RGB to the ffmpeg binary that the imageio-ffmpeg wheel
+ships (H.264, yuv420p).  `overlay` adds what the operator's view adds (the overlay's panels
+and the visual aids) and a thin time bar along the bottom edge.
 """
 
 from __future__ import annotations
@@ -15,8 +16,6 @@ from typing import IO, Any
 
 import numpy as np
 
-from app.render.common import Aids, as_point
-from app.runtime import Snapshot
 from app.study.replay import Replay
 from app.study.store import SessionError
 
@@ -48,17 +47,6 @@ class Progress:
         if self.enabled:
             self.stream.write("\n")
             self.stream.flush()
-
-
-def aids_of(snapshot: Snapshot) -> Aids:
-    """Visual aids from what the creature perceived and decided this tick."""
-    thought = snapshot.thought
-    decision, touch = thought.decision, thought.touch
-    contacts = tuple((as_point(p), float(q)) for p, q in zip(touch.position, touch.pressure, strict=False))
-    target = as_point(decision.target) if decision.target is not None else None
-    reach = tuple(as_point(p) for p in thought.motion.reach_targets.values() if p is not None)
-    return Aids(fov_cone=True, gaze_ray=True, gaze_target=target, focus=decision.focus, contacts=contacts,
-                reach_targets=reach)
 
 
 def time_bar(image: np.ndarray, share: float) -> np.ndarray:
@@ -103,10 +91,11 @@ def render_video(session: str | Path, out: Path, start: float = 0.0, end: float 
         import imageio_ffmpeg
     except ImportError:
         raise VideoError(FFMPEG_HINT) from None
-    from app.render.camera import exhibit_camera
-    from app.render.offscreen import Offscreen
+    from app.study.player import PlaybackSim
     from app.study.recording import ReplayDriver
     from app.study.session import build_runtime
+    from app.window.app import ExhibitApp, Options
+    from app.window.backends import NullWindow
 
     ticks = frame_ticks(start, end, fps, dt, replay.ticks)
     if not ticks:
@@ -116,27 +105,43 @@ def render_video(session: str | Path, out: Path, start: float = 0.0, end: float 
     writer: Any = None
     written = 0
     try:
-        offscreen = Offscreen(runtime.world.creature, runtime.config, size)
+        # The live window's own drawing code on an offscreen window: the same frames it shows.
+        sim = PlaybackSim(replay, runtime.snapshot)
+        window = NullWindow(size)
         try:
-            camera = exhibit_camera(size[0] / size[1])
+            app = ExhibitApp(sim, window, Options(operator=overlay, render_scale=1.0, hint=False))  # type: ignore[arg-type]
+        except BaseException:
+            window.close()
+            sim.close()
+            raise
+        try:
             writer = imageio_ffmpeg.write_frames(str(out), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
                                                  macro_block_size=2, quality=7, ffmpeg_log_level="error")
             writer.send(None)
             tick, snapshot = 0, runtime.snapshot
             for i, want in enumerate(ticks):
+                moved = 0
                 while tick < want:
                     snapshot = runtime.tick()
                     tick += 1
-                image = offscreen.render(snapshot.state, camera, aids_of(snapshot) if overlay else None)
+                    moved += 1
+                    if overlay:
+                        app.overlay.history.record(snapshot)
+                sim.snapshot, sim.config = snapshot, runtime.config
+                app.meter.add(snapshot.state.t, moved * dt, moved)  # the status line's rates, in video time
+                app.draw(1.0 / fps)
+                image = window.read_pixels()
                 if overlay:
                     image = time_bar(image, (snapshot.state.t - start) / max(end - start, 1e-9))
                 writer.send(np.ascontiguousarray(image))
+                window.end_frame()
                 written += 1
                 bar.update(i + 1)
             writer.close()
             writer = None
         finally:
-            offscreen.close()
+            app.close()
+            sim.close()
     except BaseException:
         if writer is not None:
             writer.close()

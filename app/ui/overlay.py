@@ -140,10 +140,9 @@ class History:
         """Add the snapshot (once per simulated time; a paused loop adds nothing)."""
         t = snapshot.state.t
         if self.frames and t <= self.frames[-1][0]:
-            if t < self.frames[-1][0] - self.seconds:  # time went far back: a new runtime
-                self.frames.clear()
-            else:
-                return  # already recorded (or older than what is)
+            if t == self.frames[-1][0]:
+                return  # already recorded
+            self.frames.clear()  # time went back: a new runtime, or a replay's play head moved back
         att = snapshot.thought.attention
         totals = {item_label(*att.key(i)): float(v) for i, v in enumerate(att.total)}
         focus = item_label(*att.key(att.focus)) if att.focus >= 0 else None

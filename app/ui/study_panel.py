@@ -39,10 +39,11 @@ class StudyControls(Protocol):
         ...
 
 
-def clock(seconds: float) -> str:
-    """mm:ss."""
+def clock(seconds: float, tenths: bool = False) -> str:
+    """mm:ss (mm:ss.s with `tenths`)."""
     seconds = max(seconds, 0.0)
-    return f"{int(seconds // 60):02d}:{int(seconds % 60):02d}"
+    text = f"{int(seconds // 60):02d}:{int(seconds % 60):02d}"
+    return f"{text}.{int(seconds * 10) % 10}" if tenths else text
 
 
 class StudyPanel:
