@@ -34,10 +34,11 @@ def _errors() -> tuple[type[BaseException], ...]:
     from app.study.recording import ReplayError
     from app.study.report import ReportError
     from app.study.store import SessionError
+    from app.study.streams import StreamsUnavailable
     from app.study.video import VideoError
 
     return (SettingsError, SessionError, ExportError, ReportError, VideoError, ReplayError, ScenarioError,
-            RenderUnavailable, sqlite3.DatabaseError)
+            RenderUnavailable, StreamsUnavailable, sqlite3.DatabaseError)
 
 
 def guarded(handler: Handler) -> Handler:
@@ -70,6 +71,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     for path in unfinished(root):
         print(f"vcreature study: unfinished session {path} (cut off, no end row); close and keep it with "
               f"'sessions --close', export it with 'export {path} ...'", file=sys.stderr)
+    if args.lsl:
+        from app.study.streams import check_lsl
+
+        check_lsl()
     if not args.headless:
         return _study_window(args, protocol_path, root)
     if args.device not in (None, "scenario"):
@@ -77,7 +82,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     input_path = Path(args.input) if args.input else None
     if input_path is not None and input_path.is_dir():
         raise SettingsError(str(input_path), "", "is a directory; --input needs a scenario TOML file")
-    path = run_headless(args.participant, protocol_path, root, input_path, args.seed, args.realtime)
+    path = run_headless(args.participant, protocol_path, root, input_path, args.seed, args.realtime, lsl=args.lsl)
     print(path)
     return 0
 
@@ -107,7 +112,7 @@ def _study_window(args: argparse.Namespace, protocol_path: Path, root: Path) -> 
 
     info = {"device_spec": to_plain(device.spec),
             "device_profile": None if device.profile is None else to_plain(device.profile)}
-    spec = StudySpec(args.participant, str(protocol_path), str(root), device.spec.name, args.seed, info)
+    spec = StudySpec(args.participant, str(protocol_path), str(root), device.spec.name, args.seed, info, args.lsl)
     try:
         code = run_window(None, parse_size(args.size), args.fullscreen, False, args.backend, None, args.physics,
                           device, spec, args.max_seconds)
@@ -253,6 +258,8 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--input", help="with --headless: scenario file whose inputs drive the session")
     p.add_argument("--realtime", action="store_true", help="with --headless: pace ticks to the wall clock")
     p.add_argument("--seed", type=int, help="seed (default: the protocol's)")
+    p.add_argument("--lsl", action="store_true",
+                   help="send markers and the focus on Lab Streaming Layer streams (needs pylsl)")
     p.add_argument("--sessions", help="folder of session databases (default: $VCREATURE_SESSIONS or out/sessions)")
     p.add_argument("--size", default="1280x720", help="windowed: window size WIDTHxHEIGHT (default 1280x720)")
     p.add_argument("--fullscreen", action="store_true", help="windowed: fullscreen on the primary monitor")

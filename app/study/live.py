@@ -36,6 +36,7 @@ class StudySpec:
     device: str = "mouse"
     seed: int | None = None
     device_info: Mapping[str, Any] = field(default_factory=dict)   # the device's spec and HID profile
+    lsl: bool = False                                               # markers and focus on LSL streams
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,7 @@ class LiveStudy:
         self.setup = Setup(setup.config, None, tuple(float(v) for v in setup.config.pointer.start))
         self.session = StudySession.start(Path(spec.sessions), spec.participant, self.protocol, self.setup,
                                           spec.device, {"kind": "live", "device": spec.device,
-                                                                         **spec.device_info})
+                                                                         **spec.device_info}, spec.lsl)
         self.pending: PendingChanges | None = None
         self.state = RUNNING
         self.markers = 0

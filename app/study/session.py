@@ -45,6 +45,7 @@ from app.study.store import (
     find_sessions,
     wall_now,
 )
+from app.study.streams import LslStreams, NoStreams, check_lsl
 from app.trace import trace_line
 from app.world.body import Creature
 
@@ -98,8 +99,9 @@ def build_runtime(setup: Setup, driver: Driver) -> Runtime:
 class SessionLogger:
     """Turns each tick's snapshot and inputs into rows for the writer, and derives the events."""
 
-    def __init__(self, writer: Writer) -> None:
+    def __init__(self, writer: Writer, streams: NoStreams | LslStreams | None = None) -> None:
         self.writer = writer
+        self.streams = streams or NoStreams()
         self.focus: str | None = None
         self.rules: tuple[str, ...] = ()
         self.gaze_mode = "rest"
@@ -112,7 +114,8 @@ class SessionLogger:
         self._flushed = time.monotonic()
 
     def event(self, tick: int, t: float, kind: str, subject: str | None, detail: Mapping[str, Any]) -> tuple:
-        """One events row."""
+        """One events row (also sent on the session's LSL streams, when it has them)."""
+        self.streams.push(kind, subject)
         return (tick, t, time.monotonic(), kind, subject, json.dumps(detail))
 
     def log(self, tick: int, snapshot: Snapshot, creature: Creature, inputs: TickInput | None,
@@ -207,12 +210,13 @@ def new_session_dir(root: Path, code: str) -> Path:
 class StudySession:
     """One participant's session: the manifest, the schedule around the driver, the tick log."""
 
-    def __init__(self, path: Path, manifest: dict[str, Any], steps: tuple[Step, ...]) -> None:
+    def __init__(self, path: Path, manifest: dict[str, Any], steps: tuple[Step, ...], lsl: bool = False) -> None:
         self.path = path
         self.manifest = manifest
         self.steps = steps
         self.writer = Writer(path / DB_NAME)
-        self.logger = SessionLogger(self.writer)
+        self.streams: NoStreams | LslStreams = LslStreams(path.name) if lsl else NoStreams()
+        self.logger = SessionLogger(self.writer, self.streams)
         self.scheduled: ScheduledDriver | None = None
         self.recording: RecordingDriver | None = None
         self._markers: list[str] = []
@@ -224,9 +228,12 @@ class StudySession:
 
     @classmethod
     def start(cls, root: Path, code: str, protocol: Protocol, setup: Setup, device: str,
-              input_info: Mapping[str, Any] | None = None) -> StudySession:
-        """Create the session folder and database, with the manifest committed before the first tick."""
+              input_info: Mapping[str, Any] | None = None, lsl: bool = False) -> StudySession:
+        """Create the session folder and database, with the manifest committed before the first
+        tick; with `lsl`, markers and the focus go out on LSL streams too."""
         check_code(code)
+        if lsl:
+            check_lsl()
         steps = protocol.steps_for(code)
         config = setup.config.to_dict()
         protocol_path = Path(protocol.source)
@@ -250,6 +257,7 @@ class StudySession:
             "start_pointer": None if setup.start_pointer is None else list(setup.start_pointer),
             "control_dt": setup.config.physics.control_dt,
             "input": dict(input_info or {}),
+            "lsl": {"streams": ["vcreature-markers", "vcreature-focus"]} if lsl else None,
             "app_version": app.__version__,
             "python": sys.version.split()[0],
             "pybullet": _version("pybullet"),
@@ -262,7 +270,7 @@ class StudySession:
         path = new_session_dir(root, code)
         manifest["session_id"] = path.name
         create_database(path / DB_NAME, manifest)
-        return cls(path, manifest, steps)
+        return cls(path, manifest, steps, lsl)
 
     def wrap(self, driver: Driver) -> Driver:
         """The driver a session's runtime gets: the schedule around `driver`, the record around both."""
@@ -307,6 +315,7 @@ class StudySession:
             self.writer.queue.put([(INSERT_EVENT, [end]), (INSERT_MANIFEST, [
                 ("end_wall", json.dumps(wall_now())), ("end_reason", json.dumps(reason))])])
         self.writer.close()
+        self.streams.close()
 
 
 def _version(module: str) -> str:
@@ -343,7 +352,7 @@ def unfinished(root: Path) -> list[Path]:
 
 def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | None = None,
                  seed: int | None = None, realtime: bool = False,
-                 on_tick: Callable[[Runtime, Snapshot], None] | None = None) -> Path:
+                 on_tick: Callable[[Runtime, Snapshot], None] | None = None, lsl: bool = False) -> Path:
     """A whole session without a window, its inputs from a scenario file (or nobody at the exhibit).
 
     `realtime` paces the ticks to the wall clock (as a participant would); otherwise it runs
@@ -356,7 +365,7 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
     if scenario is not None and input_path is not None:
         input_info = {"kind": "scenario", "file": str(input_path.resolve()), "sha256": file_hash(input_path),
                       "name": scenario.name}
-    session = StudySession.start(root, code, protocol, setup, "scenario" if scenario else "none", input_info)
+    session = StudySession.start(root, code, protocol, setup, "scenario" if scenario else "none", input_info, lsl)
     inner: Driver = ScenarioDriver(scenario, setup.config.pointer.start) if scenario is not None else NoInput()
     try:
         runtime = build_runtime(setup, session.wrap(inner))
