@@ -5,6 +5,9 @@ into a session database (schedule, input record, tick log, writer thread), in al
 blocks of ticks so that both see the same machine state; the figure is the recorded tick
 time over the bare one (target: at most 5 % more).  The recorded session is then replayed
 headless, plain and with the full check, as multiples of real time (target: at least 2x).
+Last, the frame time of the exhibit window (EGL offscreen, the runtime in the window's process,
+where logging costs the frame loop most) with the session logging on and off: one window
+switching between two sims, one of them a study, in alternating one-second blocks.
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from app.render.common import RenderUnavailable
 from app.scenario import ScenarioDriver, load_scenario
 from app.study.protocol import load_protocol
 from app.study.recording import ScheduledDriver
@@ -126,6 +130,51 @@ def logging_overhead(seconds: float = 16.0, block: int = 25, root: Path | None =
                     100.0 * (statistics.median(ratios) - 1.0), 1e6 * log_time / ticks, session.path)
 
 
+@dataclass(frozen=True)
+class FrameOverhead:
+    """Median frame times of the window with and without a session logging every tick."""
+
+    bare_ms: float
+    logged_ms: float
+    overhead_pct: float
+    size: tuple[int, int]
+
+
+def window_overhead(seconds: float = 12.0, block: float = 1.0, size: tuple[int, int] = (960, 540),
+                    root: Path | None = None) -> FrameOverhead:
+    """Frame time with and without logging over `seconds`, blocks of `block` s alternating ABBA."""
+    from app.study.live import StudySpec
+    from app.window.app import ExhibitApp, Options, inline_sim
+    from app.window.backends import NullWindow
+    from app.window.sim import study_config
+
+    root = root or Path(tempfile.mkdtemp(prefix="vcreature-bench-"))
+    protocol_path = root / "window.toml"
+    protocol_path.write_text(PROTOCOL_TEXT.format(duration=10 * seconds), encoding="utf-8")
+    spec = StudySpec("B02", str(protocol_path), str(root / "sessions"))
+    config = study_config(spec)
+    bare, logged = inline_sim(config), inline_sim(config, study=spec)
+    window = NullWindow(size)
+    app = ExhibitApp(bare, window, Options(hint=False))
+    times: dict[str, list[float]] = {"bare": [], "logged": []}
+    try:
+        for k in range(max(2, round(seconds / block))):
+            name = "bare" if k % 4 in (0, 3) else "logged"  # A B B A A B B A ...
+            sim = bare if name == "bare" else logged
+            app.sim, app.mouse = sim, sim.mouse
+            app.frame_times = []
+            app.options.max_seconds = block
+            app.run()
+            times[name].append(statistics.median(app.frame_times[1:]))
+    finally:
+        app.close()
+        bare.close()
+        logged.close()
+    pairs = [g / b for g, b in zip(times["logged"], times["bare"], strict=False)]
+    return FrameOverhead(1e3 * statistics.median(times["bare"]), 1e3 * statistics.median(times["logged"]),
+                         100.0 * (statistics.median(pairs) - 1.0), size)
+
+
 def replay_speed(session: Path) -> tuple[float, float]:
     """(plain replay, replay with --check) as multiples of real time."""
     replay = Replay.open(session)
@@ -155,6 +204,15 @@ def main() -> int:
     print("headless replay of the recorded session:")
     print(f"  replay                 {plain:7.2f}x real time  (target >= 2x)")
     print(f"  replay --check         {checked:7.2f}x real time")
+    try:
+        f = window_overhead()
+    except RenderUnavailable as error:
+        print(f"window frame time with logging: not measured ({error})")
+        return 0
+    print(f"exhibit window frame time, {f.size[0]}x{f.size[1]} EGL offscreen, runtime in the window's process:")
+    print(f"  frame without logging  {f.bare_ms:7.2f} ms")
+    print(f"  frame with logging     {f.logged_ms:7.2f} ms")
+    print(f"  overhead               {f.overhead_pct:+7.1f} %   (median of block pairs; target <= +5 %)")
     return 0
 
 
