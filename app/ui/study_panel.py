@@ -82,8 +82,7 @@ class StudyPanel:
         imgui.text_disabled(f"markers {status.markers}   ticks {status.ticks}")
         imgui.push_text_wrap_pos(width - 10)
         imgui.text_disabled(status.path)
-        if self.last_mark:
-            imgui.text_disabled(f"marked: {self.last_mark}")
+        imgui.text_disabled(f"last marker: {self.last_mark or '-'}")  # always a line: the buttons stay put
         if status.finished:
             imgui.text("The session is closed. Esc closes the window.")
         imgui.pop_text_wrap_pos()
