@@ -116,7 +116,8 @@ def _convert(value: Any, hint: Any, meta: Mapping[str, Any], source: str, key: s
         length = meta.get("length")
         if not isinstance(value, (list, tuple)) or (length is not None and len(value) != length):
             size = f"{length} " if length is not None else ""
-            raise SettingsError(source, key, f"expected a list of {size}numbers, got {value!r}")
+            what = "strings" if args[0] is str else "numbers"
+            raise SettingsError(source, key, f"expected a list of {size}{what}, got {value!r}")
         inner = args[0]
         return tuple(_convert(v, inner, meta, source, f"{key}[{i}]") for i, v in enumerate(value))
     if origin in (dict, Mapping) or hint is dict:

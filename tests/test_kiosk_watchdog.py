@@ -105,3 +105,40 @@ def test_frame_loop_pings_at_configured_rate_and_stops_when_it_hangs(listener: t
     finally:
         controller.close()
     assert received(sock) == ["STOPPING=1"]
+
+
+def test_watchdog_stops_when_the_kiosk_physics_process_hangs(listener: tuple[str, socket.socket],
+                                                             tmp_path: Path) -> None:
+    """With the kiosk's simulation in its own process, the window's loop pings only while that
+    process is heard from: frozen (SIGSTOP), the pings stop and systemd would restart the unit."""
+    import signal
+
+    from app.window.kiosk_process import CHILD_SILENT_S, KioskProcess
+
+    path, sock = listener
+    kiosk = with_kiosk_overrides(load_kiosk_config(), watchdog={"interval": 0.2},
+                                 counters={"db": str(tmp_path / "counters.sqlite3")},
+                                 logs={"dir": str(tmp_path / "logs")})
+    sim = KioskProcess(kiosk, None, ["default"], ["mouse"], "mouse", notifier_from_env({"NOTIFY_SOCKET": path}))
+    try:
+        def loop_for(seconds: float) -> list[str]:
+            end = time.monotonic() + seconds
+            while time.monotonic() < end:
+                sim.advance(0.02)
+                sim.frame([])
+                time.sleep(0.02)
+            return received(sock)
+
+        alive = loop_for(1.5)
+        assert any("READY=1" in m for m in alive)
+        assert sum("WATCHDOG=1" in m for m in alive) >= 5
+        os.kill(sim.proc.pid, signal.SIGSTOP)
+        try:
+            loop_for(CHILD_SILENT_S + 0.3)  # the last pings while it was still heard from
+            frozen = loop_for(1.5)
+        finally:
+            os.kill(sim.proc.pid, signal.SIGCONT)
+        assert not any("WATCHDOG=1" in m for m in frozen), "pings went on while the simulation hung"
+        assert sum("WATCHDOG=1" in m for m in loop_for(1.5)) >= 3, "pings did not resume"
+    finally:
+        sim.close()

@@ -103,6 +103,7 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
 
     from app.config import load_config
     from app.kiosk.controller import KioskController
+    from app.kiosk.inputs import InputSwitch
     from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
     from app.window.app import Options
     from app.window.backends import Event, WindowUnavailable, open_window
@@ -118,8 +119,10 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
         pytest.skip(str(exc))
     config = load_config()
     mouse = MouseDriver(config.pointer.start)
-    controller = KioskController(config, kiosk, mouse)
-    app = KioskApp(controller, KioskSim(controller, mouse), window, Options(max_frames=3))
+    switch = InputSwitch(mouse, config.pointer)
+    controller = KioskController(config, kiosk, switch)
+    sim = KioskSim(controller, switch)
+    app = KioskApp(sim, window, Options(max_frames=3))
     try:
         def press(k: int, mods: int = 0) -> None:
             window.inject(Event("key", key=k, action=glfw.PRESS, mods=mods))
@@ -143,4 +146,65 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
         assert app.quit and window.should_close()
     finally:
         app.close()
+        sim.close()
         controller.close()
+
+
+def test_operator_switches_to_a_device_and_back_in_the_physics_process(tmp_path: Path) -> None:
+    """In the kiosk's physics process: the menu's "Next input device" starts the simulated device,
+    which then moves the hand and hides the cursor; the next choice gives the hand back to the
+    mouse, cursor shown.  Counters and logs are written by the physics process."""
+    import glfw
+    import pytest
+
+    from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
+    from app.kiosk.notify import NullNotifier
+    from app.window.app import Options
+    from app.window.backends import Event, WindowUnavailable, open_window
+    from app.window.kiosk_app import KioskApp
+    from app.window.kiosk_process import KioskProcess
+
+    kiosk = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin(PIN, MIN_ITERATIONS)},
+                                 input={"devices": ("mouse", "simulated")},
+                                 counters={"db": str(tmp_path / "counters.sqlite3")},
+                                 logs={"dir": str(tmp_path / "logs")})
+    try:
+        window = open_window("null", (480, 270))
+    except WindowUnavailable as exc:
+        pytest.skip(str(exc))
+    sim = KioskProcess(kiosk, None, ["default"], ["mouse", "simulated"], "mouse", NullNotifier())
+    app = KioskApp(sim, window, Options(max_seconds=1.0))
+
+    def press(k: int, mods: int = 0) -> None:
+        window.inject(Event("key", key=k, action=glfw.PRESS, mods=mods))
+
+    def run_until(done, seconds: float = 15.0) -> None:
+        deadline = time.monotonic() + seconds
+        while not done() and time.monotonic() < deadline:
+            app.options.max_seconds = 0.3
+            app.run()
+
+    try:
+        run_until(lambda: False, 1.0)
+        assert app._cursor_shown is True and sim.input_status == "mouse"
+        hand_before = sim.snapshot.state.pointer_target.copy()
+        press(glfw.KEY_O, glfw.MOD_CONTROL | glfw.MOD_SHIFT)
+        for digit in PIN:
+            press(glfw.KEY_0 + int(digit))
+        press(glfw.KEY_ENTER)
+        press(glfw.KEY_4)  # Next input device
+        run_until(lambda: sim.using_device)
+        assert sim.device_name == "simulated" and sim.input_status.startswith("simulated")
+        assert app._cursor_shown is False, "the cursor shows while a device moves the hand"
+        run_until(lambda: False, 1.5)
+        moved = float(((sim.snapshot.state.pointer_target - hand_before) ** 2).sum() ** 0.5)
+        assert moved > 0.02, "the simulated device did not move the hand"
+        assert "input device: simulated" in app.result.menu.message
+        press(glfw.KEY_4)  # and back to the mouse
+        run_until(lambda: not sim.using_device and sim.device_name == "mouse")
+        assert app._cursor_shown is True and sim.input_status == "mouse"
+    finally:
+        app.close()
+        sim.close()
+    text = "".join(p.read_text() for p in (tmp_path / "logs").glob("*.log*"))
+    assert "input device now simulated" in text and "kiosk stopped" in text

@@ -73,8 +73,21 @@ def cmd_kiosk(args: argparse.Namespace) -> int:
         width, _, height = args.size.partition("x")
         if not (width.isdigit() and height.isdigit()):
             raise SettingsError("--size", args.size, "expected WIDTHxHEIGHT, e.g. 1280x720")
-        return run_kiosk_window(_kiosk_config(args), args.profile, windowed=args.windowed,
-                                size=(int(width), int(height)), verbose=args.verbose)
+        kiosk = _kiosk_config(args)
+        if args.profile is not None:
+            from app.config import load_config
+
+            load_config(args.profile)  # a bad profile is reported before any window opens
+        if args.device is not None:
+            from app.devices.base import DeviceError
+            from app.devices.choice import choose_device
+
+            try:
+                choose_device(args.device)
+            except DeviceError as error:
+                raise SettingsError("--device", args.device, str(error)) from None
+        return run_kiosk_window(kiosk, args.profile, windowed=args.windowed, size=(int(width), int(height)),
+                                verbose=args.verbose, device=args.device, physics=args.physics)
     from app.config import load_config
     from app.kiosk.counters import Counters
     from app.kiosk.headless import run_headless
@@ -128,6 +141,9 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--scratch", action="store_true",
                    help="with --headless: counters and logs in a temporary folder, not the configured ones")
     p.add_argument("--verbose", action="store_true", help="also log to stderr")
+    p.add_argument("--device", help="input device at start (default: the first of input.devices)")
+    p.add_argument("--physics", default="process", choices=("process", "inline"),
+                   help="the simulation in its own process (default) or in the window's")
     p.set_defaults(func=cmd_kiosk)
 
 

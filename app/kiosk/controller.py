@@ -196,6 +196,15 @@ class KioskController:
             self._crashed(error)
             return 0
 
+    def advance_steps(self, wall_seconds: float) -> int:
+        """`runtime.advance_steps` (physics steps against the wall clock, for a device loop),
+        protected like `advance`; returns control ticks completed."""
+        try:
+            return self.runtime.advance_steps(wall_seconds)
+        except Exception as error:  # noqa: BLE001 - as in advance
+            self._crashed(error)
+            return 0
+
     def tick(self) -> None:
         """One control tick, protected like `advance` (the headless loop's step)."""
         try:
@@ -258,6 +267,15 @@ class KioskController:
             log.info("operator quit the exhibit")
             done["quit"] = True
         return done
+
+    def device_started(self, name: str) -> None:
+        """The input device the window's side could start (the one chosen, or the old one if the
+        chosen one failed): remembered, and said in the operator menu."""
+        if name != self.device:
+            self.menu.message = f"input device {self.device} could not start; still {name}"
+        else:
+            self.menu.message = f"input device: {name}"
+        self.device = name
 
     # -- repairs -------------------------------------------------------------------------------
     def _rebuild(self, why: str) -> None:
@@ -395,14 +413,17 @@ class KioskController:
 
 def open_controller(config: Config, kiosk: KioskConfig, inner: Driver | None = None,
                     objects: Sequence[ObjectSpec] | None = None, profiles: Sequence[str] = ("default",),
-                    devices: Sequence[str] = ("mouse",), echo_log: bool = False) -> KioskController:
+                    devices: Sequence[str] = ("mouse",), echo_log: bool = False,
+                    notifier: NullNotifier | None = None) -> KioskController:
     """A controller with everything a real exhibit has: rotating logs, the counters file from the
-    kiosk settings, and the systemd notifier from $NOTIFY_SOCKET (all closed by `close`)."""
+    kiosk settings, and the systemd notifier from $NOTIFY_SOCKET unless `notifier` is given
+    (all closed by `close`)."""
     from app.kiosk.logs import setup_logging
     from app.kiosk.notify import notifier_from_env
 
     setup_logging(kiosk.log_dir, kiosk.logs.max_bytes, kiosk.logs.backups, echo=echo_log)
     counters = Counters(kiosk.counters_path, kiosk.counters.retention_days)
-    controller = KioskController(config, kiosk, inner, objects, counters, notifier_from_env(), profiles, devices)
+    controller = KioskController(config, kiosk, inner, objects, counters, notifier or notifier_from_env(), profiles,
+                                 devices)
     controller.owns_resources = True
     return controller

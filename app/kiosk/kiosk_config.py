@@ -106,6 +106,15 @@ class WatchdogConfig:
 
 
 @dataclass(frozen=True)
+class InputConfig:
+    """What the operator menu switches between: input devices and creature profiles (the first
+    of each at start)."""
+
+    devices: tuple[str, ...]
+    profiles: tuple[str, ...]
+
+
+@dataclass(frozen=True)
 class KioskConfig:
     """All kiosk settings."""
 
@@ -117,6 +126,7 @@ class KioskConfig:
     counters: CountersConfig
     logs: LogConfig
     watchdog: WatchdogConfig
+    input: InputConfig
     source: str = ""
 
     @property
@@ -173,7 +183,32 @@ def _check(config: KioskConfig, source: str) -> KioskConfig:
         raise SettingsError(source, "counters.db", "expected a file path")
     if not config.logs.dir.strip():
         raise SettingsError(source, "logs.dir", "expected a folder path")
+    _check_input(config.input, source)
     return config
+
+
+#: Input device names besides the HID profiles in config/devices.
+BUILT_IN_DEVICES = ("mouse", "simulated", "auto")
+
+
+def _check_input(inputs: InputConfig, source: str) -> None:
+    """Every device a known one, every profile one that loads."""
+    from app.config import load_config
+    from app.devices.profiles import load_profiles
+
+    if not inputs.devices:
+        raise SettingsError(source, "input.devices", "expected at least one device, e.g. [\"mouse\"]")
+    known = BUILT_IN_DEVICES + tuple(p.name for p in load_profiles())
+    for i, name in enumerate(inputs.devices):
+        if name not in known:
+            raise SettingsError(source, f"input.devices[{i}]", f"unknown device {name!r}; allowed: {', '.join(known)}")
+    if not inputs.profiles:
+        raise SettingsError(source, "input.profiles", "expected at least one profile, e.g. [\"default\"]")
+    for i, name in enumerate(inputs.profiles):
+        try:
+            load_config(name)
+        except SettingsError as error:
+            raise SettingsError(source, f"input.profiles[{i}]", f"profile {name!r} does not load ({error})") from None
 
 
 def kiosk_from_dict(data: Mapping[str, Any], source: str) -> KioskConfig:

@@ -355,13 +355,13 @@ class ExhibitApp:
         """Run until the window closes (Esc, the close button, SIGTERM, or the option limits)."""
         previous = signal.getsignal(signal.SIGTERM)
         try:
-            signal.signal(signal.SIGTERM, lambda *_: self.window.request_close())
+            signal.signal(signal.SIGTERM, lambda *_: self.on_sigterm())
         except ValueError:  # not the main thread (tests)
             previous = None
         start = last = time.perf_counter()
         frames = 0
         try:
-            while not self.window.should_close():
+            while self.running():
                 self.handle(self.window.poll())
                 now = time.perf_counter()
                 dt, last = now - last, now
@@ -373,11 +373,13 @@ class ExhibitApp:
                     self.sim.step()
                     self.step_once = False
                 ticks = self.sim.advance(dt)
+                self.after_advance()
                 for snap in self.sim.drain():
                     self.overlay.history.record(snap)
                 self.draw_front(snapshot, dt)
                 self.window.end_frame()
-                self.meter.add(time.perf_counter(), self.sim.snapshot.state.t - snapshot.state.t, ticks)
+                # (a kiosk's rebuilt runtime starts its time again: no negative figures)
+                self.meter.add(time.perf_counter(), max(self.sim.snapshot.state.t - snapshot.state.t, 0.0), ticks)
                 frames += 1
                 self.frame_times.append(dt)
                 if self.options.max_frames is not None and frames >= self.options.max_frames:
@@ -388,6 +390,17 @@ class ExhibitApp:
             if previous is not None:
                 signal.signal(signal.SIGTERM, previous)
         return 0
+
+    def running(self) -> bool:
+        """Whether the loop goes on: until the window is asked to close."""
+        return not self.window.should_close()
+
+    def after_advance(self) -> None:
+        """Called each frame once the sim has advanced (the kiosk acts on its controller's frame here)."""
+
+    def on_sigterm(self) -> None:
+        """SIGTERM: close the window, ending the loop."""
+        self.window.request_close()
 
     def close(self) -> None:
         """Release GL objects, the overlay and the window (the sim is the caller's)."""

@@ -1,17 +1,18 @@
-"""The windowed kiosk: the exhibit window driven by a `KioskController`.
+"""The windowed kiosk: the exhibit window over a kiosk sim, which runs a `KioskController`.
 
-The runtime runs in this process (`controller.runtime`, advanced by `controller.advance(dt)`),
-the mouse is the visitor's hand, and every key press goes to the controller: the window acts
-on no key of its own, so Esc, Alt+F4, Ctrl+Q, Ctrl+W and the window manager's close request do
-nothing.  The operator chord and PIN open the operator menu, drawn here with imgui; its Quit
-ends the loop with exit code 0.  While nobody interacts the attract caption is shown.
+The sim is a `KioskProcess` (the controller and its runtime in a physics process of their
+own, as `vcreature run` has it; the default) or a `KioskSim` (the controller in this
+process).  Either way every key press goes to the controller: the window acts on no key of
+its own, so Esc, Alt+F4, Ctrl+Q, Ctrl+W and the window manager's close request do nothing.
+The operator chord and PIN open the operator menu, drawn here with imgui; its Quit ends the
+loop with exit code 0.  While nobody interacts the attract caption is shown; the cursor is
+hidden while a device, not the mouse, moves the hand.
 """
 
 from __future__ import annotations
 
 import logging
-import signal
-import time
+from dataclasses import replace
 from typing import Any
 
 import glfw
@@ -19,11 +20,13 @@ import glfw
 from app.config import Config, load_config
 from app.kiosk.controller import FrameResult, KioskController, open_controller
 from app.kiosk.idle import Input
+from app.kiosk.inputs import InputSwitch
 from app.kiosk.kiosk_config import KioskConfig
-from app.kiosk.operator import MenuView, key_from_glfw
+from app.kiosk.operator import KeyPress, MenuView, key_from_glfw
 from app.runtime import Snapshot
 from app.window.app import ExhibitApp, Options
 from app.window.backends import Event, Window
+from app.window.kiosk_process import KioskProcess
 from app.window.pointer import MouseDriver
 
 MENU_TITLE = "Operator"
@@ -31,20 +34,24 @@ log = logging.getLogger("vcreature.kiosk")
 
 
 class KioskSim:
-    """The sim interface `ExhibitApp` draws from, over the controller's (replaceable) runtime."""
+    """The kiosk sim in this process: the sim interface `ExhibitApp` draws from, over the
+    controller's (replaceable) runtime, with the visitor's `InputSwitch`."""
 
     inline = True
     device = None
 
-    def __init__(self, controller: KioskController, mouse: MouseDriver) -> None:
+    def __init__(self, controller: KioskController, switch: InputSwitch) -> None:
         self.controller = controller
-        self.mouse = mouse
+        self.switch = switch
+        self.mouse = switch.mouse
         self._last_t = -1.0
         self.attach()
+        self.device_name = controller.device = switch.use(controller.device)
 
     def attach(self) -> None:
-        """Let the (new) runtime's world show the mouse hand's target."""
+        """Let the (new) runtime's world show the mouse hand's target and feed the device loop."""
         self.controller.runtime.world.set_pointer_target(self.mouse.target)
+        self.switch.attach(self.controller.runtime)
 
     @property
     def runtime(self) -> Any:
@@ -54,7 +61,17 @@ class KioskSim:
     @property
     def input_status(self) -> str:
         """What drives the hand."""
-        return self.mouse.device
+        return self.switch.status
+
+    @property
+    def mouse_drives(self) -> bool:
+        """The mouse moves the hand (no device, or the device is away): the cursor is shown."""
+        return not self.switch.using_device
+
+    @property
+    def initial_pointer(self) -> Any:
+        """Where a reset puts the hand."""
+        return self.controller.initial.pointer
 
     @property
     def snapshot(self) -> Snapshot:
@@ -72,8 +89,23 @@ class KioskSim:
         return self.controller.runtime.world.creature
 
     def advance(self, dt: float) -> int:
-        """The controller's protected advance."""
-        return self.controller.advance(dt)
+        """The controller's protected advance (step by step with a device)."""
+        return self.controller.advance_steps(dt) if self.switch.paced else self.controller.advance(dt)
+
+    def key(self, press: KeyPress) -> None:
+        """A key press, for the controller."""
+        self.controller.key(press)
+
+    def frame(self, inputs: list[Input]) -> list[FrameResult]:
+        """The controller's frame; a rebuilt runtime is attached, a chosen device started."""
+        result = self.controller.frame(inputs + self.switch.events())
+        if result.rebuilt:
+            self.attach()
+        if result.device is not None:
+            self.controller.device_started(self.switch.use(result.device))
+            self.device_name = self.controller.device
+            result = replace(result, device=self.device_name)
+        return [result]
 
     def step(self) -> None:
         """One protected control tick."""
@@ -106,27 +138,32 @@ class KioskSim:
         return [snap]
 
     def close(self) -> None:
-        """Nothing: the controller owns the runtime and closes it."""
+        """Stop the device loop; the controller owns the runtime and closes it."""
+        self.switch.close()
 
 
 class KioskApp(ExhibitApp):
     """The exhibit window in kiosk operation (see the module docstring)."""
 
-    def __init__(self, controller: KioskController, sim: KioskSim, window: Window,
-                 options: Options | None = None) -> None:
-        super().__init__(sim, window, options)
-        self.controller = controller
-        self.kiosk_sim = sim
+    sim: KioskSim | KioskProcess
+
+    def __init__(self, sim: KioskSim | KioskProcess, window: Window, options: Options | None = None) -> None:
+        super().__init__(sim, window, options)  # type: ignore[arg-type]
         self.inputs: list[Input] = []
         self.result: FrameResult | None = None
         self.quit = False
         self.overlay_shown = False
         self.aids_shown = False
+        self._cursor_shown: bool | None = None
         self._show_cursor()
 
     def _show_cursor(self) -> None:
-        """The cursor is shown only while the mouse is the input device."""
-        self.window.set_cursor_visible(self.controller.device == "mouse")
+        """The cursor is shown only while the mouse is the input device (a device that went away
+        leaves the hand to the mouse: the cursor comes back)."""
+        shown = self.sim.mouse_drives
+        if shown != self._cursor_shown:
+            self.window.set_cursor_visible(shown)
+            self._cursor_shown = shown
 
     def handle(self, events: list[Event]) -> None:
         """Keys to the controller, the close request ignored, the mouse moves the hand."""
@@ -137,7 +174,7 @@ class KioskApp(ExhibitApp):
                 log.info("window close request ignored")
                 self.window.cancel_close()
             elif event.kind == "key" and event.action == glfw.PRESS:
-                self.controller.key(key_from_glfw(event.key, event.mods, glfw))
+                self.sim.key(key_from_glfw(event.key, event.mods, glfw))
             elif event.kind == "move":
                 self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size, self._shift)
                 self._moved(event.x, event.y)
@@ -154,12 +191,8 @@ class KioskApp(ExhibitApp):
     def apply(self, result: FrameResult) -> None:
         """Act on what the controller decided this frame."""
         self.result = result
-        if result.rebuilt:
-            self.kiosk_sim.attach()
         if result.reset_done:
-            self.mouse.hold(self.controller.initial.pointer)
-        if result.device is not None:
-            self._show_cursor()
+            self.mouse.hold(self.sim.initial_pointer)
         self.overlay_shown = result.show_overlay
         if result.quit:
             self.quit = True
@@ -203,42 +236,18 @@ class KioskApp(ExhibitApp):
             self.blit["u_tex"].value = 0
             self.blit_vao.render(moderngl.TRIANGLES, vertices=3)
 
-    def run(self) -> int:
-        """Run until the operator chooses Quit (or SIGTERM, or the option limits); returns 0."""
-        previous = signal.getsignal(signal.SIGTERM)
-        try:
-            signal.signal(signal.SIGTERM, lambda *_: self._stop())
-        except ValueError:  # not the main thread (tests)
-            previous = None
-        start = last = time.perf_counter()
-        frames = 0
-        try:
-            while not (self.quit and self.window.should_close()):
-                self.handle(self.window.poll())
-                now = time.perf_counter()
-                dt, last = now - last, now
-                snapshot = self.sim.snapshot
-                self.draw_scene(snapshot)
-                self.window.flush()
-                ticks = self.sim.advance(dt)
-                inputs, self.inputs = self.inputs, []
-                self.apply(self.controller.frame(inputs))
-                for snap in self.sim.drain():
-                    self.overlay.history.record(snap)
-                self.draw_front(snapshot, dt)
-                self.window.end_frame()
-                self.meter.add(time.perf_counter(), max(self.sim.snapshot.state.t - snapshot.state.t, 0.0), ticks)
-                frames += 1
-                if self.options.max_frames is not None and frames >= self.options.max_frames:
-                    break
-                if self.options.max_seconds is not None and now - start >= self.options.max_seconds:
-                    break
-        finally:
-            if previous is not None:
-                signal.signal(signal.SIGTERM, previous)
-        return 0
+    def running(self) -> bool:
+        """Until the operator chose Quit (a close request alone is cancelled in `handle`)."""
+        return not (self.quit and self.window.should_close())
 
-    def _stop(self) -> None:
+    def after_advance(self) -> None:
+        """Hand the frame's input events to the controller and act on what it decided."""
+        inputs, self.inputs = self.inputs, []
+        for result in self.sim.frame(inputs):
+            self.apply(result)
+        self._show_cursor()
+
+    def on_sigterm(self) -> None:
         """SIGTERM (systemd stopping the unit): end the loop cleanly."""
         self.quit = True
         self.window.request_close()
@@ -277,11 +286,15 @@ def draw_menu(menu: MenuView, size: tuple[int, int]) -> None:
 def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: bool = False,
                      size: tuple[int, int] = (1280, 720), backend: str = "glfw",
                      render_scale: float | None = None, max_seconds: float | None = None,
-                     verbose: bool = False) -> int:
-    """`vcreature kiosk`: the exhibit window in kiosk operation until the operator quits; the exit code."""
+                     verbose: bool = False, device: str | None = None, physics: str = "process") -> int:
+    """`vcreature kiosk`: the exhibit window in kiosk operation until the operator quits; the exit
+    code.  `profile` and `device` come first in the operator menu's lists (else the kiosk
+    settings' first); `physics` 'process' runs the controller in its own process, 'inline' here."""
+    from app.kiosk.notify import notifier_from_env
     from app.window.backends import GlfwWindow, open_window
 
-    config = load_config(profile)
+    profiles = _first(profile, kiosk.input.profiles)
+    devices = _first(device, kiosk.input.devices)
     fullscreen = kiosk.display.fullscreen and not windowed
     # The window first: where none can open, nothing (logs, counters) is touched.
     if backend == "glfw":
@@ -289,17 +302,24 @@ def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: b
                                     decorated=windowed, auto_iconify=False)
     else:
         window = open_window(backend, size, fullscreen, "vcreature")
-    mouse = MouseDriver(config.pointer.start)
+    controller: KioskController | None = None
     try:
-        controller = open_controller(config, kiosk, inner=mouse, profiles=[profile or "default"], devices=["mouse"],
-                                     echo_log=verbose)
+        if physics == "process":
+            sim: KioskSim | KioskProcess = KioskProcess(kiosk, profiles[0], profiles, devices, devices[0],
+                                                        notifier_from_env(), verbose)
+        else:
+            config = load_config(profiles[0])
+            switch = InputSwitch(MouseDriver(config.pointer.start), config.pointer)
+            controller = open_controller(config, kiosk, inner=switch, profiles=profiles, devices=devices,
+                                         echo_log=verbose)
+            sim = KioskSim(controller, switch)
     except BaseException:
         window.close()
         raise
     try:
         try:
-            app = KioskApp(controller, KioskSim(controller, mouse), window,
-                           Options(render_scale=render_scale, profile=profile, max_seconds=max_seconds))
+            app = KioskApp(sim, window, Options(render_scale=render_scale, profile=profiles[0],
+                                                max_seconds=max_seconds))
         except BaseException:
             window.close()
             raise
@@ -308,4 +328,14 @@ def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: b
         finally:
             app.close()
     finally:
-        controller.close()
+        sim.close()
+        if controller is not None:
+            controller.close()
+
+
+def _first(chosen: str | None, configured: tuple[str, ...]) -> list[str]:
+    """The configured names with `chosen` (if any) moved to the front."""
+    names = list(configured)
+    if chosen is None:
+        return names
+    return [chosen] + [n for n in names if n != chosen]

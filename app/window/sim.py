@@ -283,25 +283,31 @@ class PhysicsProcess:
 
     def __init__(self, profile: str | None, mouse: MouseDriver, device: DeviceLoop | None = None,
                  study: StudySpec | None = None) -> None:
+        self.device = device
+        link, spec = (device.link, device.choice.spec) if device is not None else (None, None)
+        # Real time for the physics only where the device loop asks for it too (0: neither does).
+        priority = PHYSICS_REALTIME_PRIORITY if device is not None and device.settings.realtime_priority else 0
+        config = study_config(study) if study is not None else load_config(profile)
+        self._spawn(_serve, (profile, link, spec, priority, study), config, mouse)
+
+    def _spawn(self, target: Any, args: tuple[Any, ...], config: Config, mouse: MouseDriver,
+               daemon: bool = True) -> None:
+        """Start `target(conn, *args)` in a child process and wait for its first snapshot; build
+        this side's never-stepped copy of the world for the renderer meanwhile.  A child that
+        starts devices of its own must not be a daemon (daemons may not have children)."""
         from app.physics import Physics
         from app.world.body import load_body_spec
         from app.world.scene import World
 
         self.mouse = mouse
-        self.device = device
         self.input_status = mouse.device
-        self.config = study_config(study) if study is not None else load_config(profile)
+        self.config = config
         self.study = StudyLink(self)
         context = multiprocessing.get_context("spawn")  # never fork a process holding a GL context
         self.conn, child = context.Pipe()
-        link, spec = (device.link, device.choice.spec) if device is not None else (None, None)
-        # Real time for the physics only where the device loop asks for it too (0: neither does).
-        priority = PHYSICS_REALTIME_PRIORITY if device is not None and device.settings.realtime_priority else 0
-        self.proc = context.Process(target=_serve, args=(child, profile, link, spec, priority, study),
-                                    name="vcreature-physics", daemon=True)
+        self.proc = context.Process(target=target, args=(child, *args), name="vcreature-physics", daemon=daemon)
         self.proc.start()
         child.close()
-        # The renderer needs the creature's shapes: build the same world here, never stepped.
         self._physics = Physics(self.config.physics.dt, self.config.physics.solver_iterations)
         self._world = World(self._physics, self.config, load_body_spec())
         self.paused = False
@@ -334,6 +340,9 @@ class PhysicsProcess:
                 if message[0] == "study":
                     self.study.latest = message[1]
                     continue
+                if message[0] != "snap":
+                    self._on_message(message)
+                    continue
                 _, snap, n = message
                 self.snapshot = snap
                 self._pending.append(snap)
@@ -341,6 +350,9 @@ class PhysicsProcess:
         except (EOFError, ConnectionResetError) as exc:
             raise RuntimeError("the physics process ended unexpectedly") from exc
         return ticks
+
+    def _on_message(self, message: tuple[Any, ...]) -> None:
+        """A message of a kind this class does not know (a subclass's child sends those)."""
 
     def step(self) -> None:
         """Ask for one control tick (while paused); it arrives with the next advance."""
