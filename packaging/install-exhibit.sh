@@ -161,19 +161,10 @@ DESKTOP
 # 8. Autologin of the kiosk user (GDM or LightDM).
 if [[ $AUTOLOGIN -eq 1 ]]; then
   if [[ -f /etc/gdm3/custom.conf ]]; then
-    GDM=/etc/gdm3/custom.conf
-    if grep -q "^AutomaticLoginEnable *= *[Tt]rue" "$GDM" && grep -q "^AutomaticLogin *= *$KIOSK_USER\$" "$GDM"; then
-      say "GDM autologin already set for $KIOSK_USER"
+    if [[ $DRY_RUN -eq 1 ]]; then
+      "$REPO/packaging/gdm-autologin.sh" /etc/gdm3/custom.conf "$KIOSK_USER" --dry-run
     else
-      grep -q '^\[daemon\]' "$GDM" || run sed -i '1i [daemon]' "$GDM"
-      for kv in "AutomaticLoginEnable=true" "AutomaticLogin=$KIOSK_USER"; do
-        key="${kv%%=*}"
-        if grep -Eq "^#? *$key *=" "$GDM"; then
-          run sed -i -E "s|^#? *$key *=.*|$kv|" "$GDM"
-        else
-          run sed -i "/^\[daemon\]/a $kv" "$GDM"
-        fi
-      done
+      "$REPO/packaging/gdm-autologin.sh" /etc/gdm3/custom.conf "$KIOSK_USER"
     fi
   elif [[ -d /etc/lightdm ]]; then
     put /etc/lightdm/lightdm.conf.d/50-vcreature-autologin.conf 0644 root:root <<LIGHTDM

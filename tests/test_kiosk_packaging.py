@@ -14,6 +14,78 @@ from app.kiosk.kiosk_config import load_kiosk_config
 ROOT = Path(__file__).resolve().parents[1]
 UNIT = ROOT / "packaging" / "systemd" / "vcreature-kiosk.service"
 INSTALL = ROOT / "packaging" / "install-exhibit.sh"
+GDM = ROOT / "packaging" / "gdm-autologin.sh"
+#: /etc/gdm3/custom.conf as Debian and Ubuntu ship it (the autologin lines commented out).
+UBUNTU_CUSTOM_CONF = """# GDM configuration storage
+#
+# See /usr/share/gdm/gdm.schemas for a list of available options.
+
+[daemon]
+# Uncomment the line below to force the login screen to use Xorg
+#WaylandEnable=false
+
+# Enabling automatic login
+#  AutomaticLoginEnable = true
+#  AutomaticLogin = user1
+
+# Enabling timed login
+#  TimedLoginEnable = true
+#  TimedLogin = user1
+#  TimedLoginDelay = 10
+
+[security]
+
+[xdmcp]
+
+[chooser]
+
+[debug]
+# Uncomment the line below to turn on debugging
+#Enable=true
+"""
+
+
+def daemon_section(text: str) -> list[str]:
+    """The lines of [daemon], comments and blanks left out."""
+    lines, inside = [], False
+    for line in text.splitlines():
+        if line.startswith("["):
+            inside = line.strip() == "[daemon]"
+        elif inside and line.strip() and not line.lstrip().startswith("#"):
+            lines.append(line.strip())
+    return lines
+
+
+def gdm(path: Path, user: str = "kiosk", *extra: str) -> subprocess.CompletedProcess:
+    return subprocess.run(["bash", str(GDM), str(path), user, *extra], capture_output=True, text=True, timeout=30)
+
+
+@pytest.mark.parametrize("before, kept", [
+    (UBUNTU_CUSTOM_CONF, ["[security]", "#WaylandEnable=false", "#  TimedLogin = user1"]),
+    ("[daemon]\nAutomaticLoginEnable=false\nAutomaticLogin=visitor\nWaylandEnable=false\n", ["WaylandEnable=false"]),
+    ("[security]\nDisallowTCP=true\n", ["[security]", "DisallowTCP=true"]),
+])
+def test_gdm_autologin_edit_is_right_and_idempotent(tmp_path: Path, before: str, kept: list[str]) -> None:
+    conf = tmp_path / "custom.conf"
+    conf.write_text(before)
+    dry = gdm(conf, "kiosk", "--dry-run")
+    assert dry.returncode == 0 and "AutomaticLogin=kiosk" in dry.stdout and conf.read_text() == before
+    assert gdm(conf).returncode == 0
+    after = conf.read_text()
+    section = daemon_section(after)
+    assert "AutomaticLoginEnable=true" in section and "AutomaticLogin=kiosk" in section
+    assert not any(line.startswith("AutomaticLogin=") and line != "AutomaticLogin=kiosk" for line in section)
+    for line in kept:
+        assert line in after.splitlines(), f"{line!r} was lost"
+    again = gdm(conf)
+    assert "already" in again.stdout and conf.read_text() == after
+
+
+def test_gdm_autologin_refuses_bad_input(tmp_path: Path) -> None:
+    assert gdm(tmp_path / "missing.conf").returncode == 2
+    conf = tmp_path / "custom.conf"
+    conf.write_text(UBUNTU_CUSTOM_CONF)
+    assert gdm(conf, "Bad User").returncode == 2 and conf.read_text() == UBUNTU_CUSTOM_CONF
 
 
 def test_unit_restarts_and_is_watched() -> None:
