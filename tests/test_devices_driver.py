@@ -267,8 +267,8 @@ def test_window_shows_the_device_and_the_lost_notice(monkeypatch: pytest.MonkeyP
     statuses: list[str] = []
     build_hint, build = app.overlay.build_hint, app.overlay.build
     monkeypatch.setattr(app.overlay, "build_hint", lambda text, *a: (hints.append(text), build_hint(text, *a)))
-    monkeypatch.setattr(app.overlay, "build", lambda snap, rt, status, *a: (statuses.append(status.device),
-                                                                            build(snap, rt, status, *a)))
+    monkeypatch.setattr(app.overlay, "build", lambda snap, rt, status, *a, **k: (statuses.append(status.device),
+                                                                                 build(snap, rt, status, *a, **k)))
     try:
         app.overlay_shown = True
         sim.step()
