@@ -306,15 +306,9 @@ class ReplaySim(PlaybackSim):
 
     def close_process(self) -> None:
         """Stop the replay process."""
-        try:
-            self.conn.send(("quit",))
-        except (BrokenPipeError, ConnectionResetError, OSError):
-            pass
-        self.proc.join(timeout=5)
-        if self.proc.is_alive():
-            self.proc.terminate()
-            self.proc.join(timeout=5)
-        self.conn.close()
+        from app.window.sim import stop_child
+
+        stop_child(self.conn, self.proc)
 
 
 def manifest_title(replay: Replay) -> str:

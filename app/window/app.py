@@ -20,6 +20,7 @@ import os
 import signal
 import time
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -463,16 +464,27 @@ def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), 
     if physics == "process":
         favour_physics(DEVICE_WINDOW_NICENESS if sim.device is not None else WINDOW_NICENESS)
     title = "vcreature" if study is None else f"vcreature study {study.participant}"
-    try:
-        window = open_window(backend, size, fullscreen, title)
-    except BaseException:
-        sim.close()
-        raise
-    try:
+
+    def make_app(window: Window) -> ExhibitApp:
         app = ExhibitApp(sim, window, Options(operator=operator, render_scale=render_scale, profile=profile,
                                               max_seconds=max_seconds, hint=study is None))
         if study is not None:
             app.panels.append(StudyPanel(sim.study, app.set_paused))
+        return app
+
+    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, title), make_app)
+
+
+def run_in_window(sim: Any, open_it: Callable[[], Window], make_app: Callable[[Window], ExhibitApp]) -> int:
+    """Open the window, make the app and run it until it ends; returns its exit code.  Whatever
+    fails on the way, the app, the window and the sim are released (the sim last)."""
+    try:
+        window = open_it()
+    except BaseException:
+        sim.close()
+        raise
+    try:
+        app = make_app(window)
     except BaseException:
         window.close()
         sim.close()

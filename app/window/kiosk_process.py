@@ -23,8 +23,6 @@ import time
 from dataclasses import replace
 from typing import Any
 
-import numpy as np
-
 from app.config import load_config
 from app.kiosk.controller import FrameResult
 from app.kiosk.idle import Input
@@ -33,7 +31,7 @@ from app.kiosk.kiosk_config import KioskConfig
 from app.kiosk.notify import Heartbeat, NullNotifier, watchdog_interval
 from app.kiosk.operator import KeyPress
 from app.window.pointer import MouseDriver
-from app.window.sim import PACE_STEPS, PhysicsProcess
+from app.window.sim import PACE_STEPS, PhysicsProcess, hand_message
 
 log = logging.getLogger("vcreature.kiosk")
 
@@ -72,13 +70,9 @@ def _serve_kiosk(conn: Any, kiosk: KioskConfig, profile: str | None, profiles: l
                 kind = message[0]
                 if kind == "quit":
                     return
-                if kind == "pointer":
-                    mouse.target = np.asarray(message[1], dtype=float)
-                elif kind == "grab":
-                    mouse.grab()
-                elif kind == "release":
-                    mouse.release()
-                elif kind == "key":
+                if hand_message(message, mouse):
+                    continue
+                if kind == "key":
                     controller.key(message[1])
                 elif kind == "inputs":
                     inputs += message[1]

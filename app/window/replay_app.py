@@ -12,7 +12,7 @@ import glfw
 
 from app.study.player import ReplaySim, manifest_title
 from app.ui.replay_panel import JUMP_S, ReplayPanel
-from app.window.app import ExhibitApp, Options
+from app.window.app import ExhibitApp, Options, run_in_window
 from app.window.backends import Event
 
 
@@ -63,19 +63,6 @@ def run_replay_window(session: str, size: tuple[int, int] = (1280, 720), fullscr
 
     sim = ReplaySim(session)
     sim.set_speed(speed)
-    try:
-        window = open_window(backend, size, fullscreen, f"vcreature replay {sim.path.name}")
-    except BaseException:
-        sim.close()
-        raise
-    try:
-        app = ReplayApp(sim, window, Options(operator=operator, max_seconds=max_seconds, hint=False))
-    except BaseException:
-        window.close()
-        sim.close()
-        raise
-    try:
-        return app.run()
-    finally:
-        app.close()
-        sim.close()
+    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, f"vcreature replay {sim.path.name}"),
+                         lambda window: ReplayApp(sim, window, Options(operator=operator, max_seconds=max_seconds,
+                                                                       hint=False)))

@@ -66,6 +66,34 @@ def favour_physics(niceness: int = WINDOW_NICENESS) -> None:
         pass
 
 
+def stop_child(conn: Any, proc: Any, timeout: float = 5.0) -> None:
+    """Ask a child process to quit over its pipe, wait, terminate it if it does not, close the pipe."""
+    try:
+        conn.send(("quit",))
+    except (BrokenPipeError, ConnectionResetError, OSError):
+        pass
+    proc.join(timeout=timeout)
+    if proc.is_alive():
+        proc.terminate()
+        proc.join(timeout=timeout)
+    conn.close()
+
+
+def hand_message(message: tuple[Any, ...], mouse: MouseDriver) -> bool:
+    """Apply a window's hand message (pointer target, grab, release) to the mouse driver of a
+    physics process; False for any other message."""
+    kind = message[0]
+    if kind == "pointer":
+        mouse.target = np.asarray(message[1], dtype=float)
+    elif kind == "grab":
+        mouse.grab()
+    elif kind == "release":
+        mouse.release()
+    else:
+        return False
+    return True
+
+
 class StartError(RuntimeError):
     """The physics process could not build the runtime (or start the session); says why."""
 
@@ -205,13 +233,9 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
                 kind = message[0]
                 if kind == "quit":
                     return
-                if kind == "pointer":
-                    mouse.target = np.asarray(message[1], dtype=float)
-                elif kind == "grab":
-                    mouse.grab()
-                elif kind == "release":
-                    mouse.release()
-                elif kind == "set":
+                if hand_message(message, mouse):
+                    continue
+                if kind == "set":
                     study.reconfigure(runtime, message[1], message[2])
                 elif kind == "pause":
                     paused = bool(message[1])
@@ -398,15 +422,7 @@ class PhysicsProcess:
 
     def close(self) -> None:
         """Stop the physics process and release this side's world."""
-        try:
-            self.conn.send(("quit",))
-        except (BrokenPipeError, ConnectionResetError, OSError):
-            pass
-        self.proc.join(timeout=5)
-        if self.proc.is_alive():
-            self.proc.terminate()
-            self.proc.join(timeout=5)
-        self.conn.close()
+        stop_child(self.conn, self.proc)
         self._physics.close()
         if self.device is not None:
             self.device.stop()  # after the physics: the loop's state goes stale, then it exits at zero force
