@@ -95,6 +95,20 @@ def create_database(path: Path, manifest: dict[str, Any]) -> None:
     conn.close()
 
 
+#: Rows per INSERT statement (SQLite allows 32766 parameters: 21 columns x 500 rows stay under).
+ROWS_PER_STATEMENT = 500
+
+
+def insert_rows(conn: sqlite3.Connection, sql: str, rows: Sequence[tuple[Any, ...]]) -> None:
+    """Insert `rows` with one multi-row statement per ROWS_PER_STATEMENT rows rather than one per
+    row: the sqlite3 module lets go of the GIL for every statement it runs, and each time it
+    wants it back the simulation's thread is made to stop, so fewer statements disturb it less."""
+    head, _, values = sql.partition(" VALUES ")
+    for start in range(0, len(rows), ROWS_PER_STATEMENT):
+        chunk = rows[start:start + ROWS_PER_STATEMENT]
+        conn.execute(f"{head} VALUES {', '.join([values] * len(chunk))}", [v for row in chunk for v in row])
+
+
 class Writer:
     """The writer thread: rows queued from the simulation, committed at least every `commit_every` s."""
 
@@ -144,7 +158,7 @@ class Writer:
                     break
                 for sql, rows in item:
                     if rows:
-                        conn.executemany(sql, rows)
+                        insert_rows(conn, sql, rows)
                         dirty = True
                 if dirty and time.monotonic() - last >= self.commit_every:
                     conn.commit()
