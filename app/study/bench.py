@@ -7,7 +7,7 @@ time over the bare one (target: at most 5 % more).  The recorded session is then
 headless, plain and with the full check, as multiples of real time (target: at least 2x).
 Last, the frame time of the exhibit window (EGL offscreen, the runtime in the window's process,
 where logging costs the frame loop most) with the session logging on and off: one window
-switching between two sims, one of them a study, in alternating one-second blocks.
+switching between two sims, one of them a study, in alternating half-second blocks.
 """
 
 from __future__ import annotations
@@ -140,7 +140,7 @@ class FrameOverhead:
     size: tuple[int, int]
 
 
-def window_overhead(seconds: float = 12.0, block: float = 1.0, size: tuple[int, int] = (960, 540),
+def window_overhead(seconds: float = 20.0, block: float = 0.5, size: tuple[int, int] = (960, 540),
                     root: Path | None = None) -> FrameOverhead:
     """Frame time with and without logging over `seconds`, blocks of `block` s alternating ABBA."""
     from app.study.live import StudySpec
