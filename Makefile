@@ -23,6 +23,7 @@ bench: $(STAMP)
 	$(BIN)/python -m app.bench
 	$(BIN)/python -m app.window.bench
 	$(BIN)/python -m app.devices.bench
+	$(BIN)/python -m app.study.bench
 
 soak: $(STAMP)
 	$(BIN)/python -m app.kiosk.soak --hours 1
