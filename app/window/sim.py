@@ -155,8 +155,9 @@ class InlineSim:
         return self.runtime.advance_steps(dt) if self.driver is not None else self.runtime.advance(dt)
 
     def step(self) -> None:
-        """One control tick (while paused)."""
-        self.runtime.tick()
+        """One control tick (while paused; none once a session has ended)."""
+        if not self.study.finished:
+            self.runtime.tick()
 
     def set_paused(self, paused: bool) -> None:
         """Stop or restart time."""
