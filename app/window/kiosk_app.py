@@ -17,33 +17,37 @@ from typing import Any
 
 import glfw
 
-from app.config import Config, load_config
+from app.config import load_config
 from app.kiosk.controller import FrameResult, KioskController, open_controller
 from app.kiosk.idle import Input
 from app.kiosk.inputs import InputSwitch
 from app.kiosk.kiosk_config import KioskConfig
 from app.kiosk.operator import KeyPress, MenuView, key_from_glfw
 from app.runtime import Snapshot
+from app.study.live import NoStudy
 from app.window.app import ExhibitApp, Options
 from app.window.backends import Event, Window
 from app.window.kiosk_process import KioskProcess
 from app.window.pointer import MouseDriver
+from app.window.sim import InlineSim
 
 MENU_TITLE = "Operator"
 log = logging.getLogger("vcreature.kiosk")
 
 
-class KioskSim:
-    """The kiosk sim in this process: the sim interface `ExhibitApp` draws from, over the
-    controller's (replaceable) runtime, with the visitor's `InputSwitch`."""
-
-    inline = True
-    device = None
+class KioskSim(InlineSim):
+    """The kiosk sim in this process: `InlineSim` over the controller's (replaceable) runtime,
+    with the visitor's `InputSwitch`."""
 
     def __init__(self, controller: KioskController, switch: InputSwitch) -> None:
+        # Not InlineSim.__init__: the runtime is the controller's, and changes when it rebuilds.
         self.controller = controller
         self.switch = switch
         self.mouse = switch.mouse
+        self.device = None
+        self.driver = None
+        self.study = NoStudy()
+        self.paused = False
         self._last_t = -1.0
         self.attach()
         self.device_name = controller.device = switch.use(controller.device)
@@ -53,7 +57,7 @@ class KioskSim:
         self.controller.runtime.world.set_pointer_target(self.mouse.target)
         self.switch.attach(self.controller.runtime)
 
-    @property
+    @property  # type: ignore[override]
     def runtime(self) -> Any:
         """The controller's runtime now."""
         return self.controller.runtime
@@ -72,21 +76,6 @@ class KioskSim:
     def initial_pointer(self) -> Any:
         """Where a reset puts the hand."""
         return self.controller.initial.pointer
-
-    @property
-    def snapshot(self) -> Snapshot:
-        """The latest snapshot."""
-        return self.controller.runtime.snapshot
-
-    @property
-    def config(self) -> Config:
-        """The config the runtime runs with now."""
-        return self.controller.runtime.config
-
-    @property
-    def creature(self) -> Any:
-        """The creature (for the renderer)."""
-        return self.controller.runtime.world.creature
 
     def advance(self, dt: float) -> int:
         """The controller's protected advance (step by step with a device)."""
@@ -113,29 +102,6 @@ class KioskSim:
 
     def set_paused(self, paused: bool) -> None:
         """A kiosk never pauses."""
-
-    def reconfigure(self, changes: Any, source: str) -> None:
-        """Change tuning keys live."""
-        self.controller.runtime.reconfigure(changes, source)
-
-    def send_pointer(self) -> None:
-        """The mouse driver runs inside the runtime: nothing to send."""
-
-    def grab(self) -> None:
-        """Grasp the nearest apple in reach at the next tick."""
-        self.mouse.grab()
-
-    def release(self) -> None:
-        """Let go at the next tick."""
-        self.mouse.release()
-
-    def drain(self) -> list[Snapshot]:
-        """The snapshot, once per new simulated time."""
-        snap = self.snapshot
-        if snap.state.t == self._last_t:
-            return []
-        self._last_t = snap.state.t
-        return [snap]
 
     def close(self) -> None:
         """Stop the device loop; the controller owns the runtime and closes it."""
