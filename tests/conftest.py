@@ -5,8 +5,11 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
+
+import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"
@@ -28,3 +31,30 @@ def vcreature(*args: str, cwd: Path | None = None) -> subprocess.CompletedProces
     """Run the real command line."""
     return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True,
                           cwd=cwd or ROOT, timeout=300)
+
+
+@pytest.fixture()
+def null_exhibit() -> Iterator[Callable[..., object]]:
+    """Makes ExhibitApps on the null (EGL) backend over an InlineSim of the default profile, the
+    runtime at `.runtime`; skips where EGL has no OpenGL 3.3.  Closed after the test."""
+    from app.config import load_config
+    from app.window.app import ExhibitApp, Options, inline_sim
+    from app.window.backends import WindowUnavailable, open_window
+
+    made: list[tuple[object, object]] = []
+
+    def make(size: tuple[int, int] = (480, 270), max_frames: int = 1) -> object:
+        try:
+            window = open_window("null", size)
+        except WindowUnavailable as exc:
+            pytest.skip(str(exc))
+        sim = inline_sim(load_config())
+        exhibit = ExhibitApp(sim, window, Options(max_frames=max_frames))
+        exhibit.runtime = sim.runtime  # the tests look into the runtime directly
+        made.append((exhibit, sim))
+        return exhibit
+
+    yield make
+    for exhibit, sim in made:
+        exhibit.close()
+        sim.close()

@@ -19,7 +19,7 @@ import pytest
 from app.config import load_config
 from app.render.common import RenderUnavailable
 from app.render.offscreen import read_png
-from app.window.backends import Event, WindowUnavailable
+from app.window.backends import Event
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (480, 270)
@@ -44,21 +44,9 @@ def hand_mask(img: np.ndarray) -> np.ndarray:
 
 
 @pytest.fixture()
-def app() -> Iterator[object]:
-    """An ExhibitApp on the null backend (skips where EGL has no OpenGL 3.3)."""
-    from app.window.app import ExhibitApp, Options, inline_sim
-    from app.window.backends import open_window
-
-    try:
-        window = open_window("null", SIZE)
-    except WindowUnavailable as exc:
-        pytest.skip(str(exc))
-    sim = inline_sim(load_config())
-    exhibit = ExhibitApp(sim, window, Options(max_frames=2))
-    exhibit.runtime = sim.runtime  # the tests look into the runtime directly
-    yield exhibit
-    exhibit.close()
-    sim.close()
+def app(null_exhibit) -> object:
+    """An ExhibitApp on the null backend, two frames a run."""
+    return null_exhibit(SIZE, max_frames=2)
 
 
 def key(k: int) -> list[Event]:

@@ -4,33 +4,20 @@ injected into the window, the runtime ticked in this process."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import glfw
 import numpy as np
 import pytest
 
 from app.config import load_config
-from app.window.backends import Event, WindowUnavailable
+from app.window.backends import Event
 
 SIZE = (480, 270)
 
 
 @pytest.fixture()
-def app() -> Iterator[object]:
-    """An ExhibitApp on the null backend with an InlineSim (skips where EGL has no OpenGL 3.3)."""
-    from app.window.app import ExhibitApp, Options, inline_sim
-    from app.window.backends import open_window
-
-    try:
-        window = open_window("null", SIZE)
-    except WindowUnavailable as exc:
-        pytest.skip(str(exc))
-    sim = inline_sim(load_config())
-    exhibit = ExhibitApp(sim, window, Options(max_frames=1))
-    yield exhibit
-    exhibit.close()
-    sim.close()
+def app(null_exhibit) -> object:
+    """An ExhibitApp on the null backend, one frame a run."""
+    return null_exhibit(SIZE, max_frames=1)
 
 
 def send(app, *events: Event) -> None:
