@@ -261,6 +261,9 @@ def test_report_has_figures_and_summaries(session, tmp_path):
     assert [r["minute"] for r in rows] == ["1", "2", "3"] * 2
     assert {"gaze_shifts", "reaches", "touches", "focus_changes", "grabs"} <= set(rows[0])
     assert sum(int(r["grabs"]) for r in rows) == 2
+    assert [int(r["markers"]) for r in rows] == [1, 0, 0] * 2  # "apple in hand" at 0.6 s
+    assert page.count("<h3>Markers and pauses</h3>") == 2 and "<td>apple in hand</td>" in page
+    assert "marker at t=0.6" in page  # drawn on the attention figure
     with (out / "focus_share.csv").open() as handle:
         shares = list(csv.DictReader(handle))
     for minute in ("1", "2", "3"):

@@ -1,7 +1,8 @@
 """`report`: one HTML page (inline SVG, no plotting library) and summary CSVs across sessions.
 
 Per session: each object's attention (a_bot + a_top) over time with the schedule steps
-marked, the focus as a timeline, rule activations, touches by body part, and per-minute
+(dashed) and the experimenter's markers (orange) marked, the markers and pauses as a list,
+the focus as a timeline, rule activations, touches by body part, and per-minute
 summaries (share of time looking at each object, gaze shifts, reaches, touches).  The same
 per-minute figures for every session go to `minute_summary.csv` and `focus_share.csv`.
 Touches count contacts made by anything but the table (the creature's own arms resting on
@@ -26,6 +27,9 @@ PALETTE = ("#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e
 KNOWN_COLORS = {"redapple": "#d62728", "greenapple": "#2ca02c", "pointer": "#1f77b4", "table": "#8c564b"}
 WIDTH, PAD_L, PAD_R, PAD_T, PAD_B = 900, 110, 20, 12, 28
 MAX_POINTS = 1200
+MARKER_COLOR = "#ff7f0e"
+#: The events listed under "Markers and pauses".
+NOTED = ("marker", "pause", "resume")
 REPORT_FILES = ("index.html", "minute_summary.csv", "focus_share.csv")
 
 
@@ -108,7 +112,8 @@ def minute_rows(data: SessionData, bin_s: float = 60.0) -> tuple[list[dict[str, 
                         "focus_changes": sum(1 for e in data.of_kind("focus") if inside(e[0])),
                         "reaches": sum(1 for e in data.of_kind("rule_on") if e[1] == "reach" and inside(e[0])),
                         "touches": len(touches),
-                        "grabs": sum(1 for e in data.of_kind("grab") if inside(e[0]))})
+                        "grabs": sum(1 for e in data.of_kind("grab") if inside(e[0])),
+                        "markers": sum(1 for e in data.of_kind("marker") if inside(e[0]))})
         for obj, n in sorted(looked.items(), key=lambda kv: (-kv[1], str(kv[0]))):
             shares.append({**base, "minute": b + 1, "object": obj if obj is not None else "",
                            "share": round(n / ticks, 6) if ticks else 0.0})
@@ -150,7 +155,7 @@ def _fmt(v: float) -> str:
 
 
 def attention_svg(data: SessionData) -> str:
-    """Each object's total attention over time, schedule steps as dashed lines."""
+    """Each object's total attention over time, schedule steps as dashed lines, markers solid."""
     height = 260
     series = {n: s for n, s in data.attention.items() if n != "table"}
     values = [v for s in series.values() for v in s if not math.isnan(v)]
@@ -168,6 +173,10 @@ def attention_svg(data: SessionData) -> str:
     for t, label, _ in data.of_kind("schedule"):
         parts.append(f'<line x1="{x_of(t):.1f}" y1="{PAD_T}" x2="{x_of(t):.1f}" y2="{height - PAD_B}" stroke="#888" '
                      f'stroke-dasharray="4 3"><title>{html.escape(str(label))} at t={t:g} s</title></line>')
+    for t, note, _ in data.of_kind("marker"):
+        parts.append(f'<line x1="{x_of(t):.1f}" y1="{PAD_T}" x2="{x_of(t):.1f}" y2="{height - PAD_B}" '
+                     f'stroke="{MARKER_COLOR}" stroke-width="1.5"><title>marker at t={t:g} s: '
+                     f'{html.escape(str(note))}</title></line>')
     stride = max(1, len(data.t) // MAX_POINTS)
     for i, (name, s) in enumerate(sorted(series.items())):
         points, path = [], []
@@ -275,6 +284,13 @@ def _table(rows: list[dict[str, Any]], columns: list[str]) -> str:
     return f"<table><tr>{head}</tr>{body}</table>"
 
 
+def noted_html(data: SessionData) -> str:
+    """The experimenter's markers and pauses as a table (nothing when there are none)."""
+    rows = [{"t (s)": f"{t:.2f}", "event": kind, "note": subject or ""} for t, kind, subject, _ in data.events
+            if kind in NOTED]
+    return f"<h3>Markers and pauses</h3>{_table(rows, ['t (s)', 'event', 'note'])}" if rows else ""
+
+
 def session_html(data: SessionData, bin_s: float) -> str:
     """One session's section of the page."""
     m = data.manifest
@@ -284,7 +300,7 @@ def session_html(data: SessionData, bin_s: float) -> str:
     for row in summary:
         share = {s["object"]: s["share"] for s in shares if s["minute"] == row["minute"]}
         wide.append({**row, **{f"look {o or 'nothing'}": f"{100 * share.get(o, 0.0):.0f}%" for o in objects}})
-    columns = ["minute", "seconds", "gaze_shifts", "focus_changes", "reaches", "touches", "grabs"] + [
+    columns = ["minute", "seconds", "gaze_shifts", "focus_changes", "reaches", "touches", "grabs", "markers"] + [
         f"look {o or 'nothing'}" for o in objects]
     state = "finished" if data.finished else "UNFINISHED (cut off; no end row)"
     proto = m.get("protocol", {})
@@ -295,7 +311,7 @@ def session_html(data: SessionData, bin_s: float) -> str:
             f"seed {m.get('seed')}, started {html.escape(str(m.get('start_wall')))}, "
             f"{data.length:.1f} s logged, {state}; config sha256 <code>{str(m.get('config_sha256'))[:16]}…</code>, "
             f"app {html.escape(str(m.get('app_version')))}</p>"
-            f"<h3>Attention of each object</h3>{attention_svg(data)}"
+            f"<h3>Attention of each object</h3>{attention_svg(data)}{noted_html(data)}"
             f"<h3>Focus</h3>{focus_svg(data)}<h3>Rule activations</h3>{rules_svg(data)}"
             f"<h3>Touches by body part</h3>{touches_svg(data)}"
             f"<h3>Per {bin_s:g} s</h3>{_table(wide, columns)}</section>")
