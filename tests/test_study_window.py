@@ -333,3 +333,51 @@ def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(tmp_pat
     assert ("marker", "reached twice") in events, events
     assert ("pause", None) in events
     assert events[-1] == ("end", "window closed")
+
+
+def test_killed_physics_process_leaves_a_readable_session_and_one_clear_message(protocols):
+    """SIGKILL of the physics process mid-session: the window says so in one line and exits 1;
+    the database keeps the ticks to within a second of the kill and shows as unfinished."""
+    import os
+    import signal
+    import time
+
+    sessions = protocols / "sessions"
+    proc = subprocess.Popen([sys.executable, "-m", "app", "study", "--participant", "P14", "--protocol",
+                             str(protocols / "long.toml"), "--backend", "null", "--max-seconds", "60",
+                             "--sessions", str(sessions)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, cwd=ROOT)
+    try:
+        deadline = time.monotonic() + 60
+        ticks = 0
+        while ticks < 100 and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.3)
+            found = list(sessions.glob("P14_*/session.sqlite"))
+            if found:
+                try:
+                    ticks = query(found[0].parent, "SELECT COUNT(*) FROM ticks")[0][0]
+                except sqlite3.OperationalError:
+                    ticks = 0
+        assert ticks >= 100, proc.stderr.read() if proc.poll() is not None else "no ticks logged"
+        children = subprocess.run(["pgrep", "-P", str(proc.pid)], capture_output=True, text=True).stdout.split()
+        physics = [int(c) for c in children
+                   if "resource_tracker" not in Path(f"/proc/{c}/cmdline").read_bytes().decode(errors="replace")]
+        assert len(physics) == 1, children
+        time.sleep(1.0)
+        os.kill(physics[0], signal.SIGKILL)
+        killed = time.monotonic()
+        out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 1, err
+    assert "Traceback" not in err and "ended unexpectedly" in err and "sessions --close" in err
+    folder = next(sessions.glob("P14_*"))
+    rows = query(folder, "SELECT tick, t, mono FROM ticks ORDER BY tick")
+    assert [r[0] for r in rows] == list(range(1, len(rows) + 1)), "ticks are missing in the middle"
+    assert killed - rows[-1][2] < 1.0, f"the last {killed - rows[-1][2]:.2f} s before the kill were lost"
+    assert not query(folder, "SELECT * FROM events WHERE kind = 'end'"), "a killed session has no end row"
+    listed = subprocess.run([sys.executable, "-m", "app", "sessions", "--sessions", str(sessions)],
+                            capture_output=True, text=True, cwd=ROOT, timeout=60).stdout
+    assert "P14" in listed and "UNFINISHED" in listed

@@ -113,16 +113,24 @@ def _study_window(args: argparse.Namespace, protocol_path: Path, root: Path) -> 
     info = {"device_spec": to_plain(device.spec),
             "device_profile": None if device.profile is None else to_plain(device.profile)}
     spec = StudySpec(args.participant, str(protocol_path), str(root), device.spec.name, args.seed, info, args.lsl)
+    from app.study.store import find_sessions
+
+    def latest() -> Path | None:
+        started = [s for s in find_sessions(root) if s.participant == args.participant]
+        return max(started, key=lambda s: s.start_wall).path if started else None
+
     try:
         code = run_window(None, parse_size(args.size), args.fullscreen, False, args.backend, None, args.physics,
                           device, spec, args.max_seconds)
     except StartError as error:
         raise SessionError(f"the session could not start: {error}") from None
-    from app.study.store import find_sessions
-
-    started = [s for s in find_sessions(root) if s.participant == args.participant]
-    if started:
-        print(max(started, key=lambda s: s.start_wall).path)
+    except RuntimeError as error:  # the physics process died: what it logged is on disk
+        print(f"vcreature study: {error}; the session logged until then is in {latest()} "
+              "(close it with 'vcreature sessions --close', export it as it is)", file=sys.stderr)
+        return 1
+    path = latest()
+    if path is not None:
+        print(path)
     return code
 
 
