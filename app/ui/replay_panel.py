@@ -1,9 +1,9 @@
 """The replay's controls: where in the session, play/pause, speed, and its landmarks to jump to.
 
-A time slider over the whole session (the part not re-simulated yet shown as a share), the
-transport buttons, the speeds of `SPEEDS`, and the session's markers, schedule steps and
-grasps as a list: a click puts the play head there.  It draws inside the overlay's frame and
-acts only on the `ReplaySim` it is given.
+A time slider over the whole session (the experimenter's markers as ticks on it, the part
+not re-simulated yet shown as a share), the transport buttons, the speeds of `SPEEDS`, and
+the session's markers, schedule steps and grasps as a list: a click puts the play head there.
+It draws inside the overlay's frame and acts only on the `ReplaySim` it is given.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ from app.ui.study_panel import clock
 JUMP_S = 5.0
 #: Room the overlay's attention and history panels take at the left edge (their width and margins).
 LEFT_PANELS_W = 460.0
+#: The markers' ticks on the time slider (the report draws markers in the same orange).
+MARKER_COLOUR = (1.0, 0.50, 0.05, 1.0)
 #: The panel's events list: at most this many rows tall.
 EVENT_ROWS = 7
 
@@ -43,6 +45,7 @@ class ReplayPanel:
         changed, head = imgui.slider_float("##time", sim.head, 0.0, max(sim.duration, 1e-3),
                                            f"{clock(sim.head, tenths=True)} / {clock(sim.duration)}")
         imgui.pop_item_width()
+        self._marks_on_slider()
         if changed:
             sim.seek(head)
         if sim.available_share < 1.0:
@@ -77,3 +80,15 @@ class ReplayPanel:
                     sim.seek(event.t)
             imgui.end_child()
         imgui.end()
+
+    def _marks_on_slider(self) -> None:
+        """The experimenter's markers as orange ticks along the time slider just drawn."""
+        sim = self.sim
+        lo, hi = imgui.get_item_rect_min(), imgui.get_item_rect_max()
+        draw = imgui.get_window_draw_list()
+        colour = imgui.color_convert_float4_to_u32(imgui.ImVec4(*MARKER_COLOUR))
+        for event in sim.events:
+            if event.kind == "marker" and sim.duration > 0:
+                x = lo.x + (hi.x - lo.x) * min(max(event.t / sim.duration, 0.0), 1.0)
+                draw.add_line(imgui.ImVec2(x, lo.y), imgui.ImVec2(x, lo.y + 5), colour, 2.0)
+                draw.add_line(imgui.ImVec2(x, hi.y - 5), imgui.ImVec2(x, hi.y), colour, 2.0)
