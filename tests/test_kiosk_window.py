@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from app.kiosk.pin import MIN_ITERATIONS, hash_pin
-from tests.test_window import ROOT, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+from tests.test_window import ROOT, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
 
 PIN = "2468"
 
@@ -60,13 +60,7 @@ def test_kiosk_window_ignores_quit_keys_and_quits_from_the_menu(xvfb: str, tmp_p
                              "--kiosk-config", str(site)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
     try:
-        window = ""
-        deadline = time.monotonic() + 20
-        while not window and time.monotonic() < deadline and proc.poll() is None:
-            window = xdo(xvfb, "search", "--name", "^vcreature$").strip()
-            time.sleep(0.2)
-        assert window, f"no window appeared: {proc.stderr.read() if proc.poll() is not None else ''}"
-        wid = window.splitlines()[0]
+        wid = wait_for_window(xvfb, "vcreature", proc, 20.0)
         time.sleep(1.0)
         for keys in ("Escape", "alt+F4", "ctrl+q", "ctrl+w"):
             xdo(xvfb, "key", "--window", wid, keys)

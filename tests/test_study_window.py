@@ -18,6 +18,7 @@ from app.render.offscreen import read_png
 from app.study.live import COMPLETE, STOPPED, StudySpec
 from app.study.replay import check
 from app.window.backends import Event, WindowUnavailable
+from tests.test_window import wait_for_file, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (640, 360)
@@ -261,42 +262,24 @@ def button_mask(img: np.ndarray) -> np.ndarray:
     return (b > 110) & (b - r > 60) & (g > 60) & (g < b) & (r < 110)
 
 
-def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(tmp_path):
+def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(xvfb, tmp_path):  # noqa: F811
     """`vcreature study` in a real glfw window: clicking the panel's note field, typing and
     pressing Enter logs the marker; clicking Pause pauses; Esc closes and the session ends."""
     import os
-    import shutil
     import signal
     import time
 
-    from tests.test_window import free_display, wait_for_file, xdo  # the Xvfb helpers
-
-    if shutil.which("Xvfb") is None or shutil.which("xdotool") is None:
-        pytest.skip("Xvfb and xdotool are needed (apt-get install xvfb xdotool)")
-    n = free_display()
-    server = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x640x24", "-nolisten", "tcp"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    display = f":{n}"
+    display = xvfb
     (tmp_path / "long.toml").write_text(PROTOCOL.format(duration=120.0), encoding="utf-8")
     shots = tmp_path / "shots"
     env = {**os.environ, "DISPLAY": display, "PYTHONPATH": str(ROOT), "VCREATURE_SCREENSHOT_DIR": str(shots)}
     proc = None
     try:
-        for _ in range(100):
-            if os.path.exists(f"/tmp/.X11-unix/X{n}"):
-                break
-            time.sleep(0.05)
         proc = subprocess.Popen([sys.executable, "-m", "app", "study", "--participant", "P13", "--protocol",
                                  str(tmp_path / "long.toml"), "--size", "960x540", "--sessions",
                                  str(tmp_path / "sessions")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, env=env, cwd=ROOT)
-        window = ""
-        deadline = time.monotonic() + 30
-        while not window and time.monotonic() < deadline and proc.poll() is None:
-            window = xdo(display, "search", "--name", "^vcreature study P13$").strip()
-            time.sleep(0.2)
-        assert window, f"no window appeared: {proc.stderr.read() if proc.poll() is not None else ''}"
-        wid = window.splitlines()[0]
+        wid = wait_for_window(display, "vcreature study P13", proc)
         time.sleep(1.0)
         xdo(display, "key", "--window", wid, "F12")
         frame = read_png(wait_for_file(shots, 1)[0])
@@ -325,8 +308,6 @@ def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(tmp_pat
         if proc is not None and proc.poll() is None:
             proc.send_signal(signal.SIGTERM)
             proc.communicate(timeout=20)
-        server.terminate()
-        server.wait(timeout=10)
     assert proc.returncode == 0, err
     folder = Path(out.strip().splitlines()[-1])
     events = query(folder, "SELECT kind, subject FROM events ORDER BY id")

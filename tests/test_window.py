@@ -250,6 +250,17 @@ def xdo(display: str, *args: str) -> str:
     return result.stdout
 
 
+def wait_for_window(display: str, title: str, proc: subprocess.Popen, timeout: float = 30.0) -> str:
+    """The X id of the first window named exactly `title` that `proc` opens (fails if none does)."""
+    window = ""
+    deadline = time.monotonic() + timeout
+    while not window and time.monotonic() < deadline and proc.poll() is None:
+        window = xdo(display, "search", "--name", f"^{title}$").strip()
+        time.sleep(0.2)
+    assert window, f"no window appeared: {proc.stderr.read() if proc.poll() is not None else ''}"
+    return window.splitlines()[0]
+
+
 def wait_for_file(folder: Path, count: int, timeout: float = 20.0) -> list[Path]:
     """Wait until the folder holds `count` screenshots."""
     deadline = time.monotonic() + timeout
@@ -269,13 +280,7 @@ def test_real_window_under_xvfb(xvfb: str, tmp_path: Path) -> None:
     proc = subprocess.Popen([sys.executable, "-m", "app", "run", "--operator", "--size", "960x540"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
     try:
-        window = ""
-        deadline = time.monotonic() + 30
-        while not window and time.monotonic() < deadline and proc.poll() is None:
-            window = xdo(xvfb, "search", "--name", "^vcreature$").strip()
-            time.sleep(0.2)
-        assert window, f"no window appeared: {proc.stderr.read() if proc.poll() is not None else ''}"
-        wid = window.splitlines()[0]
+        wid = wait_for_window(xvfb, "vcreature", proc)
         for x in range(380, 470, 15):  # wave on the creature's right (image left) ...
             xdo(xvfb, "mousemove", "--window", wid, str(x), "300")
             time.sleep(0.1)
