@@ -7,6 +7,8 @@ wall time into whole control ticks with a catch-up cap, for windows; `advance_st
 into single physics steps (the same steps and ticks, in finer chunks), for a device loop that
 needs the hand's state fresh every millisecond.  Whoever must see every tick (a study's
 log) adds a callable to `on_tick`; it gets each new snapshot, however the ticks were run.
+Stopping is the runtime's own state: after `halt` (a protocol's end, a quit, an error in a
+tick) no further step runs, whichever of `step`, `tick`, `advance` or `advance_steps` is asked.
 """
 
 from __future__ import annotations
@@ -86,7 +88,13 @@ class Runtime:
         self.on_tick: list[Callable[[Snapshot], None]] = []
         self._wall_debt = 0.0
         self._period_open = False  # the driver has run for the control period under way
+        self.halted: str | None = None  # why the runtime stopped for good, once it has
         self.snapshot = self._think()
+
+    def halt(self, reason: str) -> None:
+        """Stop for good: no physics step runs after this (the first reason is kept)."""
+        if self.halted is None:
+            self.halted = reason
 
     def _think(self) -> Snapshot:
         state = self.world.read_state(self.clock.t, self.clock.step)
@@ -97,14 +105,24 @@ class Runtime:
 
     def tick(self) -> Snapshot:
         """One control period: input, `control_steps` physics steps, then senses to motion
-        (after `step` calls, the rest of the period under way)."""
-        while not self.step():
+        (after `step` calls, the rest of the period under way); nothing once halted."""
+        while self.halted is None and not self.step():
             pass
         return self.snapshot
 
     def step(self) -> bool:
         """One physics step: the driver first when a control period starts, senses to motion when
-        it ends.  Any mix of `step` and `tick` runs the same sequence; True when a tick completed."""
+        it ends.  Any mix of `step` and `tick` runs the same sequence; True when a tick completed.
+        Once halted it does nothing and returns False; an error in a step halts the runtime."""
+        if self.halted is not None:
+            return False
+        try:
+            return self._step()
+        except BaseException as error:
+            self.halt(f"error: {type(error).__name__}: {error}")
+            raise
+
+    def _step(self) -> bool:
         clock = self.clock
         if not self._period_open:
             changes = self.driver.before_tick(clock.t, self.world, self.rng)
@@ -135,9 +153,13 @@ class Runtime:
         cap = max(1, self.config.physics.max_catch_up_steps // self.clock.control_steps)
         ticks = min(int(self._wall_debt / self.clock.control_dt), cap)
         self._wall_debt = min(self._wall_debt - ticks * self.clock.control_dt, self.clock.control_dt)
+        done = 0
         for _ in range(ticks):
+            if self.halted is not None:
+                break
             self.tick()
-        return ticks
+            done += 1
+        return done
 
     def advance_steps(self, wall_seconds: float) -> int:
         """Run the physics steps `wall_seconds` of real time owe, one `step` at a time, with the
@@ -150,6 +172,8 @@ class Runtime:
         self._wall_debt = min(self._wall_debt - steps * clock.dt, clock.control_dt)
         ticks = 0
         for _ in range(steps):
+            if self.halted is not None:
+                break
             ticks += self.step()
         return ticks
 

@@ -309,4 +309,4 @@ def test_sigterm_ends_the_session_with_its_end_row(files, tmp_path):
     child.send_signal(signal.SIGTERM)
     assert child.wait(timeout=20) != 0
     (info,) = find_sessions(sessions)
-    assert info.finished and info.end_reason == "terminated" and info.ticks > 0
+    assert info.finished and info.end_reason == "terminated (SIGTERM)" and info.ticks > 0

@@ -225,7 +225,7 @@ def cmd_sessions(args: argparse.Namespace) -> int:
         print(f"no sessions in {root}")
         return 0
     for s in found:
-        flag = "finished" if s.finished else "UNFINISHED"
+        flag = ("finished" if s.complete else "finished, incomplete") if s.finished else "UNFINISHED"
         if s.end_reason is not None and s.end_reason.startswith("unreadable"):
             print(f"{s.session_id:<28} UNREADABLE ({s.end_reason})")
             continue

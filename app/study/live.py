@@ -20,7 +20,15 @@ import numpy as np
 
 from app.runtime import Driver, Runtime, Snapshot
 from app.study.protocol import Protocol, Step, load_protocol
-from app.study.session import Setup, StudySession, build_runtime, setup_for
+from app.study.session import (
+    END_COMPLETED,
+    END_STOPPED,
+    END_WINDOW_CLOSED,
+    Setup,
+    StudySession,
+    build_runtime,
+    setup_for,
+)
 from app.world.scene import World
 
 RUNNING, PAUSED, COMPLETE, STOPPED = "running", "paused", "complete", "stopped"
@@ -101,6 +109,7 @@ class LiveStudy:
         self.state = RUNNING
         self.markers = 0
         self._creature: Any = None
+        self._runtime: Runtime | None = None
         self._t = 0.0
 
     @property
@@ -117,6 +126,7 @@ class LiveStudy:
             self.close(f"stopped by an error ({error})")
             raise
         self._creature = runtime.world.creature
+        self._runtime = runtime
         runtime.on_tick.append(self._log)
         return runtime
 
@@ -126,8 +136,14 @@ class LiveStudy:
         self.session.log(snapshot, self._creature)
         self._t = snapshot.state.t
         if self._t >= self.protocol.duration - 1e-9:
-            self.session.close("completed")
+            self.session.close(END_COMPLETED)
             self.state = COMPLETE
+            self._halt("protocol complete")
+
+    def _halt(self, reason: str) -> None:
+        """Nothing moves once the session is closed: the runtime stops before its next step."""
+        if self._runtime is not None:
+            self._runtime.halt(reason)
 
     @property
     def finished(self) -> bool:
@@ -156,13 +172,14 @@ class LiveStudy:
 
     def stop(self) -> None:
         """The experimenter ends the session early."""
-        self.close("stopped by the experimenter")
+        self.close(END_STOPPED)
 
-    def close(self, reason: str = "window closed") -> None:
+    def close(self, reason: str = END_WINDOW_CLOSED) -> None:
         """End the session if it is still open (an early end is marked incomplete)."""
         if not self.finished:
             self.state = STOPPED
             self.session.close(reason, complete=False)
+            self._halt(reason)
 
     def status(self) -> StudyStatus:
         """The panel's view of the session now."""

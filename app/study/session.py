@@ -56,6 +56,13 @@ FLUSH_EVERY = 0.1
 #: Ticks a touch must be gone before it counts as ended (contacts flicker for a tick or two).
 TOUCH_HOLD_TICKS = 5
 
+#: How a session ended, as its end row and `vcreature sessions` say; all but completion are incomplete.
+END_COMPLETED = "completed"
+END_WINDOW_CLOSED = "window closed"
+END_SIGTERM = "terminated (SIGTERM)"
+END_SIGINT = "interrupted (SIGINT)"
+END_STOPPED = "stopped by the experimenter"
+
 
 def config_hash(config: Mapping[str, Any]) -> str:
     """sha256 of the config as canonical JSON (sorted keys): equal hashes, equal configs."""
@@ -302,7 +309,7 @@ class StudySession:
         fired = self.scheduled.fired if self.scheduled is not None else []
         self.logger.log(self.tick, snapshot, creature, inputs, fired, markers)
 
-    def close(self, reason: str = "completed", complete: bool = True) -> None:
+    def close(self, reason: str = END_COMPLETED, complete: bool = True) -> None:
         """Write the end row, flush and stop the writer."""
         if self.closed:
             return
@@ -375,7 +382,7 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
     ticks = round(protocol.duration / setup.config.physics.control_dt)
     dt = setup.config.physics.control_dt
     start = time.monotonic()
-    previous = _on_sigterm()
+    previous = terminate_on_sigterm()
     try:
         for k in range(ticks):
             snapshot = runtime.tick()
@@ -387,10 +394,10 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
                 if wait > 0:
                     time.sleep(wait)
     except KeyboardInterrupt:
-        session.close("interrupted", complete=False)
+        session.close(END_SIGINT, complete=False)
         raise
     except SystemExit:
-        session.close("terminated", complete=False)
+        session.close(END_SIGTERM, complete=False)
         raise
     except BaseException as error:
         session.close(f"stopped by an error ({error})", complete=False)
@@ -403,7 +410,7 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
     return session.path
 
 
-def _on_sigterm() -> Any:
+def terminate_on_sigterm() -> Any:
     """SIGTERM ends a session cleanly (its end row written); returns the handler it replaced."""
     def stop(signum: int, frame: Any) -> None:
         raise SystemExit(128 + signum)

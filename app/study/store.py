@@ -185,6 +185,7 @@ class SessionInfo:
     last_t: float
     finished: bool
     end_reason: str | None
+    complete: bool = False  # ended by reaching the protocol's duration (not stopped, closed or killed)
 
 
 def database_path(session: str | Path) -> Path:
@@ -239,11 +240,12 @@ def session_info(path: Path) -> SessionInfo:
         end = conn.execute("SELECT detail FROM events WHERE kind = 'end' ORDER BY id DESC LIMIT 1").fetchone()
     finally:
         conn.close()
-    reason = json.loads(end[0]).get("reason") if end else None
+    detail = json.loads(end[0]) if end else {}
     db = database_path(path)
     return SessionInfo(db.parent, str(m.get("session_id", db.parent.name)), str(m.get("participant", "?")),
                        str(m.get("protocol", {}).get("name", "?")), str(m.get("start_wall", "?")),
-                       int(count), float(last_t or 0.0), end is not None, reason)
+                       int(count), float(last_t or 0.0), end is not None, detail.get("reason"),
+                       bool(detail.get("complete", False)))
 
 
 def find_sessions(root: Path) -> list[SessionInfo]:

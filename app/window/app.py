@@ -35,6 +35,7 @@ from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, StudySpec
+from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
 from app.window.pointer import MouseDriver
@@ -145,6 +146,7 @@ class ExhibitApp:
         self.orbit = OrbitCamera(yaw=35.0, pitch=18.0, distance=1.9)
         self.paused = False
         self.step_once = False
+        self.end_reason = END_WINDOW_CLOSED  # what ended the loop, for a session's end row
         self.meter = Meter()
         self._right_drag: tuple[float, float] | None = None
         self._left_down = False  # the left button (or a touch) is down and asked for a grasp
@@ -400,7 +402,8 @@ class ExhibitApp:
         """Called each frame once the sim has advanced (the kiosk acts on its controller's frame here)."""
 
     def on_sigterm(self) -> None:
-        """SIGTERM: close the window, ending the loop."""
+        """SIGTERM: close the window, ending the loop (a session ends as terminated)."""
+        self.end_reason = END_SIGTERM
         self.window.request_close()
 
     def close(self) -> None:
@@ -460,6 +463,8 @@ def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), 
     from app.ui.study_panel import StudyPanel
     from app.window.backends import open_window
 
+    if study is not None:
+        terminate_on_sigterm()  # a session stopped while it starts still ends with its end row
     sim = start_sim(profile, physics, device, study=study)  # first: the physics process starts meanwhile
     if physics == "process":
         favour_physics(DEVICE_WINDOW_NICENESS if sim.device is not None else WINDOW_NICENESS)
@@ -472,25 +477,37 @@ def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), 
             app.panels.append(StudyPanel(sim.study, app.set_paused))
         return app
 
-    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, title), make_app)
+    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, title), make_app, sim.study.close)
 
 
-def run_in_window(sim: Any, open_it: Callable[[], Window], make_app: Callable[[Window], ExhibitApp]) -> int:
+def no_end(reason: str) -> None:
+    """Nothing to tell when the window's loop ends (no session)."""
+
+
+def run_in_window(sim: Any, open_it: Callable[[], Window], make_app: Callable[[Window], ExhibitApp],
+                  on_end: Callable[[str], None] = no_end) -> int:
     """Open the window, make the app and run it until it ends; returns its exit code.  Whatever
-    fails on the way, the app, the window and the sim are released (the sim last)."""
+    fails on the way, the app, the window and the sim are released (the sim last); `on_end` hears
+    why it ended (the window closed, SIGTERM, SIGINT) before the sim closes."""
+    reason = END_WINDOW_CLOSED
     try:
         window = open_it()
-    except BaseException:
-        sim.close()
+        try:
+            app = make_app(window)
+        except BaseException:
+            window.close()
+            raise
+        try:
+            return app.run()
+        finally:
+            reason = app.end_reason
+            app.close()
+    except KeyboardInterrupt:
+        reason = END_SIGINT
         raise
-    try:
-        app = make_app(window)
-    except BaseException:
-        window.close()
-        sim.close()
+    except SystemExit:  # SIGTERM before the window's loop took the signal over (see `run_window`)
+        reason = END_SIGTERM
         raise
-    try:
-        return app.run()
     finally:
-        app.close()
+        on_end(reason)
         sim.close()

@@ -249,6 +249,8 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
                     study.mark(message[1])
                 elif kind == "stop":
                     study.stop()
+                elif kind == "end":
+                    study.close(message[1])
             now = time.perf_counter()
             dt, last = now - last, now
             current = study.status()
@@ -299,6 +301,10 @@ class StudyLink:
     def stop(self) -> None:
         """Ask to end the session early."""
         self.sim._send(("stop",))
+
+    def close(self, reason: str) -> None:
+        """Ask to end the session (incomplete) with `reason`, e.g. the signal that ended the window."""
+        self.sim._send(("end", str(reason)))
 
 
 class PhysicsProcess:
