@@ -251,3 +251,36 @@ def test_haptic_velocity_is_per_report_not_per_poll() -> None:
     fresh = [r for r in readings if r is not None]
     assert len(fresh) == 40
     assert fresh[-1].velocity[0] == pytest.approx(0.5, rel=0.01)
+
+
+def test_linux_uses_the_hidraw_backend(monkeypatch: pytest.MonkeyPatch) -> None:
+    """On Linux the transport is hidapi's hidraw module (/dev/hidraw* paths, usage pages, no usbhid
+    detach), not the wheel's libusb `hid` module."""
+    monkeypatch.setattr(hidmod.sys, "platform", "linux")
+    module = hidmod._hid()
+    assert module.__name__ == "hidraw" and hasattr(module, "enumerate") and hasattr(module, "device")
+
+
+def test_universal_receiver_opens_its_multi_axis_interface(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A Universal Receiver (256f:c652) lists five interfaces; the one with usage page 1, usage 8
+    is opened, whatever order they come in; with none of them a multi-axis controller, none is."""
+    opened: list[bytes] = []
+    pages = [(1, 2), (1, 6), (12, 1), (1, 8), (0xFF00, 1)]
+    infos = [dict(INFO, vendor_id=0x256F, product_id=0xC652, path=f"/dev/hidraw{i}".encode(),
+                  interface_number=i, usage_page=page, usage=usage) for i, (page, usage) in enumerate(pages)]
+    fake = FakeHid(infos[::-1], fail=False)
+    handle = fake.device
+
+    def device() -> Any:
+        h = handle()
+        h.open_path = opened.append  # type: ignore[method-assign]
+        return h
+
+    fake.device = device  # type: ignore[method-assign]
+    monkeypatch.setattr(hidmod, "_hid", lambda: fake)
+    transport = HidTransport(0x256F, 0xC652)
+    transport.open()
+    assert opened == [b"/dev/hidraw3"] and "/dev/hidraw3" in transport.description
+    fake.infos = [i for i in infos if i["usage"] != 8]
+    with pytest.raises(DeviceDisconnected, match="multi-axis"):
+        transport.open()

@@ -42,9 +42,16 @@ def write(tmp_path: Path, text: str) -> Path:
 def test_shipped_profiles_load_and_declare_what_they_lack() -> None:
     """SpaceMice: position and rotation, no force; the example haptic device takes force."""
     profiles = {p.name: p for p in load_profiles()}
-    shipped = {"spacenavigator", "spacemouse-compact", "spacemouse-wireless", "example-haptic"}
-    assert shipped <= set(profiles)
-    for name in ("spacenavigator", "spacemouse-compact", "spacemouse-wireless"):
+    # Every 6-DOF model spacenavd knows of this family, by its ids (spacenavd src/dev.c usbdb).
+    ids = {"spacenavigator": "046d:c626", "spacenavigator-notebooks": "046d:c628",
+           "spaceexplorer": "046d:c627", "spacepilot": "046d:c625", "spacepilot-pro": "046d:c629",
+           "spacemouse-pro": "046d:c62b", "spacemouse-compact": "256f:c635",
+           "spacemouse-wireless": "256f:c62e", "spacemouse-wireless-receiver": "256f:c62f",
+           "spacemouse-wireless-bt": "256f:c63a", "spacemouse-pro-wireless": "256f:c631",
+           "spacemouse-pro-wireless-receiver": "256f:c632", "spacemouse-pro-wireless-bt": "256f:c638",
+           "spacemouse-enterprise": "256f:c633", "universal-receiver": "256f:c652"}
+    assert {name: profiles[name].ids for name in ids} == ids
+    for name in ids:
         spec = profiles[name].spec
         assert spec.has_position and spec.has_rotation and not spec.has_force
     assert profiles["example-haptic"].spec.has_force and profiles["example-haptic"].example
@@ -123,8 +130,16 @@ def test_udev_rule_is_shipped_current_and_uses_uaccess() -> None:
     text = RULE_FILE.read_text()
     assert text == udev_rules(load_profiles())
     assert "MODE" not in text and 'TAG+="uaccess"' in text
+    lines = text.splitlines()
     for profile in load_profiles():
-        present = (f'ATTRS{{idVendor}}=="{profile.vendor_id:04x}", '
-                   f'ATTRS{{idProduct}}=="{profile.product_id:04x}"')
-        assert (present in text) != profile.example
+        hid_id = f'KERNELS=="*:{profile.vendor_id:04X}:{profile.product_id:04X}.*"'
+        hidraw = [line for line in lines if line.startswith('KERNEL=="hidraw*"') and hid_id in line]
+        quiet = [line for line in lines if line.startswith('SUBSYSTEM=="input"') and hid_id in line]
+        assert len(hidraw) == (not profile.example), profile.name
+        assert all(line.endswith('TAG+="uaccess"') for line in hidraw)
+        # libinput leaves every device's input nodes alone (the cap never moves the cursor), except
+        # the Universal Receiver's, which also carry the desktop's CadMouse.
+        shared = profile.name == "universal-receiver"
+        assert len(quiet) == (not profile.example and not shared), profile.name
+        assert all(line.endswith('ENV{LIBINPUT_IGNORE_DEVICE}="1"') for line in quiet)
     assert PROFILE_DIR.is_dir()

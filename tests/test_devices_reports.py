@@ -11,43 +11,91 @@ import pytest
 from app.devices.profiles import PROFILE_DIR, load_profile, load_profiles
 from app.devices.reports import ReportCounter, build_reports, input_table, parse_report
 
-OLD = load_profile(PROFILE_DIR / "spacenavigator.toml")
-NEW = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
+NAVIGATOR = load_profile(PROFILE_DIR / "spacenavigator.toml")
+COMPACT = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
+WIRELESS = load_profile(PROFILE_DIR / "spacemouse-wireless.toml")
 HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
-FULL = 0.002857  # the shipped profiles' counts-to-deflection scale
+FULL = 1.0 / 350  # counts to deflection: the descriptors' logical maximum is 350
+
+#: Raw hidapi reads of a SpaceMouse Compact (256f:c635), posted by prascle in CloudCompare pull
+#: request #2339 ("Add 3DConnexion SpaceMouse support on macOS via hidapi"), in the order read.
+COMPACT_READS = ["02 20 00 00 00 17 00", "01 12 00 00 00 f8 00", "02 20 00 00 00 19 00",
+                 "01 12 00 00 00 12 01", "02 1d 00 00 00 1b 00", "01 0d 00 00 00 25 01"]
+#: A SpaceNavigator (046d:c626) read from /dev/hidraw2 during "a single tap on the top" (the first
+#: reports of the dump in the Stack Overflow question "How to get started reverse engineering
+#: SpaceNavigator peripheral data stream?", mirrored at codedump.io/share/milpUqOhESZ8).
+NAVIGATOR_TAP = ["01 f8 ff 14 00 55 00", "02 00 00 15 00 00 00", "01 00 00 b0 ff 04 00",
+                 "02 a5 ff 00 00 00 00", "01 00 00 00 00 4b 00", "02 65 00 fe ff 00 00"]
+#: SpaceNavigator reports seen with Wireshark (AndunHH/spacemouse, SpaceNavigator.md): a rotation,
+#: button 1 down, button 2 down, both, all up.
+NAVIGATOR_WIRESHARK = ["02 00 00 e2 ff 00 00", "03 01 00", "03 02 00", "03 03 00", "03 00 00"]
+#: The SpaceMouse Wireless's battery report as Wireshark decoded it (AndunHH/spacemouse,
+#: SpaceMouseWireless.md): id 0x17, battery strength 100, vendor bit 1.
+WIRELESS_BATTERY = "17 64 01"
 
 
-def test_old_spacemouse_translation_rotation_and_buttons() -> None:
-    """SpaceNavigator: report 1 x/y/z int16 LE, report 2 rx/ry/rz, report 3 the button bits."""
-    table, counter = input_table(OLD), ReportCounter()
-    move = parse_report(struct.pack("<Bhhh", 1, 350, -100, 200), table, counter)
-    assert move == pytest.approx({"position.x": 350 * FULL, "position.y": 100 * FULL,
-                                  "position.z": -200 * FULL})
-    turn = parse_report(struct.pack("<Bhhh", 2, -350, 0, 7), table, counter)
-    assert turn == pytest.approx({"rotation.x": -350 * FULL, "rotation.y": 0.0, "rotation.z": -7 * FULL})
-    assert parse_report(bytes([3, 0b10]), table, counter) == {"buttons": 2}
-    assert counter.parsed == 3 and counter.dropped == 0
+def parse_all(hexes: list[str], profile: object) -> tuple[list[dict | None], ReportCounter]:
+    table, counter = input_table(profile), ReportCounter()
+    return [parse_report(bytes.fromhex(h), table, counter) for h in hexes], counter
 
 
-def test_new_spacemouse_has_rotation_in_report_one() -> None:
-    """Newer models: one 13-byte report 1 with translation in bytes 1-6 and rotation in 7-12."""
-    data = struct.pack("<Bhhhhhh", 1, 10, 20, 30, -40, 50, -60)
-    assert len(data) == 13
-    values = parse_report(data, input_table(NEW), ReportCounter())
-    assert values is not None
-    assert values["position.x"] == pytest.approx(10 * FULL)
-    assert values["position.z"] == pytest.approx(-30 * FULL)
-    assert values["rotation.x"] == pytest.approx(-40 * FULL)
-    assert values["rotation.z"] == pytest.approx(60 * FULL)
+def test_compact_reads_from_cloudcompare_all_parse_as_split_reports() -> None:
+    """The six real Compact reads: translation in report 1, rotation in report 2, all parsed."""
+    values, counter = parse_all(COMPACT_READS, COMPACT)
+    assert counter.parsed == 6 and counter.dropped == 0
+    assert values[1] == pytest.approx({"position.x": 18 * FULL, "position.y": 0.0, "position.z": -248 * FULL})
+    assert values[0] == pytest.approx({"rotation.x": 32 * FULL, "rotation.y": 0.0, "rotation.z": -23 * FULL})
+    assert values[5]["position.z"] == pytest.approx(-0x125 * FULL)  # 25 01: 293 counts, little-endian
 
 
-def test_reports_of_the_other_protocol_are_dropped() -> None:
-    """A 7-byte report 1 (an old model) under a new model's profile, and a 13-byte one under an
-    old model's, are the wrong length: dropped, not misread."""
-    counter = ReportCounter()
-    assert parse_report(struct.pack("<Bhhh", 1, 1, 2, 3), input_table(NEW), counter) is None
-    assert parse_report(struct.pack("<Bhhhhhh", 1, 1, 2, 3, 4, 5, 6), input_table(OLD), counter) is None
-    assert counter.bad_length == 2
+def test_compact_reads_are_dropped_by_a_single_report_layout() -> None:
+    """The same 7-byte reads under the SpaceMouse Wireless's 13-byte layout: the wrong length, so
+    dropped and counted rather than misread (the bug this layout split fixes, the other way round)."""
+    values, counter = parse_all(COMPACT_READS, WIRELESS)
+    assert values == [None] * 6
+    assert counter.bad_length == 3 and counter.unknown == 3  # report 2 is not one the Wireless sends
+
+
+def test_spacenavigator_tap_on_top_pushes_down() -> None:
+    """A tap on the top of the cap: the HID z axis points down, so the hand's z goes down."""
+    values, counter = parse_all(NAVIGATOR_TAP, NAVIGATOR)
+    assert counter.parsed == 6 and counter.dropped == 0
+    first = values[0]
+    assert first["position.z"] == pytest.approx(-85 * FULL) and first["position.z"] < 0.0
+    assert first["position.x"] == pytest.approx(-8 * FULL)
+    assert first["position.y"] == pytest.approx(-20 * FULL)  # HID y towards the user: device y away
+    assert values[2]["position.y"] == pytest.approx(80 * FULL)
+    assert values[3] == pytest.approx({"rotation.x": -91 * FULL, "rotation.y": 0.0, "rotation.z": 0.0})
+
+
+def test_spacenavigator_rotation_and_buttons_from_wireshark() -> None:
+    values, counter = parse_all(NAVIGATOR_WIRESHARK, NAVIGATOR)
+    assert counter.parsed == 5 and counter.dropped == 0
+    assert values[0] == pytest.approx({"rotation.x": 0.0, "rotation.y": 30 * FULL, "rotation.z": 0.0})
+    assert [v["buttons"] for v in values[1:]] == [1, 2, 3, 0]
+
+
+def test_wireless_battery_report_is_read_not_dropped() -> None:
+    values, counter = parse_all([WIRELESS_BATTERY], WIRELESS)
+    assert values == [{"battery": 100}] and counter.parsed == 1 and counter.dropped == 0
+
+
+def test_every_3dconnexion_profile_reads_its_layout() -> None:
+    """Each shipped SpaceMouse profile reads the real report of its layout ("split": the Compact's
+    and SpaceNavigator's reads; "single": 13 bytes) and drops the other layout's report 1."""
+    split = [bytes.fromhex(h) for h in COMPACT_READS[:2] + NAVIGATOR_TAP[:1]]
+    for profile in load_profiles():
+        if profile.kind != "spacemouse":
+            continue
+        table, counter = input_table(profile), ReportCounter()
+        single = {r.report: r.length for r in profile.input.lengths}
+        for data in split:
+            parse_report(data, table, counter)
+        if single.get(1) == 7:
+            assert counter.parsed == 3 and counter.dropped == 0, profile.name
+        else:
+            assert single == {1: 13} and counter.parsed == 0, profile.name
+        assert profile.input.buttons is not None and profile.input.buttons.report == 3, profile.name
 
 
 def test_haptic_float_report() -> None:
@@ -102,4 +150,4 @@ def test_force_report_bytes() -> None:
 
 def test_input_only_device_builds_no_reports() -> None:
     """A SpaceMouse takes no force: nothing to write."""
-    assert build_reports(np.ones(3), np.ones(3), OLD) == ()
+    assert build_reports(np.ones(3), np.ones(3), NAVIGATOR) == ()

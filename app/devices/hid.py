@@ -2,8 +2,12 @@
 transport of recorded reports for tests, the `HidDevice` that turns reports into readings,
 and the enumeration behind `vcreature devices`.
 
-On Linux, hidapi talks to /dev/hidraw*, which only root may open until a udev rule hands the
-device to the logged-in user; opening without it gives a message naming the shipped rule.
+On Linux the transport uses the hidapi wheel's `hidraw` module, not its `hid` module (which is
+the libusb backend there: it opens /dev/bus/usb/..., detaches the kernel's usbhid driver and so
+takes the device from spacenavd and the desktop, and reports no usage page).  hidraw nodes
+(/dev/hidraw*) get every report even while spacenavd grabs the evdev node, so both can run; only
+root may open them until the shipped udev rule hands them to the logged-in user, and a refused
+open names the node and the rule.
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ def permission_advice(node: str) -> str:
     return (f"cannot open {node}: permission denied. Install the udev rule shipped in {UDEV_RULE}: "
             f"sudo cp {UDEV_RULE} /etc/udev/rules.d/ && sudo udevadm control --reload-rules && "
             "sudo udevadm trigger, then unplug and replug the device (the rule gives the logged-in "
-            "user access with TAG+=\"uaccess\"; no need to run vcreature as root)")
+            "user access to its hidraw node with TAG+=\"uaccess\"; no need to run vcreature as root)")
 
 
 class Transport(abc.ABC):
@@ -67,9 +71,35 @@ class Transport(abc.ABC):
 
 
 def _hid() -> Any:
-    import hid  # imported on use: the app runs without hidapi when no device is wanted
+    """hidapi's hidraw backend on Linux, its default (the OS's HID API) elsewhere."""
+    # imported on use: the app runs without hidapi when no device is wanted
+    if sys.platform.startswith("linux"):
+        import hidraw
+
+        return hidraw
+    import hid
 
     return hid
+
+
+#: The interface of a composite device (e.g. the Universal Receiver's five) that carries the
+#: axes: HID usage page 1 (Generic Desktop), usage 8 (Multi-axis Controller).
+MULTI_AXIS = (1, 8)
+
+
+def pick_interface(infos: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The interface to open among a device's: the multi-axis controller; None when the usages are
+    known and none is one (e.g. a Universal Receiver with only a CadMouse paired).  Without usage
+    information (0/absent), the first interface."""
+    if not infos:
+        return None
+    usages = [(int(i.get("usage_page") or 0), int(i.get("usage") or 0)) for i in infos]
+    for info, usage in zip(infos, usages, strict=True):
+        if usage == MULTI_AXIS:
+            return info
+    if all(page == 0 for page, _ in usages):
+        return infos[0]
+    return None
 
 
 class HidTransport(Transport):
@@ -89,9 +119,11 @@ class HidTransport(Transport):
                  if self.serial is None or d.get("serial_number") == self.serial]
         if not found:
             raise DeviceDisconnected(f"{self.description} is not connected")
-        # Composite devices list several interfaces: prefer the multi-axis controller usage.
-        found.sort(key=lambda d: (d.get("usage_page"), d.get("usage")) != (1, 8))
-        return found[0]
+        info = pick_interface(found)
+        if info is None:
+            raise DeviceDisconnected(f"{self.description}: none of its {len(found)} interfaces is a "
+                                     "multi-axis controller (usage page 1, usage 8): is a 6-DOF device paired?")
+        return info
 
     def open(self) -> None:
         """Open the first matching device non-blocking."""
@@ -430,18 +462,34 @@ def format_rows(rows: list[DeviceRow]) -> str:
     return "\n".join(lines)
 
 
+#: Receivers that also carry a desktop mouse or keyboard (spacenavd skips the Universal Receiver's
+#: "Universal Receiver Mouse" interface for the same reason): no libinput rule for them.
+SHARED_RECEIVERS = {(0x256F, 0xC652)}
+
+
 def udev_rules(profiles: tuple[Profile, ...]) -> str:
-    """The udev rules giving the logged-in user (uaccess, not everyone) each real profile's hidraw node."""
-    lines = ["# vcreature: let the logged-in user open these HID devices (hidraw) without root.",
+    """The udev rules giving the logged-in user (uaccess, not everyone) each real profile's hidraw
+    node, and telling libinput to leave its input nodes alone."""
+    lines = ["# vcreature: let the logged-in user open these HID devices (hidraw) without root, and keep",
+             "# libinput (X, Wayland) off them so a 6-DOF cap never moves the desktop's cursor.",
              "# Install: sudo cp 70-vcreature-hid.rules /etc/udev/rules.d/ && sudo udevadm control "
              "--reload-rules && sudo udevadm trigger",
-             "# The number 70 orders it before 73-seat-late.rules, which applies the uaccess tag.",
-             "# uaccess gives the seat's current user access and nobody else's (the node is not made",
-             "# world-writable).  Example profiles are left out: their ids belong to no product."]
+             "# The number 70 orders it before 73-seat-late.rules, which applies the uaccess tag, and",
+             "# before libinput's own rules (80-, 90-).  uaccess gives the seat's current user access and",
+             "# nobody else's (the node is not made world-writable).  KERNELS matches the HID device",
+             "# (bus:vendor:product.instance), so a Bluetooth connection (bus 0005) is covered as well as",
+             "# USB (0003).  spacenavd reads the evdev node itself, not through libinput: it keeps working.",
+             "# Example profiles are left out: their ids belong to no product."]
     for profile in sorted(profiles, key=lambda p: (p.vendor_id, p.product_id)):
         if profile.example:
             continue
+        hid_id = f"*:{profile.vendor_id:04X}:{profile.product_id:04X}.*"
         lines.append(f"# {profile.title or profile.name}")
-        lines.append(f'KERNEL=="hidraw*", ATTRS{{idVendor}}=="{profile.vendor_id:04x}", '
-                     f'ATTRS{{idProduct}}=="{profile.product_id:04x}", TAG+="uaccess"')
+        lines.append(f'KERNEL=="hidraw*", SUBSYSTEMS=="hid", KERNELS=="{hid_id}", TAG+="uaccess"')
+        if (profile.vendor_id, profile.product_id) in SHARED_RECEIVERS:
+            lines.append("# (no libinput rule: the receiver also carries a paired CadMouse and keyboard,")
+            lines.append("# which the desktop needs; its multi-axis interface cannot be told apart here)")
+            continue
+        lines.append(f'SUBSYSTEM=="input", SUBSYSTEMS=="hid", KERNELS=="{hid_id}", '
+                     'ENV{LIBINPUT_IGNORE_DEVICE}="1"')
     return "\n".join(lines) + "\n"

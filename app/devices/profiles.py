@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from app.devices.base import DeviceSpec
+from app.devices.layouts import expand_layout
 from app.settings import SettingsError, build, read_toml, rule
 
 PROFILE_DIR = Path(__file__).resolve().parents[2] / "config" / "devices"
@@ -89,12 +90,16 @@ class InputLayout:
     [spacemouse]); for a haptic device a rotation vector in rad.  `orientation` is a quaternion.
     `lengths` pins reports to an exact length (a report of another model, sharing the id but
     not the layout, is then dropped); a report without one needs only to hold its fields.
+    `battery` is the charge in percent (a wireless model's report 0x17); `known` lists other
+    input report ids the device sends that carry nothing used here (recognised, not dropped).
     """
 
     position: AxesLayout | None = None
     rotation: AxesLayout | None = None
     orientation: QuaternionLayout | None = None
     buttons: ButtonsLayout | None = None
+    battery: ButtonsLayout | None = None
+    known: tuple[int, ...] = field(default=(), metadata=rule(0, 255))
     lengths: tuple[ReportLength, ...] = ()
 
 
@@ -135,6 +140,10 @@ class SpaceMouseSettings:
     "rate": deflection is velocity (speed m/s, turn_speed rad/s at full deflection), integrated
     and kept inside the workspace radius; "position": deflection is position (full deflection at
     the workspace radius, max_angle rad of rotation).
+    `deadband` is ignored around the rest position, `curve` the exponent of the response past it
+    (1: linear; 2: half deflection gives a quarter of the speed, for fine moves near rest).  In
+    rate mode a cap that stops reporting for `stale_periods` report periods (`report_period`
+    s: a deflected cap reports every period, a wireless one out of range stops) counts as released.
     """
 
     mode: str = field(metadata=rule(choices=("rate", "position")))
@@ -142,6 +151,31 @@ class SpaceMouseSettings:
     turn_speed: float = field(default=1.5, metadata=rule(0.0, 50.0))
     max_angle: float = field(default=0.8, metadata=rule(0.0, 3.14159))
     deadband: float = field(default=0.03, metadata=rule(0.0, 0.9))
+    curve: float = field(default=1.0, metadata=rule(1.0, 4.0))
+    report_period: float = field(default=0.008, metadata=rule(0.0005, 1.0))
+    stale_periods: float = field(default=3.0, metadata=rule(1.0, 100.0))
+
+
+@dataclass(frozen=True)
+class ButtonActions:
+    """What the device's buttons do: button `grab` (bit index; -1: none) grasps the apple in
+    reach; "hold" lets go when it comes up, "toggle" on the next press."""
+
+    grab: int = field(default=0, metadata=rule(-1, 63))
+    mode: str = field(default="hold", metadata=rule(choices=("hold", "toggle")))
+
+
+@dataclass(frozen=True)
+class WorkspaceMapping:
+    """How the device frame sits in the exhibit, on top of the exhibit's own mapping (the
+    visitor facing the creature): `scale` world metres per device metre (0: the device's
+    workspace radius spans the exhibit's reach), `offset` metres added to the exhibit's centre
+    (world frame), `rotation` a rotation vector in degrees turning the device frame (world frame,
+    e.g. [0, 0, 90] for a device placed sideways)."""
+
+    scale: float = field(default=0.0, metadata=rule(0.0, 1000.0))
+    offset: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(-10.0, 10.0, length=3))
+    rotation: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(-360.0, 360.0, length=3))
 
 
 @dataclass(frozen=True)
@@ -158,6 +192,8 @@ class Profile:
     example: bool = False
     output: OutputLayout = OutputLayout()
     spacemouse: SpaceMouseSettings | None = None
+    buttons: ButtonActions = ButtonActions()
+    workspace: WorkspaceMapping = WorkspaceMapping()
     source: str = ""
 
     @property
@@ -193,6 +229,8 @@ def input_fields(layout: InputLayout) -> list[tuple[str, FieldLayout | ButtonsLa
             fields += [(f"input.{group}.{n}", getattr(axes, n)) for n in names]
     if layout.buttons is not None:
         fields.append(("input.buttons", layout.buttons))
+    if layout.battery is not None:
+        fields.append(("input.battery", layout.battery))
     return fields
 
 
@@ -207,6 +245,10 @@ def _check(profile: Profile, source: str) -> None:
             raise SettingsError(source, f"{key}.offset",
                                 f"byte 0 of report {spec.report} is the report id; expected >= 1")
     reports = {spec.report for _, spec in fields}
+    for i, report in enumerate(inp.known):
+        if report in reports:
+            raise SettingsError(source, f"input.known[{i}]",
+                                f"report {report} carries input fields; list only reports that carry none")
     if 0 in reports and len(reports) > 1:
         raise SettingsError(source, "input", "report 0 (unnumbered reports) cannot be mixed with "
                             f"numbered reports, got reports {sorted(reports)}")
@@ -262,6 +304,7 @@ def load_profile(path: Path) -> Profile:
     data = read_toml(path)
     if "source" in data:
         raise SettingsError(source, "source", "is set by the loader, not by the file")
+    data = expand_layout(data, source)
     profile = build(Profile, data, source)
     _check(profile, source)
     return replace(profile, source=source)

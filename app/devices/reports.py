@@ -1,8 +1,10 @@
 """HID report parsing and building as pure functions: bytes + profile -> values, wrench -> bytes.
 
 A report that cannot be read (the wrong length for its fields, an id the profile does not know, a
-value that is not finite after scaling) is dropped and counted in a `ReportCounter`; parsing
-never raises, whatever bytes arrive.  Parsed values are flat names ("position.x",
+value that is not finite after scaling) is dropped and counted in a `ReportCounter`; a report the
+profile lists as known (it carries nothing used here) is counted as such, not as a drop; parsing
+never raises, whatever bytes arrive.  `decode_report` gives a report's raw counts, before any
+scale or sign, for `vcreature devices --decode`.  Parsed values are flat names ("position.x",
 "rotation.z", "orientation.w", "buttons") because one device may spread a vector over
 several reports; `HidDevice` keeps the latest of each.
 """
@@ -23,6 +25,7 @@ class ReportCounter:
     """How many reports were parsed, and how many were dropped for each reason."""
 
     parsed: int = 0
+    known: int = 0
     bad_length: int = 0
     unknown: int = 0
     non_finite: int = 0
@@ -53,6 +56,7 @@ class InputTable:
     min_length: dict[int, int] = field(default_factory=dict)
     exact_length: dict[int, int] = field(default_factory=dict)
     unnumbered: bool = False
+    known: frozenset[int] = frozenset()
 
 
 def input_table(profile: Profile) -> InputTable:
@@ -60,7 +64,7 @@ def input_table(profile: Profile) -> InputTable:
     slots: dict[int, list[Slot]] = {}
     for key, spec in input_fields(profile.input):
         name = key.removeprefix("input.")
-        if name == "buttons":
+        if name in ("buttons", "battery"):
             slot = Slot(name, spec.offset, TYPES[spec.type], type_size(spec.type), 1.0, integer=True)
         else:
             factor = spec.scale * spec.sign  # type: ignore[union-attr]
@@ -68,7 +72,8 @@ def input_table(profile: Profile) -> InputTable:
         slots.setdefault(spec.report, []).append(slot)
     lengths = {rid: max(s.offset + s.size for s in group) for rid, group in slots.items()}
     exact = {pinned.report: pinned.length for pinned in profile.input.lengths}
-    return InputTable({rid: tuple(group) for rid, group in slots.items()}, lengths, exact, 0 in slots)
+    return InputTable({rid: tuple(group) for rid, group in slots.items()}, lengths, exact, 0 in slots,
+                      frozenset(profile.input.known))
 
 
 def parse_report(data: bytes, table: InputTable, counter: ReportCounter) -> dict[str, float] | None:
@@ -79,6 +84,9 @@ def parse_report(data: bytes, table: InputTable, counter: ReportCounter) -> dict
     report = 0 if table.unnumbered else data[0]
     slots = table.slots.get(report)
     if slots is None:
+        if report in table.known:
+            counter.known += 1
+            return {}
         counter.unknown += 1
         return None
     if len(data) < table.min_length[report] or len(data) != table.exact_length.get(report, len(data)):
@@ -136,3 +144,43 @@ def build_reports(force: np.ndarray, torque: np.ndarray, profile: Profile) -> tu
         for offset, value in zip(layout.offsets, vector[:3], strict=True):
             struct.pack_into(fmt, buffer, offset, _encode(float(value) * layout.scale, fmt))
     return tuple(bytes(b) for b in buffers.values())
+
+
+#: Axis names as `--decode` prints them (HID usages X, Y, Z, Rx, Ry, Rz).
+RAW_NAMES = {"position.x": "x", "position.y": "y", "position.z": "z",
+             "rotation.x": "rx", "rotation.y": "ry", "rotation.z": "rz"}
+
+
+def decode_report(data: bytes, table: InputTable) -> dict[str, object]:
+    """One report's raw content in the device's own counts (no scale, no sign), as one JSON-ready
+    dict: {"report": id, "axes": {...}, "buttons": [pressed bit indices]} (plus "battery" where
+    the report has it), {"report": id, "known": true} for a known report without fields, or
+    {"report": id, "error": why} for one that cannot be decoded."""
+    counter = ReportCounter()
+    if not data:
+        return {"report": None, "error": "empty report"}
+    report = 0 if table.unnumbered else data[0]
+    values = parse_report(data, table, counter)
+    if values is None:
+        if counter.unknown:
+            known = ", ".join(str(r) for r in sorted(table.slots) + sorted(table.known))
+            why = f"report id {report} is not one this layout reads (it reads {known})"
+        elif counter.bad_length:
+            need = table.exact_length.get(report, table.min_length.get(report))
+            why = f"{len(data)} bytes; report {report} has {need} here (id included)"
+        else:
+            why = "a value is not a finite number"
+        return {"report": report, "error": why}
+    if not values:
+        return {"report": report, "known": True}
+    axes: dict[str, float | int] = {}
+    result: dict[str, object] = {"report": report, "axes": axes, "buttons": []}
+    for slot in table.slots[report]:
+        (raw,) = struct.unpack_from(slot.fmt, data, slot.offset)
+        if slot.name == "buttons":
+            result["buttons"] = [bit for bit in range(8 * slot.size) if int(raw) >> bit & 1]
+        elif slot.name == "battery":
+            result["battery"] = int(raw)
+        else:
+            axes[RAW_NAMES.get(slot.name, slot.name)] = raw
+    return result
