@@ -87,7 +87,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_devices(args: argparse.Namespace) -> int:
-    """List the connected HID devices and their profiles, or (--test NAME) show one device live."""
+    """List the connected HID devices and their profiles, or (--test NAME) show one device live,
+    or (--decode NAME HEX...) decode raw reports."""
+    if args.decode is not None:
+        from app.devices.decode import decode_command
+
+        return decode_command(args.decode[0], args.decode[1:])
     if args.test is not None:
         from app.devices.tester import run_device_test
 
@@ -174,6 +179,9 @@ def main(argv: list[str] | None = None) -> int:
                    help="show NAME's live readings on one line (a force device also plays a gentle test "
                         "force); Ctrl-C stops, with zero force")
     p.add_argument("--seconds", type=float, default=None, help="with --test: stop after this many seconds")
+    p.add_argument("--decode", nargs="+", metavar=("NAME", "HEX"),
+                   help="decode raw reports (hex, report id first) with profile NAME (or vvvv:pppp): "
+                        "one JSON line each, axes in the device's own counts")
     p.set_defaults(func=cmd_devices)
     from app.study.commands import add_commands as add_study_commands
 
