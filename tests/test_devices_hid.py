@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from captures import COMPACT_READS, NAVIGATOR_PERIOD, NAVIGATOR_REST, NAVIGATOR_TAP, NAVIGATOR_WIRESHARK, reports
 
 from app.devices import hid as hidmod
 from app.devices.base import DeviceDisconnected, DeviceError
@@ -22,6 +23,7 @@ from app.devices.hid import (
     ReplayTransport,
     format_rows,
     list_devices,
+    response,
 )
 from app.devices.loop import LoopCore
 from app.devices.profiles import PROFILE_DIR, load_profile, load_profiles
@@ -41,55 +43,84 @@ class Clock:
         return self.t
 
 
-def move(x: int, y: int, z: int) -> bytes:
-    return struct.pack("<Bhhh", 1, x, y, z)
-
-
 def handle(x_mm: float, buttons: int = 0) -> bytes:
     return struct.pack("<B3f4fB", 1, x_mm, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, buttons)
 
 
-def test_spacemouse_rate_mode_integrates_and_stops() -> None:
-    """Full +x deflection moves the hand at `speed`; push-down (raw +z) moves it down; release stops."""
+def held(report: str, seconds: float, period: float = NAVIGATOR_PERIOD, poll: float = 0.001) -> list[bytes | None]:
+    """A replay script for one poll a `poll` seconds: the real `report` once per report period, as
+    a device sends it while the cap is held still, nothing in between (items are reads: the poll
+    that gets the report reads once more and finds nothing)."""
+    every = round(period / poll)
+    return [bytes.fromhex(report), *[None] * every] * round(seconds / period)
+
+
+def run(device: HidDevice, clock: Clock, polls: int) -> list:
+    readings = []
+    for _ in range(polls):
+        clock.t += 0.001
+        readings.append(device.poll())
+    return readings
+
+
+def test_spacemouse_rate_mode_moves_along_the_pushed_axes() -> None:
+    """The SpaceNavigator's tap on top (x -8, y 20, z 85 counts: HID z down) held for 0.2 s: the
+    hand goes down, a little towards the user (device -y), at the speed the curve gives."""
     clock = Clock()
-    replay = ReplayTransport([move(350, 0, 350), None, None] + [None] * 10 + [move(0, 0, 0)])
+    tap = NAVIGATOR_TAP[0]
+    device = HidDevice(OLD, ReplayTransport(held(tap, 0.2) + held(NAVIGATOR_REST, 0.024)), clock)
+    device.open()
+    readings = run(device, clock, 200)
+    settings = OLD.spacemouse
+    expected = settings.speed * response(np.array([-8, -20, -85]) / 350, settings.deadband, settings.curve)
+    assert readings[-1].velocity == pytest.approx(expected, rel=0.02)
+    assert readings[-1].position[2] < -0.004 and readings[-1].position[1] < 0.0
+    assert readings[-1].position[0] == 0.0  # -8 counts is inside the dead zone
+    rest = run(device, clock, 30)  # the device sends zeros when let go: the hand stops at once
+    assert np.allclose(rest[-1].velocity, 0.0) and device.stale_stops == 0
+
+
+def test_a_silent_deflected_cap_stops_the_hand() -> None:
+    """Rate mode, the cap deflected, then the reports stop (a wireless device out of range sends
+    nothing, not zeros): the hand moves on for at most `stale_periods` report periods, then stops."""
+    clock = Clock()
+    replay = ReplayTransport(held(NAVIGATOR_TAP[0], 0.1)[:-8])  # the last report, then silence
     device = HidDevice(OLD, replay, clock)
     device.open()
-    assert device.poll() is not None  # first poll: the reading at the centre
-    for _ in range(10):
-        clock.t += 0.01
-        reading = device.poll()
-    assert reading is not None
-    speed = OLD.spacemouse.speed
-    assert reading.position[0] == pytest.approx(speed * 0.1, rel=0.02)
-    assert reading.position[2] == pytest.approx(-speed * 0.1, rel=0.02)
-    assert reading.velocity[0] == pytest.approx(speed, rel=0.02)
-    for _ in range(5):
-        clock.t += 0.01
-        reading = device.poll()
-    assert np.allclose(reading.velocity, 0.0)
-    held = reading.position.copy()
-    clock.t += 0.01
-    assert np.allclose(device.poll().position, held)
+    while replay.position < len(replay.script):
+        moving = run(device, clock, 1)
+    assert moving[-1].velocity[2] < -0.02
+    after = run(device, clock, 100)
+    limit = OLD.spacemouse.stale_periods * OLD.spacemouse.report_period
+    still = [i for i, r in enumerate(after) if np.allclose(r.velocity, 0.0)]
+    assert still and still[0] * 0.001 <= limit + 0.002 and still == list(range(still[0], 100))
+    assert device.stale_stops == 1
+    assert after[-1].position[2] == pytest.approx(after[still[0]].position[2])
 
 
 def test_spacemouse_stays_in_workspace_and_reads_buttons() -> None:
+    """The Compact's strongest read (293 counts down) held for 2 s: the hand stops at the workspace
+    radius; button 1 (the SpaceNavigator's report 3 from Wireshark, same layout) reads as bit 0."""
     clock = Clock()
-    device = HidDevice(OLD, ReplayTransport([move(350, 0, 0), bytes([3, 0b01])]), clock)
+    compact = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
+    script = held(COMPACT_READS[5], 2.0, period=compact.spacemouse.report_period)
+    script[1] = bytes.fromhex(NAVIGATOR_WIRESHARK[1])  # button 1 down
+    device = HidDevice(compact, ReplayTransport(script), clock)
     device.open()
-    for _ in range(200):
-        clock.t += 0.01
-        reading = device.poll()
-    assert np.linalg.norm(reading.position) == pytest.approx(OLD.limits.workspace_radius)
-    assert reading.buttons == 1
+    reading = run(device, clock, 2000)[-1]
+    assert np.linalg.norm(reading.position) == pytest.approx(compact.limits.workspace_radius)
+    assert reading.position[2] < -0.1 and reading.buttons == 1
 
 
 def test_spacemouse_position_mode() -> None:
-    """Position mode: half deflection puts the hand at half the workspace radius."""
-    profile = replace(OLD, spacemouse=replace(OLD.spacemouse, mode="position", deadband=0.0))
-    device = HidDevice(profile, ReplayTransport([move(175, 0, 0)]), Clock())
+    """Position mode: the cap's deflection (here the Compact's 248 counts down, no dead zone, linear)
+    puts the hand that share of the workspace radius down."""
+    profile = replace(OLD, spacemouse=replace(OLD.spacemouse, mode="position", deadband=0.0, curve=1.0))
+    device = HidDevice(profile, ReplayTransport(reports([COMPACT_READS[1]])), Clock())
     device.open()
-    assert device.poll().position[0] == pytest.approx(0.5 * OLD.limits.workspace_radius, rel=0.01)
+    position = device.poll().position
+    assert position[2] == pytest.approx(-248 / 350 * OLD.limits.workspace_radius, rel=1e-6)
+    assert position[0] == pytest.approx(18 / 350 * OLD.limits.workspace_radius, rel=1e-6)
 
 
 def test_haptic_device_reading_velocity_and_force_out() -> None:
@@ -227,7 +258,7 @@ def test_choose_device() -> None:
 
 
 def test_record_and_replay_round_trip() -> None:
-    inner = ReplayTransport([move(1, 2, 3), None, move(4, 5, 6)])
+    inner = ReplayTransport(reports(NAVIGATOR_TAP[:1]) + [None] + reports(NAVIGATOR_TAP[1:2]))
     recorder = RecordingTransport(inner)
     recorder.open()
     got = [recorder.read() for _ in range(3)]

@@ -280,10 +280,11 @@ class RecordingTransport(Transport):
         return [f"{t - t0:.6f} {d if isinstance(d, str) else d.hex()}" for t, d in self.records]
 
 
-def _deadband(value: np.ndarray, band: float) -> np.ndarray:
-    """Zero inside the band, rescaled outside it so full deflection still reaches 1."""
+def response(value: np.ndarray, band: float, curve: float = 1.0) -> np.ndarray:
+    """A cap's deflection through the dead zone and the sensitivity curve: zero inside the band,
+    then ((|v| - band) / (1 - band)) ** curve with v's sign, so full deflection still reaches 1."""
     magnitude = np.maximum(np.abs(value) - band, 0.0) / (1.0 - band)
-    return np.sign(value) * magnitude
+    return np.sign(value) * magnitude**curve
 
 
 class HidDevice(Device):
@@ -291,8 +292,10 @@ class HidDevice(Device):
 
     For a SpaceMouse the cap's deflection becomes a pose as the profile's [spacemouse] table
     says (rate: integrated velocity kept inside the workspace radius; position: deflection is
-    position).  A haptic device's position is used as reported, its velocity differentiated
-    and low-pass filtered (`velocity_cutoff_hz`).
+    position), through its dead zone and curve; in rate mode a cap silent for `stale_periods`
+    report periods counts as released (a wireless one out of range sends nothing, not zeros).
+    A haptic device's position is used as reported, its velocity differentiated and low-pass
+    filtered (`velocity_cutoff_hz`).
     """
 
     def __init__(self, profile: Profile, transport: Transport,
@@ -307,6 +310,8 @@ class HidDevice(Device):
         self._orientation = np.array(IDENTITY_QUAT)
         self._velocity = np.zeros(3)
         self._last_time: float | None = None
+        self._last_motion = -math.inf   # when the last report with axes arrived
+        self.stale_stops = 0            # times a silent, deflected cap was taken as released
         self._open = False
 
     @property
@@ -332,19 +337,26 @@ class HidDevice(Device):
 
     def poll(self) -> DeviceReading | None:
         """Drain pending reports and give the pose they make (None if nothing new for a haptic)."""
-        fresh = False
+        fresh = motion = False
         for _ in range(MAX_REPORTS_PER_POLL):
             data = self.transport.read()
             if data is None:
                 break
             values = parse_report(data, self._table, self.counter)
-            if values is not None:
+            if values:
                 self._values.update(values)
                 fresh = True
+                if "buttons" not in values and "battery" not in values:
+                    motion = True
         settings = self.profile.spacemouse
         if settings is None and not fresh:
             return None
         now = self.clock()  # a SpaceMouse integrates every poll, a haptic pose changes per report
+        if motion:
+            self._last_motion = now
+        elif settings is not None and settings.mode == "rate" and \
+                now - self._last_motion > settings.stale_periods * settings.report_period:
+            self._release_cap()
         dt = 0.0 if self._last_time is None else min(max(now - self._last_time, 0.0), 0.05)
         self._last_time = now
         if settings is not None:
@@ -354,10 +366,18 @@ class HidDevice(Device):
         return DeviceReading.make(self._position, self._orientation, self._velocity,
                                   int(self._values.get("buttons", 0)), now)
 
+    def _release_cap(self) -> None:
+        """Take a silent cap as let go: its axes read zero until it reports again."""
+        axes = [k for k, v in self._values.items() if k.startswith(("position.", "rotation.")) and v != 0.0]
+        if axes:
+            self.stale_stops += 1
+            for key in axes:
+                self._values[key] = 0.0
+
     def _spacemouse_step(self, dt: float, settings: SpaceMouseSettings) -> None:
         radius = self._spec.workspace_radius
-        move = _deadband(self._vector("position", (0.0, 0.0, 0.0)), settings.deadband)
-        turn = _deadband(self._vector("rotation", (0.0, 0.0, 0.0)), settings.deadband)
+        move = response(self._vector("position", (0.0, 0.0, 0.0)), settings.deadband, settings.curve)
+        turn = response(self._vector("rotation", (0.0, 0.0, 0.0)), settings.deadband, settings.curve)
         if settings.mode == "rate":
             before = self._position
             after = before + settings.speed * move * dt
