@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.devices.base import DeviceReading, DeviceSpec
+from app.rotations import quat_to_rotvec, rotvec_to_quat
 from app.settings import rule
 
 IDENTITY_BASIS = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
@@ -42,6 +43,11 @@ class Workspace:
     def velocity_to_world(self, velocity: np.ndarray) -> np.ndarray:
         """A device velocity as a world velocity."""
         return self.scale * self.matrix @ np.asarray(velocity, dtype=float)
+
+    def orientation_to_world(self, orientation: np.ndarray) -> np.ndarray:
+        """A device orientation (quaternion x, y, z, w, device frame) as the same turn in the world:
+        its rotation vector carried by the basis (scale does not turn anything)."""
+        return rotvec_to_quat(self.matrix @ quat_to_rotvec(np.asarray(orientation, dtype=float)))
 
     def force_to_device(self, force: np.ndarray) -> np.ndarray:
         """A world force as the same force in the device frame (forces are not scaled)."""

@@ -22,6 +22,8 @@ from app.devices.base import DeviceSpec
 from app.devices.choice import DeviceChoice
 from app.devices.coupling import Workspace, coupling_for_pointer
 from app.devices.loop import DeviceLoop, DeviceSample, LoopSettings
+from app.devices.profiles import WorkspaceMapping
+from app.rotations import quat_to_matrix, rotvec_to_quat
 
 if TYPE_CHECKING:
     from app.runtime import Clock
@@ -48,18 +50,28 @@ EXHIBIT_BASIS = (0.0, -1.0, 0.0,
 def start_device_loop(choice: DeviceChoice, pointer: Any, gain: float = 1.0,
                       settings: LoopSettings | None = None) -> DeviceLoop:
     """Start the device loop for `choice`, its coupling the same spring as the simulation's hand
-    (`pointer`: config.pointer) and its workspace on the exhibit; DeviceError if it cannot start."""
+    (`pointer`: config.pointer) and its workspace on the exhibit (with the profile's [workspace]
+    mapping); DeviceError if it cannot start."""
     coupling = coupling_for_pointer(pointer.stiffness, pointer.damping_ratio, pointer.mass, gain)
-    loop = DeviceLoop(choice, exhibit_workspace(choice.spec), coupling, settings=settings)
+    mapping = choice.profile.workspace if choice.profile is not None else None
+    loop = DeviceLoop(choice, exhibit_workspace(choice.spec, mapping=mapping), coupling, settings=settings)
     loop.start()
     return loop
 
 
 def exhibit_workspace(spec: DeviceSpec, centre: tuple[float, ...] = EXHIBIT_CENTRE,
-                      reach: float = EXHIBIT_REACH) -> Workspace:
+                      reach: float = EXHIBIT_REACH, mapping: WorkspaceMapping | None = None) -> Workspace:
     """The device's workspace mapped onto the exhibit: its radius spans `reach` around `centre`,
-    as the visitor facing the creature sees it."""
-    return Workspace(scale=reach / spec.workspace_radius, offset=tuple(centre), basis=EXHIBIT_BASIS)
+    as the visitor facing the creature sees it; a profile's `mapping` scales (world m per device
+    m), moves (offset added to the centre) and turns (a rotation vector in degrees, world frame)
+    the device frame on top of that."""
+    mapping = mapping or WorkspaceMapping()
+    scale = mapping.scale if mapping.scale > 0.0 else reach / spec.workspace_radius
+    turn = quat_to_matrix(rotvec_to_quat(np.radians(np.array(mapping.rotation, dtype=float))))
+    basis = turn @ np.array(EXHIBIT_BASIS, dtype=float).reshape(3, 3)
+    offset = np.asarray(centre, dtype=float) + np.asarray(mapping.offset, dtype=float)
+    return Workspace(scale=scale, offset=tuple(float(v) for v in offset),
+                     basis=tuple(float(v) for v in basis.ravel()))
 
 
 class SampleSource(Protocol):
@@ -89,6 +101,7 @@ class DeviceDriver:
         self.sample: DeviceSample | None = None
         self._clock: Clock | None = None
         self._last: tuple[Any, Any] | None = None
+        self._grabbed = False        # the device's grab button holds what the hand holds
 
     def attach(self, world: World, clock: Clock) -> None:
         """Publish the hand's state to the loop after every physics step of `world`."""
@@ -111,7 +124,8 @@ class DeviceDriver:
         self.paused = paused
 
     def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
-        """Set the hand's target from the device if it is connected, else from the mouse."""
+        """Set the hand's target (and, for a 6-DOF device, its turn; the grab button grasps) from
+        the device if it is connected, else from the mouse."""
         sample = self.sample = self.link.latest()
         live = sample is not None and sample.connected and sample.reading is not None and not sample.stopped
         if live:
@@ -119,12 +133,34 @@ class DeviceDriver:
                 self.switches += self.was_connected
             self.using_device = self.was_connected = True
             world.set_pointer_target(sample.target, sample.target_velocity)  # type: ignore[union-attr]
+            if self.spec.has_rotation:
+                world.set_pointer_orientation(sample.target_orientation)  # type: ignore[union-attr]
+            self._apply_grasp(world, sample.grasp)  # type: ignore[union-attr]
             return {}
         if self.using_device:  # lost it: the mouse takes over where the device left the hand
             self.using_device = False
             self.switches += 1
+            world.set_pointer_orientation(None)
+            self._apply_grasp(world, False)  # nobody holds the button any more: let go
             self.mouse.hold(world.pointer_target)
         return self.mouse.before_tick(t, world, rng)
+
+    def _apply_grasp(self, world: World, wanted: bool) -> None:
+        """While the grab button asks for it, grasp the apple in reach (as soon as there is one);
+        when it no longer does, let go of what it grasped."""
+        from app.window.pointer import nearest_apple  # the mouse's rule for what is in reach
+        from app.world.scene import GrabError
+
+        if wanted:
+            if world.held is None and (name := nearest_apple(world)) is not None:
+                try:
+                    world.grab(name)
+                    self._grabbed = True
+                except GrabError:  # out of reach after all: try again next tick
+                    pass
+        elif self._grabbed:
+            self._grabbed = False
+            world.release()
 
     @property
     def status(self) -> str:

@@ -27,6 +27,7 @@ import numpy as np
 from app.devices.base import Device, DeviceDisconnected, DeviceError, DeviceReading
 from app.devices.choice import DeviceChoice
 from app.devices.coupling import Coupling, CouplingSettings, CouplingState, Workspace
+from app.devices.profiles import ButtonActions
 from app.devices.safety import REASONS, ZERO, SafetyFilter, SafetySettings
 from app.settings import rule
 
@@ -122,6 +123,7 @@ OUT = Layout([
     ("force", 3), ("reason", 1), ("level", 1), ("iterations", 1), ("rate_hz", 1), ("period_p50", 1),
     ("period_p99", 1), ("period_max", 1), ("age_p50", 1), ("age_p99", 1), ("overruns", 1),
     ("parsed", 1), ("dropped", 1), ("reconnects", 1), ("errors", 1), ("stopped", 1), ("realtime", 1),
+    ("grasp", 1), ("target_orientation", 4),
 ])
 
 
@@ -161,6 +163,34 @@ class DeviceSample:
     level: float                  # the force ramp, 0..1
     stats: LoopStats
     stopped: bool
+    grasp: bool = False           # the profile's grab button asks the hand to hold what is in reach
+    target_orientation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))  # (4,) world
+
+
+class GraspButton:
+    """The profile's grab button as a level, "hold the apple" or not: "hold" mode follows the
+    button, "toggle" flips on each press."""
+
+    def __init__(self, actions: ButtonActions) -> None:
+        self.actions = actions
+        self.wanted = False
+        self._down = False
+
+    def update(self, buttons: int) -> bool:
+        """The grasp wanted after a reading with this button mask."""
+        if self.actions.grab < 0:
+            return False
+        down = bool(buttons >> self.actions.grab & 1)
+        if self.actions.mode == "hold":
+            self.wanted = down
+        elif down and not self._down:
+            self.wanted = not self.wanted
+        self._down = down
+        return self.wanted
+
+    def reset(self) -> None:
+        """Let go (the device went away)."""
+        self.wanted = self._down = False
 
 
 class LoopCore:
@@ -168,8 +198,9 @@ class LoopCore:
 
     def __init__(self, device: Device, workspace: Workspace | None = None,
                  coupling: CouplingSettings | None = None, safety: SafetySettings | None = None,
-                 reopen_every: float = 0.5) -> None:
+                 reopen_every: float = 0.5, buttons: ButtonActions | None = None) -> None:
         self.device = device
+        self.grasp = GraspButton(buttons or ButtonActions(grab=-1))
         self.spec = device.spec
         self.workspace = workspace or Workspace()
         self.coupling = Coupling(coupling or CouplingSettings(), self.workspace, self.spec)
@@ -210,6 +241,7 @@ class LoopCore:
             pass
         self.connected = False
         self.reading = None
+        self.grasp.reset()
         self.next_open = now + self.reopen_every
 
     def step(self, now: float, state: CouplingState | None) -> None:
@@ -231,6 +263,7 @@ class LoopCore:
             reading = self.device.poll()
             if reading is not None:
                 self.reading = reading
+                self.grasp.update(reading.buttons)
             if not self.spec.has_force:
                 return
             if self.reading is None or state is None:
@@ -287,7 +320,8 @@ def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSett
     stop = np.frombuffer(stop_raw, dtype=np.int32)
     signal.signal(signal.SIGTERM, lambda *_: stop.__setitem__(0, 1))
     out, state_block = SeqBlock(OUT, out_raw), SeqBlock(STATE, state_raw)
-    core = LoopCore(choice.create(), workspace, coupling, safety, settings.reopen_every)
+    core = LoopCore(choice.create(), workspace, coupling, safety, settings.reopen_every,
+                    choice.profile.buttons if choice.profile is not None else None)
     realtime = float(raise_priority(settings.realtime_priority))
     spin = settings.realtime_spin if realtime else settings.spin
     parent = mp.parent_process()
@@ -349,13 +383,15 @@ def _publish(out: SeqBlock, core: LoopCore, iterations: int, overruns: int, stat
         "iterations": iterations, "overruns": overruns, "reconnects": core.reconnects, "errors": core.errors,
         "parsed": counter.parsed if counter is not None else 0,
         "dropped": counter.dropped if counter is not None else 0,
-        "stopped": float(stopped), **stats,
+        "stopped": float(stopped), "grasp": float(core.grasp.wanted), **stats,
     }
     if reading is not None:
         target, target_velocity = core.coupling.target(reading)
         values.update(timestamp=reading.timestamp, position=reading.position, orientation=reading.orientation,
                       velocity=reading.velocity, buttons=reading.buttons, target=target,
                       target_velocity=target_velocity)
+        if core.spec.has_rotation:
+            values["target_orientation"] = core.workspace.orientation_to_world(reading.orientation)
     out.write(values)
 
 
@@ -397,7 +433,8 @@ class DeviceLink:
                           int(scalar("reconnects")), int(scalar("errors")), bool(scalar("realtime")))
         return DeviceSample(bool(scalar("connected")), reading, get(data, "target").copy(),
                             get(data, "target_velocity").copy(), get(data, "force").copy(),
-                            REASONS[int(scalar("reason"))], scalar("level"), stats, bool(scalar("stopped")))
+                            REASONS[int(scalar("reason"))], scalar("level"), stats, bool(scalar("stopped")),
+                            bool(scalar("grasp")), get(data, "target_orientation").copy())
 
 
 class DeviceLoop:

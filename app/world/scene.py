@@ -28,6 +28,31 @@ StepObserver = Callable[[tuple[float, float, float], tuple[float, float, float]]
 """Called every physics step with the hand's position and velocity (as `before_step` read them)."""
 
 
+#: rad/s: natural frequency of the hand's rotational spring towards a 6-DOF device's orientation,
+#: so a held apple follows a twist of the cap within about 0.1 s; a physics step (0.25 ms) stays
+#: far inside what the explicit integration takes (c dt / I = 2 * 20 * 0.00025 = 0.01).
+TURN_NATURAL = 20.0
+
+
+def turn_torque(orientation: Sequence[float], spin: Sequence[float], target: Sequence[float],
+                stiffness: float, damping: float) -> tuple[float, float, float]:
+    """World torque (N m) turning a body at `orientation` (quaternion x, y, z, w) spinning at `spin`
+    (rad/s) towards `target`: stiffness * the rotation vector of the error - damping * spin.
+    Plain floats: it runs every physics step."""
+    x1, y1, z1, w1 = target
+    x2, y2, z2, w2 = -orientation[0], -orientation[1], -orientation[2], orientation[3]
+    ex = w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2
+    ey = w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2
+    ez = w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2
+    ew = w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2
+    if ew < 0.0:  # the short way round
+        ex, ey, ez, ew = -ex, -ey, -ez, -ew
+    norm = math.sqrt(ex * ex + ey * ey + ez * ez)
+    scale = 2.0 * math.atan2(norm, ew) / norm if norm > 1e-12 else 2.0
+    return (stiffness * scale * ex - damping * spin[0], stiffness * scale * ey - damping * spin[1],
+            stiffness * scale * ez - damping * spin[2])
+
+
 def no_observer(position: tuple[float, float, float], velocity: tuple[float, float, float]) -> None:
     """The default step observer: nobody needs the hand's state between control ticks."""
 
@@ -92,6 +117,7 @@ class World:
         self._damping = 2.0 * pc.damping_ratio * math.sqrt(pc.stiffness * pc.mass)
         self._target = list(pc.start)
         self._target_vel = [0.0, 0.0, 0.0]
+        self._turn: tuple[tuple[float, ...], float, float] | None = None  # orientation, k, c
         self._force = (0.0, 0.0, 0.0)
         #: Sees the hand's state every physics step (a device loop's coupling); a no-op by default.
         self.step_observer: StepObserver = no_observer
@@ -188,6 +214,27 @@ class World:
         self._target = [float(v) for v in position]
         self._target_vel = [float(v) for v in velocity]
 
+    def set_pointer_orientation(self, orientation: Sequence[float] | None) -> None:
+        """Where a 6-DOF input wants the hand turned (world quaternion x, y, z, w; None: left free,
+        as with the mouse).  A rotational spring-damper turns the hand, and the apple it holds,
+        there: critically damped at TURN_NATURAL rad/s for what the hand carries now (the spring's
+        damping replaces pybullet's angular damping of the hand meanwhile, which would stall it)."""
+        pc = self.config.pointer
+        if (orientation is None) != (self._turn is None):
+            damping = pc.rot_damping if orientation is None else 0.0
+            self.physics.changeDynamics(self.pointer.body_id, -1, angularDamping=damping)
+        if orientation is None:
+            self._turn = None
+            return
+        inertia = 0.4 * pc.mass * pc.radius**2  # a solid sphere
+        if self._held is not None:
+            kind = self.config.scene.kinds[self._held.label]
+            hand = self.physics.getBasePositionAndOrientation(self.pointer.body_id)[0]
+            held = self.physics.getBasePositionAndOrientation(self._held.body_id)[0]
+            inertia += 0.4 * kind.mass * kind.radius**2 + kind.mass * math.dist(hand, held) ** 2
+        self._turn = (tuple(float(v) for v in orientation), inertia * TURN_NATURAL**2,
+                      2.0 * inertia * TURN_NATURAL)
+
     @property
     def pointer_target(self) -> tuple[float, ...]:
         """Where the input wants the hand now."""
@@ -264,9 +311,11 @@ class World:
         hand's state it reads is handed to `step_observer` too, so no one reads it again."""
         ph = self.physics
         pid = self.pointer.body_id
-        position, _ = ph.getBasePositionAndOrientation(pid)
-        velocity, _ = ph.getBaseVelocity(pid)
+        position, orientation = ph.getBasePositionAndOrientation(pid)
+        velocity, spin = ph.getBaseVelocity(pid)
         self.step_observer(position, velocity)
+        if self._turn is not None:
+            ph.applyExternalTorque(pid, -1, turn_torque(orientation, spin, *self._turn), self._world_frame)
         px, py, pz = position
         vx, vy, vz = velocity
         k, c = self._stiffness, self._damping
