@@ -1,0 +1,150 @@
+"""Recorded reports of real devices pushed through the device loop's 1 kHz tick into the running
+simulation: the hand goes where the cap is pushed, axis by axis, and a twist turns a held apple.
+
+The loop's tick (`LoopCore.step`) and its publication run on a test clock, 1 ms a tick, twenty
+ticks per 20 ms control period, instead of in the loop's process against the wall clock: the
+same code, deterministic on a loaded machine.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from captures import COMPACT_READS, NAVIGATOR_PERIOD, NAVIGATOR_TAP, NAVIGATOR_WIRESHARK
+
+from app.config import load_config
+from app.devices.driver import EXHIBIT_BASIS, DeviceDriver, exhibit_workspace
+from app.devices.hid import HidDevice, ReplayTransport
+from app.devices.loop import OUT, STATE, DeviceLink, LoopCore, SeqBlock, _publish
+from app.devices.profiles import PROFILE_DIR, WorkspaceMapping, load_profile
+from app.rotations import quat_conjugate, quat_multiply, quat_to_rotvec
+from app.runtime import Runtime
+from app.window.pointer import MouseDriver
+
+NAVIGATOR = load_profile(PROFILE_DIR / "spacenavigator.toml")
+COMPACT = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
+BASIS = np.array(EXHIBIT_BASIS).reshape(3, 3)  # columns: device x, y, z in the world
+
+
+class Clock:
+    def __init__(self) -> None:
+        self.t = 50.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+def held(report: str, seconds: float, period: float) -> list[bytes | None]:
+    """A real report once per report period (as the device sends it while the cap is held), the
+    reads in between finding nothing (one read per 1 ms tick, plus the one after a report)."""
+    return [bytes.fromhex(report), *[None] * round(period / 0.001)] * round(seconds / period)
+
+
+class Exhibit:
+    """The simulation with a replayed device driving the hand through the loop's tick."""
+
+    def __init__(self, profile: object, script: list[bytes | None]) -> None:
+        self.clock = Clock()
+        self.device = HidDevice(profile, ReplayTransport(script), self.clock)
+        self.workspace = exhibit_workspace(profile.spec, mapping=profile.workspace)
+        self.core = LoopCore(self.device, self.workspace, buttons=profile.buttons)
+        self.out, state = SeqBlock(OUT), SeqBlock(STATE)
+        config = load_config()
+        self.driver = DeviceDriver(DeviceLink(self.out.raw, state.raw), MouseDriver(config.pointer.start),
+                                   profile.spec)
+        self.runtime = Runtime(config, driver=self.driver)
+        self.driver.attach(self.runtime.world, self.runtime.clock)
+        self.ticks = round(config.physics.control_dt / 0.001)
+
+    def run(self, seconds: float) -> None:
+        """Control periods: the loop's 1 ms ticks of the period, then the simulation's period."""
+        for _ in range(round(seconds / (self.ticks * 0.001))):
+            for _ in range(self.ticks):
+                self.clock.t += 0.001
+                self.core.step(self.clock.t, None)
+                _publish(self.out, self.core, 0, 0, {})
+            self.runtime.tick()
+
+    def pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        world = self.runtime.world
+        position, orientation = world.physics.getBasePositionAndOrientation(world.thing(name).body_id)
+        return np.array(position), np.array(orientation)
+
+
+def test_pushing_the_cap_moves_the_hand_that_way() -> None:
+    """After the hand has come to the device's centre, the SpaceNavigator's tap on top (HID z down
+    85, y towards the user 20 counts) held 0.6 s: the hand goes down and a little towards the
+    visitor (device -y, world +x); its forward push (y -80 counts, away from the user) then takes
+    the hand towards the creature (device +y, world -x)."""
+    period = NAVIGATOR.spacemouse.report_period
+    script = [None] * 500 + held(NAVIGATOR_TAP[0], 0.6, period) + held(NAVIGATOR_TAP[2], 0.6, period)
+    exhibit = Exhibit(NAVIGATOR, script)
+    exhibit.run(0.5)
+    start, _ = exhibit.pose("pointer")
+    exhibit.run(0.6)
+    down, _ = exhibit.pose("pointer")
+    exhibit.run(0.6)
+    forward, _ = exhibit.pose("pointer")
+    exhibit.runtime.close()
+    assert exhibit.driver.using_device
+    assert down[2] < start[2] - 0.01                       # pushed down: the hand went down
+    toward_user = BASIS @ np.array([0.0, -1.0, 0.0])       # device -y in the world (+x)
+    assert (down - start) @ toward_user > 0.0005           # and a little towards the visitor
+    away = BASIS @ np.array([0.0, 1.0, 0.0])
+    assert (forward - down) @ away > 0.02                  # pushed away: towards the creature
+
+
+def test_sideways_push_moves_the_target_along_device_x() -> None:
+    """The Compact's read (x 18, z 248 counts) held 1 s: the device's target moves along the
+    device's +x (the visitor's right, world +y here) and down, by what the curve gives."""
+    exhibit = Exhibit(COMPACT, held(COMPACT_READS[1], 1.0, COMPACT.spacemouse.report_period))
+    exhibit.run(1.0)
+    reading = exhibit.core.reading
+    exhibit.runtime.close()
+    assert reading.position[0] > 0.0 and reading.position[2] < -0.05
+    target = exhibit.workspace.to_world(reading.position) - exhibit.workspace.to_world(np.zeros(3))
+    assert target[1] > 0.0 and target[2] < 0.0 and abs(target[0]) < 1e-12
+
+
+def test_twist_turns_a_held_apple() -> None:
+    """Button 1 (the SpaceNavigator's Wireshark report 03 01 00), pressed with the hand over the red
+    apple (the profile's [workspace] offset puts the device's centre there), grasps it;
+    the SpaceNavigator's rotation report from the tap capture (rx -91 counts) held for 1 s turns
+    the hand, and the apple with it, about the device's -x (world -y): the apple's pose relative
+    to where it started turns the same way and by the same angle as the hand."""
+    profile = replace(NAVIGATOR, spacemouse=replace(NAVIGATOR.spacemouse, curve=1.0),
+                      workspace=WorkspaceMapping(offset=(0.08, 0.15, -0.06)))  # over the red apple
+    # The hand comes over the apple (0.5 s), then button 1 goes down and stays down.
+    script = [None] * 500 + [bytes.fromhex(NAVIGATOR_WIRESHARK[1])] + [None] * 200
+    script += held(NAVIGATOR_TAP[3], 1.0, NAVIGATOR_PERIOD)
+    exhibit = Exhibit(profile, script)
+    exhibit.run(0.7)
+    world = exhibit.runtime.world
+    assert world.held == "redapple"
+    hand0, hand_q0 = exhibit.pose("pointer")
+    apple0, apple_q0 = exhibit.pose("redapple")
+    exhibit.run(1.0)
+    hand1, hand_q1 = exhibit.pose("pointer")
+    apple1, apple_q1 = exhibit.pose("redapple")
+    held_after = world.held
+    wanted = exhibit.workspace.orientation_to_world(exhibit.core.reading.orientation)
+    exhibit.runtime.close()
+    assert held_after == "redapple"
+    hand_turn = quat_to_rotvec(quat_multiply(hand_q1, quat_conjugate(hand_q0)))
+    apple_turn = quat_to_rotvec(quat_multiply(apple_q1, quat_conjugate(apple_q0)))
+    axis = BASIS @ np.array([-1.0, 0.0, 0.0])  # rx < 0: a turn about device -x
+    settings = profile.spacemouse
+    rate = settings.turn_speed * (91 / 350 - settings.deadband) / (1 - settings.deadband)
+    print(f"\nhand turned {hand_turn}, apple {apple_turn}, expected about {rate:.3f} rad about {axis}; "
+          f"q0 {quat_to_rotvec(hand_q0)}, device {quat_to_rotvec(wanted)}, hand {quat_to_rotvec(hand_q1)}")
+    # The device turned at `rate` for 1 s about device -x; the hand followed, its lag and the
+    # apple's friction on the table under 0.1 rad.
+    assert quat_to_rotvec(wanted) @ axis == pytest.approx(rate, rel=0.02)
+    assert np.linalg.norm(quat_to_rotvec(quat_multiply(hand_q1, quat_conjugate(wanted)))) < 0.1
+    assert hand_turn @ axis > 0.8 * rate
+    assert np.allclose(apple_turn, hand_turn, atol=0.01)  # the apple turned with the hand...
+    rel0, rel1 = apple0 - hand0, apple1 - hand1           # ...and swung round it
+    swing = np.arctan2(np.cross(rel0, rel1) @ axis, rel0 @ rel1)
+    assert swing == pytest.approx(hand_turn @ axis, abs=0.05)
