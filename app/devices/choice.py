@@ -15,8 +15,10 @@ from app.devices.base import MOUSE, Device, DeviceError, DeviceSpec, NullDevice
 from app.devices.profiles import Profile, find_profile, load_profiles, match_profile
 from app.devices.simulated import SIMULATED_SPEC, HandScript, SimulatedDevice
 
-CHOICES_HELP = "auto (the first connected device with a profile, else the mouse), mouse, simulated, " \
-               "or a profile name / vvvv:pppp ids"
+CHOICES_HELP = "auto (the first connected device with a profile, through spacenavd where its own node " \
+               "cannot be opened, else the mouse), mouse, simulated, spacenavd, or a profile name / vvvv:pppp ids"
+#: The profile whose settings a spacenavd device gets when the model is not known.
+SPACENAVD_DEFAULT = "spacenavigator"
 
 
 @dataclass(frozen=True)
@@ -25,6 +27,7 @@ class DeviceChoice:
 
     `replay` (with a profile): recorded reports played back instead of hidapi (ReplayTransport
     items: bytes, None or UNPLUG), so a recorded session, unplug included, runs the real loop.
+    `backend` "spacenavd": the profile's device read through spacenavd's socket, not hidraw.
     """
 
     spec: DeviceSpec
@@ -33,6 +36,7 @@ class DeviceChoice:
     script: HandScript | None = None
     replay: tuple[bytes | str | None, ...] | None = None
     replay_fail_opens: int = 2
+    backend: str = "hid"
 
     @property
     def uses_loop(self) -> bool:
@@ -41,6 +45,10 @@ class DeviceChoice:
 
     def create(self) -> Device:
         """Build the device (not yet opened)."""
+        if self.profile is not None and self.backend == "spacenavd":
+            from app.devices.spacenav import SpacenavDevice
+
+            return SpacenavDevice(self.profile)
         if self.profile is not None and self.replay is not None:
             from app.devices.hid import HidDevice, ReplayTransport
 
@@ -58,12 +66,31 @@ MOUSE_CHOICE = DeviceChoice(MOUSE.spec)
 SIMULATED_CHOICE = DeviceChoice(SIMULATED_SPEC, script=HandScript())
 
 
+def spacenavd_choice(profile: Profile) -> DeviceChoice:
+    """`profile`'s device (its settings) read through spacenavd."""
+    from dataclasses import replace
+
+    return DeviceChoice(replace(profile.spec, name=f"{profile.name} via spacenavd"), profile, backend="spacenavd")
+
+
+def _openable(info: dict[str, Any]) -> bool:
+    """Whether this user may open the interface's node (a path that is not a file: assume so)."""
+    import os
+
+    path = info.get("path", b"")
+    node = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
+    return not os.path.exists(node) or os.access(node, os.R_OK | os.W_OK)
+
+
 def choose_device(name: str, profiles: tuple[Profile, ...] | None = None,
-                  enumerate_fn: Callable[[], list[dict[str, Any]]] | None = None) -> DeviceChoice:
+                  enumerate_fn: Callable[[], list[dict[str, Any]]] | None = None,
+                  spacenavd: Callable[[], bool] | None = None) -> DeviceChoice:
     """The device `--device NAME` means; DeviceError listing the choices if there is none.
 
     "auto" takes the first connected HID device that has a profile (a haptic one before a
-    SpaceMouse; never an example profile), else the mouse.  A named profile is chosen even if
+    SpaceMouse; never an example profile), through spacenavd when its node cannot be opened and
+    the daemon runs (`spacenavd`: whether it does), else the mouse; with no HID device seen but
+    the daemon running, spacenavd.  A named profile is chosen even if
     its device is not plugged in yet: the loop keeps trying to open it and the mouse drives
     the hand meanwhile.
     """
@@ -72,23 +99,31 @@ def choose_device(name: str, profiles: tuple[Profile, ...] | None = None,
     if name == "simulated":
         return SIMULATED_CHOICE
     profiles = load_profiles() if profiles is None else profiles
+    if spacenavd is None:
+        from app.devices.spacenav import daemon_running as spacenavd
+    if name == "spacenavd":
+        return spacenavd_choice(find_profile(SPACENAVD_DEFAULT, profiles) or profiles[0])
     if name == "auto":
         try:
             if enumerate_fn is None:
-                import hid
+                from app.devices.hid import _hid
 
-                enumerate_fn = hid.enumerate
+                enumerate_fn = _hid().enumerate
             infos = enumerate_fn()
         except (ImportError, OSError):
-            return MOUSE_CHOICE
+            infos = []
         found = []
         for info in infos:
             profile = match_profile(info.get("vendor_id", 0), info.get("product_id", 0), profiles)
             if profile is not None and not profile.example:  # an example's ids are nobody's device
-                found.append((profile.kind != "haptic", profile, info.get("serial_number") or None))
+                found.append((profile.kind != "haptic", profile, info.get("serial_number") or None,
+                              _openable(info)))
         if not found:
-            return MOUSE_CHOICE
-        _, profile, serial = min(found, key=lambda item: (item[0], item[1].name))
+            default = find_profile(SPACENAVD_DEFAULT, profiles)
+            return spacenavd_choice(default) if default is not None and spacenavd() else MOUSE_CHOICE
+        _, profile, serial, openable = min(found, key=lambda item: (item[0], item[1].name))
+        if not openable and profile.kind == "spacemouse" and spacenavd():
+            return spacenavd_choice(profile)
         return DeviceChoice(profile.spec, profile, serial)
     profile = find_profile(name, profiles)
     if profile is None:

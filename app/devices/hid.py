@@ -332,6 +332,10 @@ class HidDevice(Device):
         self._open = False
         self.transport.close()
 
+    def decode(self, data: bytes) -> dict[str, float] | None:
+        """One report's values by the profile's layout (None: dropped and counted)."""
+        return parse_report(data, self._table, self.counter)
+
     def _vector(self, group: str, default: Sequence[float]) -> np.ndarray:
         return np.array([self._values.get(f"{group}.{a}", d) for a, d in zip("xyz", default, strict=True)])
 
@@ -342,7 +346,7 @@ class HidDevice(Device):
             data = self.transport.read()
             if data is None:
                 break
-            values = parse_report(data, self._table, self.counter)
+            values = self.decode(data)
             if values:
                 self._values.update(values)
                 fresh = True
@@ -354,7 +358,7 @@ class HidDevice(Device):
         now = self.clock()  # a SpaceMouse integrates every poll, a haptic pose changes per report
         if motion:
             self._last_motion = now
-        elif settings is not None and settings.mode == "rate" and \
+        elif settings is not None and settings.mode == "rate" and settings.stale_periods > 0 and \
                 now - self._last_motion > settings.stale_periods * settings.report_period:
             self._release_cap()
         dt = 0.0 if self._last_time is None else min(max(now - self._last_time, 0.0), 0.05)

@@ -153,7 +153,7 @@ class SpaceMouseSettings:
     deadband: float = field(default=0.03, metadata=rule(0.0, 0.9))
     curve: float = field(default=1.0, metadata=rule(1.0, 4.0))
     report_period: float = field(default=0.008, metadata=rule(0.0005, 1.0))
-    stale_periods: float = field(default=3.0, metadata=rule(1.0, 100.0))
+    stale_periods: float = field(default=3.0, metadata=rule(0.0, 100.0))  # 0: never stale
 
 
 @dataclass(frozen=True)
