@@ -97,10 +97,13 @@ def cmd_devices(args: argparse.Namespace) -> int:
         from app.devices.tester import run_device_test
 
         return run_device_test(args.test, args.seconds)
+    from app.devices.backends import describe_backends
     from app.devices.hid import format_rows, list_devices
     from app.devices.profiles import load_profiles
+    from app.devices.spacenav import describe_daemon
 
     print(format_rows(list_devices(load_profiles())))
+    print("\n".join([describe_daemon(), *describe_backends()]))
     return 0
 
 

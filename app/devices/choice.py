@@ -16,7 +16,8 @@ from app.devices.profiles import Profile, find_profile, load_profiles, match_pro
 from app.devices.simulated import SIMULATED_SPEC, HandScript, SimulatedDevice
 
 CHOICES_HELP = "auto (the first connected device with a profile, through spacenavd where its own node " \
-               "cannot be opened, else the mouse), mouse, simulated, spacenavd, or a profile name / vvvv:pppp ids"
+               "cannot be opened, else the mouse), mouse, simulated, spacenavd, a force-device backend " \
+               "(forcedimension, openhaptics, haply), or a profile name / vvvv:pppp ids"
 #: The profile whose settings a spacenavd device gets when the model is not known.
 SPACENAVD_DEFAULT = "spacenavigator"
 
@@ -45,6 +46,12 @@ class DeviceChoice:
 
     def create(self) -> Device:
         """Build the device (not yet opened)."""
+        if self.profile is None and self.backend != "hid":
+            from app.devices.backends import find_backend
+
+            backend = find_backend(self.backend)
+            if backend is not None:
+                return backend.factory()
         if self.profile is not None and self.backend == "spacenavd":
             from app.devices.spacenav import SpacenavDevice
 
@@ -103,6 +110,14 @@ def choose_device(name: str, profiles: tuple[Profile, ...] | None = None,
         from app.devices.spacenav import daemon_running as spacenavd
     if name == "spacenavd":
         return spacenavd_choice(find_profile(SPACENAVD_DEFAULT, profiles) or profiles[0])
+    from app.devices.backends import availability, find_backend
+
+    backend = find_backend(name)
+    if backend is not None:
+        usable, why = availability(backend)
+        if not usable:
+            raise DeviceError(f"--device {name!r}: {why}")
+        return DeviceChoice(backend.spec, backend=backend.name)
     if name == "auto":
         try:
             if enumerate_fn is None:

@@ -154,3 +154,12 @@ class SpacenavDevice(HidDevice):
         """Connect; the buttons start up (the daemon sends presses, not state)."""
         super().open()
         self._buttons = 0
+
+
+def describe_daemon(path: str | None = None) -> str:
+    """A line for `vcreature devices`: whether spacenavd runs, and what that means here."""
+    path = path or socket_path()
+    if daemon_running(path):
+        return (f"spacenavd       running ({path}): `--device spacenavd` reads it; `--device auto` does "
+                "when a device's own node cannot be opened (both can run side by side)")
+    return f"spacenavd       not running (no answer on {path})"
