@@ -168,13 +168,15 @@ def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None
 
 def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
     """`vcreature devices` with nothing plugged in: says so, exit 0."""
-    import hid
-
     from app.cli import main
+    from app.devices import hid as hidmod
 
-    monkeypatch.setattr(hid, "enumerate", lambda *args: [])
+    backend = hidmod._hid()  # hidraw on Linux
+    monkeypatch.setattr(backend, "enumerate", lambda *args: [])
     assert main(["devices"]) == 0
-    assert "no HID devices found" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "no HID devices found" in out
+    assert "spacenavd" in out and "forcedimension" in out  # the daemon and the force backends, each with a word
 
 
 def test_devices_test_runs_the_simulated_device_and_stops_at_zero_force(capsys: pytest.CaptureFixture) -> None:
