@@ -3,9 +3,17 @@
 from __future__ import annotations
 
 import pytest
-from captures import NAVIGATOR_DESCRIPTOR, WIRELESS_DESCRIPTOR
+from captures import COMPACT_READS, NAVIGATOR_DESCRIPTOR, WIRELESS_DESCRIPTOR, reports
 
-from app.devices.descriptor import BATTERY_STRENGTH, BUTTON, GENERIC_DEVICE, axis_layout, parse_descriptor
+from app.devices.descriptor import (
+    BATTERY_STRENGTH,
+    BUTTON,
+    GENERIC_DEVICE,
+    axis_layout,
+    layout_family,
+    parse_descriptor,
+)
+from app.devices.hid import HidDevice, ReplayTransport
 from app.devices.profiles import TYPES, load_profiles, type_size
 
 NAVIGATOR = parse_descriptor(bytes.fromhex(NAVIGATOR_DESCRIPTOR))
@@ -42,3 +50,30 @@ def test_every_profile_matches_its_family_descriptor(profile: object) -> None:
     assert got == expected
     if profile.input.battery is not None:
         assert (profile.input.battery.report, profile.input.battery.offset) == (0x17, 1)
+
+
+class DescribedReplay(ReplayTransport):
+    """Recorded reports plus the report descriptor the device gives on open."""
+
+    def __init__(self, script: list, descriptor: str) -> None:
+        super().__init__(script)
+        self._descriptor = bytes.fromhex(descriptor)
+
+    def descriptor(self) -> bytes:
+        return self._descriptor
+
+
+def test_the_device_descriptor_overrides_a_profile_of_the_other_layout() -> None:
+    """A device listed as a SpaceMouse Wireless (single layout) whose descriptor declares split
+    reports (the SpaceNavigator's): the Compact's real 7-byte reads are read, not dropped."""
+    wireless = next(p for p in load_profiles() if p.name == "spacemouse-wireless")
+    device = HidDevice(wireless, DescribedReplay(reports(COMPACT_READS), NAVIGATOR_DESCRIPTOR))
+    device.open()
+    device.poll()
+    assert device.counter.parsed == 6 and device.counter.dropped == 0
+    assert "'split'" in device.layout_note and "'single'" in device.layout_note
+    same = HidDevice(wireless, DescribedReplay(reports(COMPACT_READS), WIRELESS_DESCRIPTOR))
+    same.open()
+    same.poll()
+    assert same.layout_note == "" and same.counter.parsed == 0  # as its profile says: 13 bytes
+    assert layout_family(WIRELESS) == "single" and layout_family(NAVIGATOR) == "split"

@@ -106,3 +106,19 @@ def axis_layout(fields: list[InputField]) -> dict[str, tuple[int, int, int, bool
     """The six axes' (report, byte offset, bits, signed) by name: what a profile's layout must say."""
     return {AXES[f.usage]: (f.report, f.byte_offset, f.size, f.signed) for f in fields
             if f.usage_page == GENERIC_DESKTOP and f.usage in AXES}
+
+
+def layout_family(fields: list[InputField]) -> str | None:
+    """Which 3Dconnexion layout (app/devices/layouts.py) a descriptor declares: "split" (x, y, z
+    in report 1 and rx, ry, rz in report 2), "single" (all six in report 1), or None (neither:
+    not a 6-DOF cap, or laid out some other way)."""
+    axes = axis_layout(fields)
+    if set(axes) != set(AXES.values()) or any(size != 16 or not signed for _, _, size, signed in axes.values()):
+        return None
+    reports = [axes[name][0] for name in ("x", "y", "z", "rx", "ry", "rz")]
+    offsets = [axes[name][1] for name in ("x", "y", "z", "rx", "ry", "rz")]
+    if reports == [1] * 6 and offsets == [1, 3, 5, 7, 9, 11]:
+        return "single"
+    if reports == [1, 1, 1, 2, 2, 2] and offsets == [1, 3, 5, 1, 3, 5]:
+        return "split"
+    return None

@@ -25,6 +25,8 @@ from typing import Any
 import numpy as np
 
 from app.devices.base import IDENTITY_QUAT, Device, DeviceDisconnected, DeviceError, DeviceReading, DeviceSpec
+from app.devices.descriptor import layout_family, parse_descriptor
+from app.devices.layouts import layout_of, with_layout
 from app.devices.profiles import Profile, SpaceMouseSettings, match_profile
 from app.devices.reports import ReportCounter, build_reports, input_table, parse_report
 from app.rotations import quat_multiply, rotvec_to_quat
@@ -142,6 +144,13 @@ class HidTransport(Transport):
             raise DeviceError(f"cannot open {node} ({self.description}): {error}") from None
         self._device = device
         self.description = f"{self.description} at {node}"
+
+    def descriptor(self) -> bytes | None:
+        """The open device's HID report descriptor (None where the backend cannot give it)."""
+        try:
+            return bytes(self._device.get_report_descriptor())
+        except (AttributeError, OSError, ValueError, TypeError):
+            return None
 
     def close(self) -> None:
         """Release the hidapi handle."""
@@ -311,6 +320,7 @@ class HidDevice(Device):
         self._velocity = np.zeros(3)
         self._last_time: float | None = None
         self._last_motion = -math.inf   # when the last report with axes arrived
+        self.layout_note = ""           # set when the device's descriptor overrode the profile's layout
         self.stale_stops = 0            # times a silent, deflected cap was taken as released
         self._open = False
 
@@ -320,8 +330,11 @@ class HidDevice(Device):
         return self._spec
 
     def open(self) -> None:
-        """Open the transport; the pose carries on from before a reconnect, at rest."""
+        """Open the transport; the pose carries on from before a reconnect, at rest.  A 6-DOF cap
+        whose report descriptor declares the other 3Dconnexion layout than its profile's is read
+        by the descriptor's (`layout_note` says so): the device knows its reports best."""
         self.transport.open()
+        self._follow_descriptor()
         self._values = {}
         self._velocity = np.zeros(3)
         self._last_time = None
@@ -331,6 +344,21 @@ class HidDevice(Device):
         """Close the transport."""
         self._open = False
         self.transport.close()
+
+    def _follow_descriptor(self) -> None:
+        descriptor = getattr(self.transport, "descriptor", None)
+        data = descriptor() if descriptor is not None and self.profile.kind == "spacemouse" else None
+        if not data:
+            return
+        try:
+            family = layout_family(parse_descriptor(data))
+        except ValueError:
+            return
+        current = layout_of({r.report: r.length for r in self.profile.input.lengths})
+        if family is not None and current is not None and family != current:
+            self._table = input_table(with_layout(self.profile, family))
+            self.layout_note = (f"{self.profile.name}: the device's report descriptor declares the "
+                                f"{family!r} layout, not the profile's {current!r}; reading it as {family!r}")
 
     def decode(self, data: bytes) -> dict[str, float] | None:
         """One report's values by the profile's layout (None: dropped and counted)."""
