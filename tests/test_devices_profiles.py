@@ -143,3 +143,43 @@ def test_udev_rule_is_shipped_current_and_uses_uaccess() -> None:
         assert len(quiet) == (not profile.example and not shared), profile.name
         assert all(line.endswith('ENV{LIBINPUT_IGNORE_DEVICE}="1"') for line in quiet)
     assert PROFILE_DIR.is_dir()
+
+
+SPACEMOUSE = """
+name = "test-cap"
+vendor_id = 0x256f
+product_id = 0xc635
+kind = "spacemouse"
+layout = "split"
+[limits]
+workspace_radius = 0.15
+[spacemouse]
+mode = "rate"
+[input.buttons]
+report = 3
+offset = 1
+"""
+
+
+@pytest.mark.parametrize("old, new, key, words", [
+    ('layout = "split"', 'layout = "diagonal"', "layout", "'split', 'single'"),
+    ('mode = "rate"', 'mode = "rate"\ncurve = 9.0', "spacemouse.curve", "in [1.0, 4.0]"),
+    ('mode = "rate"', 'mode = "rate"\n[buttons]\nmode = "tap"', "buttons.mode", "'hold', 'toggle'"),
+    ('mode = "rate"', 'mode = "rate"\n[workspace]\noffset = [0, 0]', "workspace.offset", "list of 3"),
+])
+def test_bad_spacemouse_profile_names_file_and_key(tmp_path: Path, old: str, new: str, key: str,
+                                                   words: str) -> None:
+    text = SPACEMOUSE.replace(old, new)
+    with pytest.raises(SettingsError) as caught:
+        load_profile(write(tmp_path, text))
+    assert caught.value.key.startswith(key) and words in str(caught.value) and "bad.toml" in caught.value.source
+
+
+def test_layout_and_own_tables(tmp_path: Path) -> None:
+    """A layout fills in the axes; the file's own tables stay; known reports must carry no fields."""
+    profile = load_profile(write(tmp_path, SPACEMOUSE))
+    assert profile.input.rotation.x.report == 2 and profile.input.buttons.report == 3
+    text = SPACEMOUSE.replace("[input.buttons]", "[input]\nknown = [3]\n[input.buttons]")
+    with pytest.raises(SettingsError, match="carries input fields") as caught:
+        load_profile(write(tmp_path, text))
+    assert caught.value.key == "input.known[0]"
