@@ -315,3 +315,25 @@ def test_universal_receiver_opens_its_multi_axis_interface(monkeypatch: pytest.M
     fake.infos = [i for i in infos if i["usage"] != 8]
     with pytest.raises(DeviceDisconnected, match="multi-axis"):
         transport.open()
+
+
+def test_battery_and_grab_button_reach_the_app_through_the_loop() -> None:
+    """The SpaceMouse Wireless's battery report (AndunHH/spacemouse) and a button-1 report through
+    the loop's tick and its shared block: the app sees 100 % and the grasp asked for."""
+    from captures import WIRELESS_BATTERY
+
+    from app.devices.loop import OUT, STATE, DeviceLink, SeqBlock, _publish
+
+    wireless = load_profile(PROFILE_DIR / "spacemouse-wireless.toml")
+    clock = Clock()
+    script = reports([WIRELESS_BATTERY, NAVIGATOR_WIRESHARK[1]])  # same button report layout (report 3)
+    core = LoopCore(HidDevice(wireless, ReplayTransport(script), clock), buttons=wireless.buttons)
+    out, state = SeqBlock(OUT), SeqBlock(STATE)
+    link = DeviceLink(out.raw, state.raw)
+    for _ in range(3):
+        clock.t += 0.001
+        core.step(clock.t, None)
+        _publish(out, core, 0, 0, {})
+    sample = link.latest()
+    assert sample.battery == 100.0 and sample.grasp and sample.reading.buttons == 1
+    assert core.device.counter.dropped == 0

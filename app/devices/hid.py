@@ -360,6 +360,11 @@ class HidDevice(Device):
             self.layout_note = (f"{self.profile.name}: the device's report descriptor declares the "
                                 f"{family!r} layout, not the profile's {current!r}; reading it as {family!r}")
 
+    @property
+    def battery(self) -> float:
+        """The charge (%) the device last reported (a wireless model's report 0x17); nan: none yet."""
+        return float(self._values.get("battery", math.nan))
+
     def decode(self, data: bytes) -> dict[str, float] | None:
         """One report's values by the profile's layout (None: dropped and counted)."""
         return parse_report(data, self._table, self.counter)

@@ -123,7 +123,7 @@ OUT = Layout([
     ("force", 3), ("reason", 1), ("level", 1), ("iterations", 1), ("rate_hz", 1), ("period_p50", 1),
     ("period_p99", 1), ("period_max", 1), ("age_p50", 1), ("age_p99", 1), ("overruns", 1),
     ("parsed", 1), ("dropped", 1), ("reconnects", 1), ("errors", 1), ("stopped", 1), ("realtime", 1),
-    ("grasp", 1), ("target_orientation", 4),
+    ("grasp", 1), ("target_orientation", 4), ("battery", 1),
 ])
 
 
@@ -164,6 +164,7 @@ class DeviceSample:
     stats: LoopStats
     stopped: bool
     grasp: bool = False           # the profile's grab button asks the hand to hold what is in reach
+    battery: float = math.nan     # % charge a wireless device last reported (nan: none)
     target_orientation: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))  # (4,) world
 
 
@@ -383,7 +384,8 @@ def _publish(out: SeqBlock, core: LoopCore, iterations: int, overruns: int, stat
         "iterations": iterations, "overruns": overruns, "reconnects": core.reconnects, "errors": core.errors,
         "parsed": counter.parsed if counter is not None else 0,
         "dropped": counter.dropped if counter is not None else 0,
-        "stopped": float(stopped), "grasp": float(core.grasp.wanted), **stats,
+        "stopped": float(stopped), "grasp": float(core.grasp.wanted),
+        "battery": getattr(core.device, "battery", math.nan), **stats,
     }
     if reading is not None:
         target, target_velocity = core.coupling.target(reading)
@@ -434,7 +436,8 @@ class DeviceLink:
         return DeviceSample(bool(scalar("connected")), reading, get(data, "target").copy(),
                             get(data, "target_velocity").copy(), get(data, "force").copy(),
                             REASONS[int(scalar("reason"))], scalar("level"), stats, bool(scalar("stopped")),
-                            bool(scalar("grasp")), get(data, "target_orientation").copy())
+                            grasp=bool(scalar("grasp")),
+                            target_orientation=get(data, "target_orientation").copy(), battery=scalar("battery"))
 
 
 class DeviceLoop:

@@ -50,6 +50,8 @@ def describe(sample: DeviceSample | None, has_force: bool) -> str:
     pos = " ".join(f"{v * 1e3:+7.1f}" for v in r.position)
     turn = " ".join(f"{v:+.2f}" for v in r.orientation)
     text = f"pos mm [{pos}]  quat [{turn}]  buttons {r.buttons:#04x}"
+    if math.isfinite(sample.battery):
+        text += f"  battery {sample.battery:.0f}%"
     if has_force:
         force = " ".join(f"{v:+.2f}" for v in sample.force)
         text += f"  force N [{force}] ({sample.reason}, ramp {sample.level:.2f})"
