@@ -337,3 +337,18 @@ def test_battery_and_grab_button_reach_the_app_through_the_loop() -> None:
     sample = link.latest()
     assert sample.battery == 100.0 and sample.grasp and sample.reading.buttons == 1
     assert core.device.counter.dropped == 0
+
+
+def test_listing_marks_the_receivers_multi_axis_interface(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A Universal Receiver's five interfaces: only the multi-axis one carries the profile in the
+    listing, and `--device auto` judges access by that node."""
+    monkeypatch.setattr(hidmod.os.path, "exists", lambda p: True)
+    monkeypatch.setattr(hidmod.os, "access", lambda p, mode: p != "/dev/hidraw3")
+    pages = [(1, 2), (1, 6), (12, 1), (1, 8), (0xFF00, 1)]
+    infos = [dict(INFO, vendor_id=0x256F, product_id=0xC652, path=f"/dev/hidraw{i}".encode(),
+                  interface_number=i, usage_page=page, usage=usage) for i, (page, usage) in enumerate(pages)]
+    rows = list_devices(load_profiles(), enumerate_fn=lambda: infos)
+    assert [(r.path, r.profile) for r in rows if r.profile] == [("/dev/hidraw3", "universal-receiver")]
+    assert "/dev/hidraw3" in format_rows(rows)  # the advice names the node that is read
+    got = choose_device("auto", load_profiles(), enumerate_fn=lambda: infos, spacenavd=lambda: True)
+    assert got.backend == "spacenavd" and got.profile.name == "universal-receiver"

@@ -127,8 +127,10 @@ def choose_device(name: str, profiles: tuple[Profile, ...] | None = None,
             infos = enumerate_fn()
         except (ImportError, OSError):
             infos = []
+        from app.devices.hid import device_interfaces
+
         found = []
-        for info in infos:
+        for info in device_interfaces(infos):
             profile = match_profile(info.get("vendor_id", 0), info.get("product_id", 0), profiles)
             if profile is not None and not profile.example:  # an example's ids are nobody's device
                 found.append((profile.kind != "haptic", profile, info.get("serial_number") or None,

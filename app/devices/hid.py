@@ -481,6 +481,16 @@ class DeviceRow:
         return f"{self.vendor_id:04x}:{self.product_id:04x}"
 
 
+def device_interfaces(infos: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Of each connected device (vendor, product, serial), the interface that would be opened
+    (`pick_interface`): one entry per device, none for a receiver without a 6-DOF cap."""
+    groups: dict[tuple[Any, Any, Any], list[dict[str, Any]]] = {}
+    for info in infos:
+        key = (info.get("vendor_id"), info.get("product_id"), info.get("serial_number") or "")
+        groups.setdefault(key, []).append(info)
+    return [chosen for group in groups.values() if (chosen := pick_interface(group)) is not None]
+
+
 def list_devices(profiles: tuple[Profile, ...], only_known: bool = False,
                  enumerate_fn: Callable[[], list[dict[str, Any]]] | None = None) -> list[DeviceRow]:
     """Connected HID interfaces with the matching profile's name, known devices first."""
@@ -489,10 +499,13 @@ def list_devices(profiles: tuple[Profile, ...], only_known: bool = False,
     except ImportError as error:
         raise DeviceError(f"hidapi is not installed ({error}); pip install hidapi") from None
     rows = []
+    opened = {id(info) for info in device_interfaces(infos)}
     for info in infos:
         path = info.get("path", b"")
         node = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
         profile = match_profile(info.get("vendor_id", 0), info.get("product_id", 0), profiles)
+        if profile is not None and id(info) not in opened:
+            profile = None  # another interface of a composite device: not the one read
         if only_known and profile is None:
             continue
         accessible = os.access(node, os.R_OK | os.W_OK) if os.path.exists(node) else None
