@@ -73,3 +73,21 @@ def test_settings_tables_build_from_toml_shapes() -> None:
     with pytest.raises(SettingsError, match="safety.stale_afte"):
         build(DeviceSettings, {"safety": {"stale_afte": 1.0}}, "x.toml")
     assert coupling_for_pointer(400.0, 1.0, 0.3).damping == pytest.approx(2.0 * (400.0 * 0.3) ** 0.5)
+
+
+def test_profile_workspace_mapping_scales_moves_and_turns() -> None:
+    """[workspace] keys on top of the exhibit's mapping: scale (world m per device m), offset
+    (added to the exhibit's centre) and a rotation in degrees (world frame)."""
+    from app.devices.driver import EXHIBIT_CENTRE, exhibit_workspace
+    from app.devices.profiles import WorkspaceMapping
+    from app.devices.simulated import SIMULATED_SPEC
+
+    plain = exhibit_workspace(SIMULATED_SPEC)
+    assert np.allclose(plain.to_world(np.array([0.1, 0.0, 0.0])) - EXHIBIT_CENTRE, [0.0, 0.3, 0.0])
+    mapped = exhibit_workspace(SIMULATED_SPEC, mapping=WorkspaceMapping(scale=2.0, offset=(0.0, 0.0, 0.05),
+                                                                       rotation=(0.0, 0.0, 90.0)))
+    # device x (world +y) turned a quarter turn about world z: world -x; twice as far; 5 cm up
+    assert np.allclose(mapped.to_world(np.array([0.1, 0.0, 0.0])),
+                       np.asarray(EXHIBIT_CENTRE) + [-0.2, 0.0, 0.05], atol=1e-12)
+    assert np.allclose(mapped.orientation_to_world(np.array([0.0, 0.0, np.sin(0.25), np.cos(0.25)])),
+                       [0.0, 0.0, np.sin(0.25), np.cos(0.25)])  # a twist about z stays about z
