@@ -352,3 +352,44 @@ def test_listing_marks_the_receivers_multi_axis_interface(monkeypatch: pytest.Mo
     assert "/dev/hidraw3" in format_rows(rows)  # the advice names the node that is read
     got = choose_device("auto", load_profiles(), enumerate_fn=lambda: infos, spacenavd=lambda: True)
     assert got.backend == "spacenavd" and got.profile.name == "universal-receiver"
+
+
+def test_hidraw_replug_under_another_node(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Unplugged (reads fail), replugged as another /dev/hidraw node: the loop reopens by ids and
+    reads the real reports again from the new node."""
+    reads = iter(reports(COMPACT_READS[:2]))
+    fake = FakeHid([dict(INFO, vendor_id=0x256F, product_id=0xC635, path=b"/dev/hidraw3")], fail=False)
+    handle = fake.device
+    paths: list[bytes] = []
+
+    def device() -> Any:
+        h = handle()
+        h.open_path = paths.append  # type: ignore[method-assign]
+        h.read = lambda size: list(next(reads, b""))  # type: ignore[method-assign]
+        return h
+
+    fake.device = device  # type: ignore[method-assign]
+    monkeypatch.setattr(hidmod, "_hid", lambda: fake)
+    compact = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
+    clock = Clock()
+    core = LoopCore(HidDevice(compact, HidTransport(0x256F, 0xC635), clock), reopen_every=0.1)
+    core.step(clock.t, None)
+    assert core.connected and core.device.counter.parsed == 2  # one poll drains what is queued
+
+    def gone(size: int) -> list[int]:
+        raise OSError("read error")
+
+    fake.infos = []
+    core.device.transport._device.read = gone
+    clock.t += 0.001
+    core.step(clock.t, None)
+    assert not core.connected and "read failed" in core.last_error
+    clock.t += 0.1
+    core.step(clock.t, None)
+    assert not core.connected and "not connected" in core.last_error
+    fake.infos = [dict(INFO, vendor_id=0x256F, product_id=0xC635, path=b"/dev/hidraw7")]
+    reads = iter(reports(COMPACT_READS[2:4]))
+    clock.t += 0.1
+    core.step(clock.t, None)
+    assert core.connected and paths == [b"/dev/hidraw3", b"/dev/hidraw7"] and core.reconnects == 1
+    assert core.device.counter.parsed == 4 and core.device.counter.dropped == 0
