@@ -3,7 +3,9 @@
 A profile names the device (vendor and product id), its kind ("spacemouse": 6-DOF input
 without force; "haptic": a device that takes force), where each value sits in its input
 reports (report id, byte offset, binary type, scale, sign), where force and torque go in its
-output reports, and its limits, which become the device's `DeviceSpec`.  Offsets count from
+output reports, and its limits, which become the device's `DeviceSpec`; a 3Dconnexion profile
+names its `layout` instead of listing the axes (app/devices/layouts.py), and any profile may say
+what its buttons do ([buttons]) and how its frame sits in the exhibit ([workspace]).  Offsets count from
 the first byte of the buffer hidapi reads or writes: for numbered reports byte 0 is the
 report id; report 0 means the device does not number its reports.  Loading goes through
 app/settings.py, so a bad profile gives one message naming the file, the key and what is
