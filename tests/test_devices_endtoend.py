@@ -21,6 +21,7 @@ from app.devices.loop import OUT, STATE, DeviceLink, LoopCore, SeqBlock, _publis
 from app.devices.profiles import PROFILE_DIR, WorkspaceMapping, load_profile
 from app.rotations import quat_conjugate, quat_multiply, quat_to_rotvec
 from app.runtime import Runtime
+from app.study.recording import RecordingDriver, ReplayDriver
 from app.window.pointer import MouseDriver
 
 NAVIGATOR = load_profile(PROFILE_DIR / "spacenavigator.toml")
@@ -45,7 +46,7 @@ def held(report: str, seconds: float, period: float) -> list[bytes | None]:
 class Exhibit:
     """The simulation with a replayed device driving the hand through the loop's tick."""
 
-    def __init__(self, profile: object, script: list[bytes | None]) -> None:
+    def __init__(self, profile: object, script: list[bytes | None], record: bool = False) -> None:
         self.clock = Clock()
         self.device = HidDevice(profile, ReplayTransport(script), self.clock)
         self.workspace = exhibit_workspace(profile.spec, mapping=profile.workspace)
@@ -54,7 +55,9 @@ class Exhibit:
         config = load_config()
         self.driver = DeviceDriver(DeviceLink(self.out.raw, state.raw), MouseDriver(config.pointer.start),
                                    profile.spec)
-        self.runtime = Runtime(config, driver=self.driver)
+        self.recorder = RecordingDriver(self.driver) if record else None
+        self.inputs: dict[int, object] = {}
+        self.runtime = Runtime(config, driver=self.recorder or self.driver)
         self.driver.attach(self.runtime.world, self.runtime.clock)
         self.ticks = round(config.physics.control_dt / 0.001)
 
@@ -66,6 +69,8 @@ class Exhibit:
                 self.core.step(self.clock.t, None)
                 _publish(self.out, self.core, 0, 0, {})
             self.runtime.tick()
+            if self.recorder is not None:
+                self.inputs[len(self.inputs) + 1] = self.recorder.last
 
     def pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         world = self.runtime.world
@@ -148,3 +153,25 @@ def test_twist_turns_a_held_apple() -> None:
     rel0, rel1 = apple0 - hand0, apple1 - hand1           # ...and swung round it
     swing = np.arctan2(np.cross(rel0, rel1) @ axis, rel0 @ rel1)
     assert swing == pytest.approx(hand_turn @ axis, abs=0.05)
+
+
+def test_a_recorded_twist_replays_bit_for_bit() -> None:
+    """A study records what the device did to the world (target, turn, grasp); replayed into a
+    fresh runtime, the hand and the apple end exactly where they did."""
+    profile = replace(NAVIGATOR, workspace=WorkspaceMapping(offset=(0.08, 0.15, -0.06)))
+    script = [None] * 300 + [bytes.fromhex(NAVIGATOR_WIRESHARK[1])] + [None] * 100
+    script += held(NAVIGATOR_TAP[5], 0.4, NAVIGATOR_PERIOD)  # rx 101, ry -2 counts
+    exhibit = Exhibit(profile, script, record=True)
+    exhibit.run(0.8)
+    live = [exhibit.pose(name) for name in ("pointer", "redapple")]
+    actions = {action for record in exhibit.inputs.values() for action, _ in record.calls}
+    exhibit.runtime.close()
+    assert {"pointer", "orientation", "grab"} <= actions
+    replay = Runtime(load_config(), driver=ReplayDriver(exhibit.inputs))
+    for _ in exhibit.inputs:
+        replay.tick()
+    world = replay.world
+    again = [world.physics.getBasePositionAndOrientation(world.thing(name).body_id) for name in ("pointer", "redapple")]
+    replay.close()
+    for (position, orientation), (p2, q2) in zip(live, again, strict=True):
+        assert position.tolist() == list(p2) and orientation.tolist() == list(q2)

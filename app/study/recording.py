@@ -1,8 +1,8 @@
 """Drivers that wrap drivers: the protocol's schedule, the record of inputs, and their replay.
 
 `RecordingDriver` hands its inner driver a `WorldProxy` that forwards every call to the real
-world and writes down the input calls (hand target and velocity, grab, release, spawn,
-remove) in order, together with the config changes the driver returns.  That record, per
+world and writes down the input calls (hand target and velocity, a 6-DOF device's turn of the
+hand, grab, release, spawn, remove) in order, together with the config changes the driver returns.  That record, per
 control tick, is all the simulation consumed, so `ReplayDriver` can play it back into a
 fresh runtime built from the same config and reproduce the run bit for bit.
 """
@@ -21,7 +21,9 @@ from app.study.protocol import Step
 from app.world.scene import World
 
 #: The World calls that are inputs; everything else a driver reads is forwarded untouched.
-INPUT_CALLS = ("pointer", "grab", "release", "spawn", "remove")
+INPUT_CALLS = ("pointer", "orientation", "grab", "release", "spawn", "remove")
+#: Input calls made every tick while the hand moves: inputs to replay, not events to list.
+CONTINUOUS_CALLS = ("pointer", "orientation")
 
 
 @dataclass
@@ -52,6 +54,12 @@ class WorldProxy:
         p, v = [float(x) for x in position], [float(x) for x in velocity]
         self._world.set_pointer_target(p, v)
         self.calls.append(("pointer", {"position": p, "velocity": v}))
+
+    def set_pointer_orientation(self, orientation: Sequence[float] | None) -> None:
+        """Turn the hand (a 6-DOF device) or leave it free (None); recorded as floats."""
+        q = None if orientation is None else [float(x) for x in orientation]
+        self._world.set_pointer_orientation(q)
+        self.calls.append(("orientation", {"orientation": q}))
 
     def grab(self, name: str) -> None:
         """Grasp an object (recorded only when the grasp succeeded)."""
@@ -85,6 +93,8 @@ def apply_call(world: World, action: str, args: Mapping[str, Any]) -> None:
     """Carry out one recorded input call on a world."""
     if action == "pointer":
         world.set_pointer_target(args["position"], args["velocity"])
+    elif action == "orientation":
+        world.set_pointer_orientation(args["orientation"])
     elif action == "grab":
         world.grab(args["name"])
     elif action == "release":

@@ -31,7 +31,7 @@ from app.runtime import Driver, NoInput, Runtime, Snapshot
 from app.scenario import Scenario, ScenarioDriver, load_scenario
 from app.settings import SettingsError, to_plain
 from app.study.protocol import Protocol, Step, check_code, load_protocol
-from app.study.recording import RecordingDriver, ScheduledDriver, TickInput
+from app.study.recording import CONTINUOUS_CALLS, RecordingDriver, ScheduledDriver, TickInput
 from app.study.store import (
     DB_NAME,
     INSERT_EVENT,
@@ -135,7 +135,7 @@ class SessionLogger:
             events.append(self.event(tick, step.t, "schedule", step.label, {"set": dict(step.changes)}))
         if inputs is not None:
             for action, args in inputs.calls:
-                if action != "pointer":
+                if action not in CONTINUOUS_CALLS:
                     subject = args.get("given") or args.get("name") or args.get("held")
                     events.append(self.event(tick, t_in, action, subject, args))
             if inputs.changes:
