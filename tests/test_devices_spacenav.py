@@ -18,7 +18,7 @@ from app.devices.choice import choose_device
 from app.devices.coupling import CouplingState
 from app.devices.loop import LoopCore
 from app.devices.profiles import PROFILE_DIR, load_profile, load_profiles
-from app.devices.spacenav import SpacenavDevice, SpacenavTransport, daemon_running
+from app.devices.spacenav import SpacenavDevice, SpacenavTransport, daemon_running, describe_daemon
 
 NAVIGATOR = load_profile(PROFILE_DIR / "spacenavigator.toml")
 
@@ -105,6 +105,7 @@ def test_motion_and_buttons_in_the_device_frame(daemon: FakeDaemon) -> None:
     device = SpacenavDevice(NAVIGATOR, SpacenavTransport(str(daemon.path)), clock=clock)
     device.open()
     assert daemon_running(str(daemon.path))
+    assert describe_daemon(str(daemon.path)).split()[:2] == ["spacenavd", "running"]
     daemon.send(motion(hid_to_spacenavd(x, y, z)), button(0, True))
     reading = read_until(device, clock, lambda r: r.buttons == 1 and r.velocity[2] < 0.0)
     assert reading.velocity[1] < 0.0 and reading.velocity[0] == 0.0  # y towards the user; x in the dead zone
@@ -158,6 +159,7 @@ def test_no_daemon_is_a_disconnect_not_a_crash(tmp_path: Path) -> None:
     with pytest.raises(DeviceDisconnected, match="not running"):
         SpacenavTransport(str(tmp_path / "none.sock")).open()
     assert not daemon_running(str(tmp_path / "none.sock"))
+    assert "not running" in describe_daemon(str(tmp_path / "none.sock"))
 
 
 def test_auto_takes_spacenavd_when_the_node_cannot_be_opened(monkeypatch: pytest.MonkeyPatch) -> None:
