@@ -2,8 +2,12 @@
 transport of recorded reports for tests, the `HidDevice` that turns reports into readings,
 and the enumeration behind `vcreature devices`.
 
-On Linux, hidapi talks to /dev/hidraw*, which only root may open until a udev rule hands the
-device to the logged-in user; opening without it gives a message naming the shipped rule.
+On Linux the transport uses the hidapi wheel's `hidraw` module, not its `hid` module (which is
+the libusb backend there: it opens /dev/bus/usb/..., detaches the kernel's usbhid driver and so
+takes the device from spacenavd and the desktop, and reports no usage page).  hidraw nodes
+(/dev/hidraw*) get every report even while spacenavd grabs the evdev node, so both can run; only
+root may open them until the shipped udev rule hands them to the logged-in user, and a refused
+open names the node and the rule.
 """
 
 from __future__ import annotations
@@ -21,6 +25,8 @@ from typing import Any
 import numpy as np
 
 from app.devices.base import IDENTITY_QUAT, Device, DeviceDisconnected, DeviceError, DeviceReading, DeviceSpec
+from app.devices.descriptor import layout_family, parse_descriptor
+from app.devices.layouts import layout_of, with_layout
 from app.devices.profiles import Profile, SpaceMouseSettings, match_profile
 from app.devices.reports import ReportCounter, build_reports, input_table, parse_report
 from app.rotations import quat_multiply, rotvec_to_quat
@@ -41,7 +47,7 @@ def permission_advice(node: str) -> str:
     return (f"cannot open {node}: permission denied. Install the udev rule shipped in {UDEV_RULE}: "
             f"sudo cp {UDEV_RULE} /etc/udev/rules.d/ && sudo udevadm control --reload-rules && "
             "sudo udevadm trigger, then unplug and replug the device (the rule gives the logged-in "
-            "user access with TAG+=\"uaccess\"; no need to run vcreature as root)")
+            "user access to its hidraw node with TAG+=\"uaccess\"; no need to run vcreature as root)")
 
 
 class Transport(abc.ABC):
@@ -67,9 +73,35 @@ class Transport(abc.ABC):
 
 
 def _hid() -> Any:
-    import hid  # imported on use: the app runs without hidapi when no device is wanted
+    """hidapi's hidraw backend on Linux, its default (the OS's HID API) elsewhere."""
+    # imported on use: the app runs without hidapi when no device is wanted
+    if sys.platform.startswith("linux"):
+        import hidraw
+
+        return hidraw
+    import hid
 
     return hid
+
+
+#: The interface of a composite device (e.g. the Universal Receiver's five) that carries the
+#: axes: HID usage page 1 (Generic Desktop), usage 8 (Multi-axis Controller).
+MULTI_AXIS = (1, 8)
+
+
+def pick_interface(infos: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The interface to open among a device's: the multi-axis controller; None when the usages are
+    known and none is one (e.g. a Universal Receiver with only a CadMouse paired).  Without usage
+    information (0/absent), the first interface."""
+    if not infos:
+        return None
+    usages = [(int(i.get("usage_page") or 0), int(i.get("usage") or 0)) for i in infos]
+    for info, usage in zip(infos, usages, strict=True):
+        if usage == MULTI_AXIS:
+            return info
+    if all(page == 0 for page, _ in usages):
+        return infos[0]
+    return None
 
 
 class HidTransport(Transport):
@@ -89,9 +121,11 @@ class HidTransport(Transport):
                  if self.serial is None or d.get("serial_number") == self.serial]
         if not found:
             raise DeviceDisconnected(f"{self.description} is not connected")
-        # Composite devices list several interfaces: prefer the multi-axis controller usage.
-        found.sort(key=lambda d: (d.get("usage_page"), d.get("usage")) != (1, 8))
-        return found[0]
+        info = pick_interface(found)
+        if info is None:
+            raise DeviceDisconnected(f"{self.description}: none of its {len(found)} interfaces is a "
+                                     "multi-axis controller (usage page 1, usage 8): is a 6-DOF device paired?")
+        return info
 
     def open(self) -> None:
         """Open the first matching device non-blocking."""
@@ -110,6 +144,13 @@ class HidTransport(Transport):
             raise DeviceError(f"cannot open {node} ({self.description}): {error}") from None
         self._device = device
         self.description = f"{self.description} at {node}"
+
+    def descriptor(self) -> bytes | None:
+        """The open device's HID report descriptor (None where the backend cannot give it)."""
+        try:
+            return bytes(self._device.get_report_descriptor())
+        except (AttributeError, OSError, ValueError, TypeError):
+            return None
 
     def close(self) -> None:
         """Release the hidapi handle."""
@@ -248,10 +289,11 @@ class RecordingTransport(Transport):
         return [f"{t - t0:.6f} {d if isinstance(d, str) else d.hex()}" for t, d in self.records]
 
 
-def _deadband(value: np.ndarray, band: float) -> np.ndarray:
-    """Zero inside the band, rescaled outside it so full deflection still reaches 1."""
+def response(value: np.ndarray, band: float, curve: float = 1.0) -> np.ndarray:
+    """A cap's deflection through the dead zone and the sensitivity curve: zero inside the band,
+    then ((|v| - band) / (1 - band)) ** curve with v's sign, so full deflection still reaches 1."""
     magnitude = np.maximum(np.abs(value) - band, 0.0) / (1.0 - band)
-    return np.sign(value) * magnitude
+    return np.sign(value) * magnitude**curve
 
 
 class HidDevice(Device):
@@ -259,8 +301,10 @@ class HidDevice(Device):
 
     For a SpaceMouse the cap's deflection becomes a pose as the profile's [spacemouse] table
     says (rate: integrated velocity kept inside the workspace radius; position: deflection is
-    position).  A haptic device's position is used as reported, its velocity differentiated
-    and low-pass filtered (`velocity_cutoff_hz`).
+    position), through its dead zone and curve; in rate mode a cap silent for `stale_periods`
+    report periods counts as released (a wireless one out of range sends nothing, not zeros).
+    A haptic device's position is used as reported, its velocity differentiated and low-pass
+    filtered (`velocity_cutoff_hz`).
     """
 
     def __init__(self, profile: Profile, transport: Transport,
@@ -275,6 +319,9 @@ class HidDevice(Device):
         self._orientation = np.array(IDENTITY_QUAT)
         self._velocity = np.zeros(3)
         self._last_time: float | None = None
+        self._last_motion = -math.inf   # when the last report with axes arrived
+        self.layout_note = ""           # set when the device's descriptor overrode the profile's layout
+        self.stale_stops = 0            # times a silent, deflected cap was taken as released
         self._open = False
 
     @property
@@ -283,8 +330,11 @@ class HidDevice(Device):
         return self._spec
 
     def open(self) -> None:
-        """Open the transport; the pose carries on from before a reconnect, at rest."""
+        """Open the transport; the pose carries on from before a reconnect, at rest.  A 6-DOF cap
+        whose report descriptor declares the other 3Dconnexion layout than its profile's is read
+        by the descriptor's (`layout_note` says so): the device knows its reports best."""
         self.transport.open()
+        self._follow_descriptor()
         self._values = {}
         self._velocity = np.zeros(3)
         self._last_time = None
@@ -295,24 +345,55 @@ class HidDevice(Device):
         self._open = False
         self.transport.close()
 
+    def _follow_descriptor(self) -> None:
+        descriptor = getattr(self.transport, "descriptor", None)
+        data = descriptor() if descriptor is not None and self.profile.kind == "spacemouse" else None
+        if not data:
+            return
+        try:
+            family = layout_family(parse_descriptor(data))
+        except ValueError:
+            return
+        current = layout_of({r.report: r.length for r in self.profile.input.lengths})
+        if family is not None and current is not None and family != current:
+            self._table = input_table(with_layout(self.profile, family))
+            self.layout_note = (f"{self.profile.name}: the device's report descriptor declares the "
+                                f"{family!r} layout, not the profile's {current!r}; reading it as {family!r}")
+
+    @property
+    def battery(self) -> float:
+        """The charge (%) the device last reported (a wireless model's report 0x17); nan: none yet."""
+        return float(self._values.get("battery", math.nan))
+
+    def decode(self, data: bytes) -> dict[str, float] | None:
+        """One report's values by the profile's layout (None: dropped and counted)."""
+        return parse_report(data, self._table, self.counter)
+
     def _vector(self, group: str, default: Sequence[float]) -> np.ndarray:
         return np.array([self._values.get(f"{group}.{a}", d) for a, d in zip("xyz", default, strict=True)])
 
     def poll(self) -> DeviceReading | None:
         """Drain pending reports and give the pose they make (None if nothing new for a haptic)."""
-        fresh = False
+        fresh = motion = False
         for _ in range(MAX_REPORTS_PER_POLL):
             data = self.transport.read()
             if data is None:
                 break
-            values = parse_report(data, self._table, self.counter)
-            if values is not None:
+            values = self.decode(data)
+            if values:
                 self._values.update(values)
                 fresh = True
+                if "buttons" not in values and "battery" not in values:
+                    motion = True
         settings = self.profile.spacemouse
         if settings is None and not fresh:
             return None
         now = self.clock()  # a SpaceMouse integrates every poll, a haptic pose changes per report
+        if motion:
+            self._last_motion = now
+        elif settings is not None and settings.mode == "rate" and settings.stale_periods > 0 and \
+                now - self._last_motion > settings.stale_periods * settings.report_period:
+            self._release_cap()
         dt = 0.0 if self._last_time is None else min(max(now - self._last_time, 0.0), 0.05)
         self._last_time = now
         if settings is not None:
@@ -322,10 +403,18 @@ class HidDevice(Device):
         return DeviceReading.make(self._position, self._orientation, self._velocity,
                                   int(self._values.get("buttons", 0)), now)
 
+    def _release_cap(self) -> None:
+        """Take a silent cap as let go: its axes read zero until it reports again."""
+        axes = [k for k, v in self._values.items() if k.startswith(("position.", "rotation.")) and v != 0.0]
+        if axes:
+            self.stale_stops += 1
+            for key in axes:
+                self._values[key] = 0.0
+
     def _spacemouse_step(self, dt: float, settings: SpaceMouseSettings) -> None:
         radius = self._spec.workspace_radius
-        move = _deadband(self._vector("position", (0.0, 0.0, 0.0)), settings.deadband)
-        turn = _deadband(self._vector("rotation", (0.0, 0.0, 0.0)), settings.deadband)
+        move = response(self._vector("position", (0.0, 0.0, 0.0)), settings.deadband, settings.curve)
+        turn = response(self._vector("rotation", (0.0, 0.0, 0.0)), settings.deadband, settings.curve)
         if settings.mode == "rate":
             before = self._position
             after = before + settings.speed * move * dt
@@ -392,6 +481,16 @@ class DeviceRow:
         return f"{self.vendor_id:04x}:{self.product_id:04x}"
 
 
+def device_interfaces(infos: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Of each connected device (vendor, product, serial), the interface that would be opened
+    (`pick_interface`): one entry per device, none for a receiver without a 6-DOF cap."""
+    groups: dict[tuple[Any, Any, Any], list[dict[str, Any]]] = {}
+    for info in infos:
+        key = (info.get("vendor_id"), info.get("product_id"), info.get("serial_number") or "")
+        groups.setdefault(key, []).append(info)
+    return [chosen for group in groups.values() if (chosen := pick_interface(group)) is not None]
+
+
 def list_devices(profiles: tuple[Profile, ...], only_known: bool = False,
                  enumerate_fn: Callable[[], list[dict[str, Any]]] | None = None) -> list[DeviceRow]:
     """Connected HID interfaces with the matching profile's name, known devices first."""
@@ -400,10 +499,13 @@ def list_devices(profiles: tuple[Profile, ...], only_known: bool = False,
     except ImportError as error:
         raise DeviceError(f"hidapi is not installed ({error}); pip install hidapi") from None
     rows = []
+    opened = {id(info) for info in device_interfaces(infos)}
     for info in infos:
         path = info.get("path", b"")
         node = path.decode(errors="replace") if isinstance(path, bytes) else str(path)
         profile = match_profile(info.get("vendor_id", 0), info.get("product_id", 0), profiles)
+        if profile is not None and id(info) not in opened:
+            profile = None  # another interface of a composite device: not the one read
         if only_known and profile is None:
             continue
         accessible = os.access(node, os.R_OK | os.W_OK) if os.path.exists(node) else None
@@ -430,18 +532,34 @@ def format_rows(rows: list[DeviceRow]) -> str:
     return "\n".join(lines)
 
 
+#: Receivers that also carry a desktop mouse or keyboard (spacenavd skips the Universal Receiver's
+#: "Universal Receiver Mouse" interface for the same reason): no libinput rule for them.
+SHARED_RECEIVERS = {(0x256F, 0xC652)}
+
+
 def udev_rules(profiles: tuple[Profile, ...]) -> str:
-    """The udev rules giving the logged-in user (uaccess, not everyone) each real profile's hidraw node."""
-    lines = ["# vcreature: let the logged-in user open these HID devices (hidraw) without root.",
+    """The udev rules giving the logged-in user (uaccess, not everyone) each real profile's hidraw
+    node, and telling libinput to leave its input nodes alone."""
+    lines = ["# vcreature: let the logged-in user open these HID devices (hidraw) without root, and keep",
+             "# libinput (X, Wayland) off them so a 6-DOF cap never moves the desktop's cursor.",
              "# Install: sudo cp 70-vcreature-hid.rules /etc/udev/rules.d/ && sudo udevadm control "
              "--reload-rules && sudo udevadm trigger",
-             "# The number 70 orders it before 73-seat-late.rules, which applies the uaccess tag.",
-             "# uaccess gives the seat's current user access and nobody else's (the node is not made",
-             "# world-writable).  Example profiles are left out: their ids belong to no product."]
+             "# The number 70 orders it before 73-seat-late.rules, which applies the uaccess tag, and",
+             "# before libinput's own rules (80-, 90-).  uaccess gives the seat's current user access and",
+             "# nobody else's (the node is not made world-writable).  KERNELS matches the HID device",
+             "# (bus:vendor:product.instance), so a Bluetooth connection (bus 0005) is covered as well as",
+             "# USB (0003).  spacenavd reads the evdev node itself, not through libinput: it keeps working.",
+             "# Example profiles are left out: their ids belong to no product."]
     for profile in sorted(profiles, key=lambda p: (p.vendor_id, p.product_id)):
         if profile.example:
             continue
+        hid_id = f"*:{profile.vendor_id:04X}:{profile.product_id:04X}.*"
         lines.append(f"# {profile.title or profile.name}")
-        lines.append(f'KERNEL=="hidraw*", ATTRS{{idVendor}}=="{profile.vendor_id:04x}", '
-                     f'ATTRS{{idProduct}}=="{profile.product_id:04x}", TAG+="uaccess"')
+        lines.append(f'KERNEL=="hidraw*", SUBSYSTEMS=="hid", KERNELS=="{hid_id}", TAG+="uaccess"')
+        if (profile.vendor_id, profile.product_id) in SHARED_RECEIVERS:
+            lines.append("# (no libinput rule: the receiver also carries a paired CadMouse and keyboard,")
+            lines.append("# which the desktop needs; its multi-axis interface cannot be told apart here)")
+            continue
+        lines.append(f'SUBSYSTEM=="input", SUBSYSTEMS=="hid", KERNELS=="{hid_id}", '
+                     'ENV{LIBINPUT_IGNORE_DEVICE}="1"')
     return "\n".join(lines) + "\n"
