@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from app.bounds import MAX_DURATION
 from app.devices.base import DeviceError
 from app.render.common import RenderUnavailable
 from app.settings import SettingsError
@@ -41,6 +42,7 @@ class Progress:
 
 def cmd_scenario(args: argparse.Namespace) -> int:
     """Run a scenario headless, writing a JSONL trace."""
+    from app.atomic import whole_file
     from app.headless import configure, play
     from app.scenario import load_scenario
     from app.trace import trace_line, write_line
@@ -50,10 +52,10 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     out = Path(args.trace)
     if out.is_dir():
         raise SettingsError(str(out), "", "is a directory; --trace needs a file path")
-    if not out.parent.exists():
+    if not out.parent.is_dir():
         raise SettingsError(str(out), "", f"its folder {out.parent} does not exist")
     progress = Progress(scenario.duration)
-    with out.open("w", encoding="utf-8") as handle:
+    with whole_file(out) as handle:  # a run that fails part-way leaves an existing trace as it was
         for runtime, snapshot in play(scenario, config):
             write_line(handle, trace_line(snapshot, runtime.world.creature, runtime.driver.markers_now))
             progress.update(snapshot.state.t)
@@ -130,15 +132,24 @@ def run_headless(args: argparse.Namespace) -> int:
     return 0
 
 
+def os_error_line(error: OSError) -> str:
+    """An operating-system error as one line naming the file: `PATH: what went wrong`."""
+    where = error.filename if error.filename is not None else "a file"
+    also = f" -> {error.filename2}" if getattr(error, "filename2", None) else ""
+    return f"{where}{also}: {error.strerror or error}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point: parse the command line and run; bad input exits with code 2."""
-    parser = argparse.ArgumentParser(prog="vcreature", description="A creature that notices you.")
+    from app import arguments
+
+    parser = arguments.OneLineParser(prog="vcreature", description="A creature that notices you.")
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("scenario", help="run a scenario headless and write a JSONL trace")
     p.add_argument("file")
     p.add_argument("--trace", required=True, help="output JSONL file, one line per control tick")
     p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--seed", type=arguments.seed)
     p.set_defaults(func=cmd_scenario)
     p = sub.add_parser("run", help="open the exhibit window; the mouse is the player's hand")
     p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
@@ -147,7 +158,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--operator", action="store_true", help="operator view: overlay and visual aids shown")
     p.add_argument("--backend", default="glfw", choices=("glfw", "null"),
                    help="window backend: glfw (a real window) or null (EGL offscreen, for tests)")
-    p.add_argument("--render-scale", type=float, default=None,
+    p.add_argument("--render-scale", type=arguments.number("--render-scale", 0.0, 4.0, low_open=True), default=None,
                    help="draw the 3D scene at this share of the window size (default: 0.5 on software "
                         "OpenGL, else 1)")
     p.add_argument("--physics", default="process", choices=("process", "inline"),
@@ -157,23 +168,24 @@ def main(argv: list[str] | None = None) -> int:
                         "mouse, simulated, or a device profile name / vvvv:pppp (see `vcreature devices`)")
     p.add_argument("--headless", action="store_true", help="no window: play --scenario and print the focus")
     p.add_argument("--scenario", help="with --headless: scenario file (default: config/scenarios/demo.toml)")
-    p.add_argument("--seed", type=int, help="with --headless: the scenario's random seed")
+    p.add_argument("--seed", type=arguments.seed, help="with --headless: the scenario's random seed")
     p.set_defaults(func=cmd_run)
     p = sub.add_parser("screenshot", help="play a scenario headless to --at and write one frame as a PNG")
     p.add_argument("out", help="output PNG file")
     p.add_argument("--scenario", help="scenario file (default: nobody at the exhibit)")
-    p.add_argument("--at", type=float, default=0.0, help="simulated seconds to play before the frame")
+    p.add_argument("--at", type=arguments.number("--at", 0.0, MAX_DURATION), default=0.0,
+                   help="simulated seconds to play before the frame")
     p.add_argument("--profile", help="config profile name (config/NAME.toml) or path")
     p.add_argument("--size", default="1280x720", help="image size WIDTHxHEIGHT (default 1280x720)")
     p.add_argument("--overlay", action="store_true", help="draw the operator overlay over the frame")
     p.add_argument("--aids", action="store_true", help="draw the visual aids (cone, gaze, focus, contacts)")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--seed", type=arguments.seed)
     p.set_defaults(func=cmd_screenshot)
     p = sub.add_parser("devices", help="list connected HID devices and their profiles; --test NAME shows one live")
     p.add_argument("--test", metavar="NAME",
                    help="show NAME's live readings on one line (a force device also plays a gentle test "
                         "force); Ctrl-C stops, with zero force")
-    p.add_argument("--seconds", type=float, default=None, help="with --test: stop after this many seconds")
+    p.add_argument("--seconds", type=arguments.seconds, default=None, help="with --test: stop after this many seconds")
     p.set_defaults(func=cmd_devices)
     from app.study.commands import add_commands as add_study_commands
 
@@ -189,6 +201,9 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args))
     except bad_input as error:
         print(f"vcreature: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # a folder that cannot be written, a file in the way, a full disk
+        print(f"vcreature: {os_error_line(error)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         return 130

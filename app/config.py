@@ -8,12 +8,14 @@ keys that default.toml has.  The dotted keys (`attention.k_T`, `attention.top_do
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from app.bounds import MAX_SEED, MAX_SPEED, OVERLAP_TOLERANCE, RESERVED_NAMES, WORLD_RADIUS
 from app.settings import SettingsError, build, merge, read_toml, rule, set_dotted, to_plain
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
@@ -146,17 +148,17 @@ class PointerConfig:
     rot_damping: float = field(metadata=rule(0.0, 1.0))
     grab_gap: float = field(metadata=rule(0.0, 1.0))
     grab_max_force: float = field(metadata=rule(0.0, 1e4, low_open=True))
-    start: tuple[float, ...] = field(metadata=rule(length=3))
+    start: tuple[float, ...] = field(metadata=rule(-WORLD_RADIUS, WORLD_RADIUS, length=3))
 
 
 @dataclass(frozen=True)
 class ObjectSpec:
-    """An object placed in the scene: a label, an optional unique name, a pose."""
+    """An object placed in the scene: a label, an optional unique name, a pose (m, m/s)."""
 
     label: str
-    position: tuple[float, ...] = field(metadata=rule(length=3))
+    position: tuple[float, ...] = field(metadata=rule(-WORLD_RADIUS, WORLD_RADIUS, length=3))
     name: str | None = None
-    velocity: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(length=3))
+    velocity: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(-MAX_SPEED, MAX_SPEED, length=3))
 
 
 @dataclass(frozen=True)
@@ -174,11 +176,11 @@ class ObjectKind:
 class SceneConfig:
     """The table, the stand and the objects present at the start."""
 
-    table_top: float
-    table_x: tuple[float, ...] = field(metadata=rule(length=2))
-    table_y: tuple[float, ...] = field(metadata=rule(length=2))
+    table_top: float = field(metadata=rule(-WORLD_RADIUS, WORLD_RADIUS))
+    table_x: tuple[float, ...] = field(metadata=rule(-WORLD_RADIUS, WORLD_RADIUS, length=2))
+    table_y: tuple[float, ...] = field(metadata=rule(-WORLD_RADIUS, WORLD_RADIUS, length=2))
     table_thickness: float = field(metadata=rule(0.001, 1.0))
-    floor: float = field(metadata=rule(-100.0, 0.0))
+    floor: float = field(metadata=rule(-WORLD_RADIUS, 0.0))
     kinds: Mapping[str, ObjectKind] = field(default_factory=dict)
     objects: tuple[ObjectSpec, ...] = ()
 
@@ -187,7 +189,7 @@ class SceneConfig:
 class Config:
     """Everything the creature and its world are tuned by."""
 
-    seed: int = field(metadata=rule(0, 2**63 - 1))
+    seed: int = field(metadata=rule(0, MAX_SEED))
     physics: PhysicsConfig
     vision: VisionConfig
     touch: TouchConfig
@@ -248,16 +250,95 @@ def config_from_dict(data: Mapping[str, Any], source: str, origin: str = "") -> 
         built_objects = tuple(
             build(ObjectSpec, o, source, f"scene.objects[{i}]") for i, o in enumerate(objects)
         )
-        for i, obj in enumerate(built_objects):
-            if obj.label not in built_kinds and obj.label != "pointer":
-                raise SettingsError(source, f"scene.objects[{i}].label",
-                                    f"unknown label {obj.label!r}; known: {', '.join(built_kinds)}")
         data = {**data, "scene": {**scene, "objects": (), "kinds": {}}}
         config = build(Config, {**data, "source": origin or source}, source)
         scene_config = replace(config.scene, objects=built_objects,
                                kinds=MappingProxyType(built_kinds))
+        check_scene(scene_config, source)
+        check_objects([(f"scene.objects[{i}]", o) for i, o in enumerate(built_objects)], scene_config, source)
         return replace(config, scene=scene_config)
     return build(Config, {**data, "source": origin or source}, source)
+
+
+#: Keys a running simulation cannot take on: they shape the bodies, the clock or the PD gains,
+#: which are built once at the start (`Runtime.reconfigure` passes the rest to the creature).
+FIXED_WHILE_RUNNING = ("seed", "physics.", "scene.", "pointer.", "actuation.frequency_hz",
+                       "actuation.damping_ratio")
+
+
+def check_live(keys: Sequence[str], source: str, prefix: str) -> None:
+    """Refuse a change during a run of a key that only takes effect at the start."""
+    for key in keys:
+        if any(key == fixed.rstrip(".") or key.startswith(fixed) for fixed in FIXED_WHILE_RUNNING):
+            raise SettingsError(source, f"{prefix}.{key}" if prefix else key,
+                                "cannot change while running (it is built into the world or the creature at the "
+                                "start); set it in the profile or the scenario's [set] instead; keys that can: "
+                                "attention.*, mind.*, vision.*, touch.*, gaze.*, reach.*, ik.*, "
+                                "actuation.max_torque, actuation.gravity_compensation")
+
+
+def check_scene(scene: SceneConfig, source: str) -> None:
+    """The table spans from low to high edge and stands above the floor."""
+    for axis in ("x", "y"):
+        low, high = getattr(scene, f"table_{axis}")
+        if not high - low >= 0.05:
+            raise SettingsError(source, f"scene.table_{axis}", f"expected [low, high] at least 0.05 m apart "
+                                f"(the table's edges in m), got [{low}, {high}]")
+    if not scene.floor < scene.table_top - scene.table_thickness:
+        raise SettingsError(source, "scene.floor", f"the floor ({scene.floor} m) must be below the table's "
+                            f"underside ({scene.table_top - scene.table_thickness:g} m)")
+
+
+def table_gap(scene: SceneConfig, position: Sequence[float], radius: float) -> float:
+    """Distance from a sphere's surface to the table box (negative: the sphere is inside it)."""
+    center = [(scene.table_x[0] + scene.table_x[1]) / 2, (scene.table_y[0] + scene.table_y[1]) / 2,
+              scene.table_top - scene.table_thickness / 2]
+    half = [(scene.table_x[1] - scene.table_x[0]) / 2, (scene.table_y[1] - scene.table_y[0]) / 2,
+            scene.table_thickness / 2]
+    d = [abs(p - c) - h for p, c, h in zip(position, center, half, strict=True)]
+    outside = math.sqrt(sum(max(v, 0.0) ** 2 for v in d))
+    return (outside if outside > 0 else max(d)) - radius
+
+
+def check_objects(objects: Sequence[tuple[str, ObjectSpec]], scene: SceneConfig, source: str,
+                  taken: set[str] | None = None, each_other: bool = True) -> set[str]:
+    """Known labels; names unique, not reserved; nothing starting inside the table (or, with
+    `each_other`, inside another of these objects).  Returns the names given (as the world names them)."""
+    names = set(RESERVED_NAMES) if taken is None else taken
+    placed: list[tuple[str, str, ObjectSpec]] = []
+    for key, obj in objects:
+        if obj.label not in scene.kinds:
+            raise SettingsError(source, f"{key}.label", f"unknown label {obj.label!r}; known: "
+                                f"{', '.join(scene.kinds)}")
+        if obj.name is not None and (obj.name in names or not obj.name.strip()):
+            why = "is reserved for the world's own bodies" if obj.name in RESERVED_NAMES else "is already taken"
+            raise SettingsError(source, f"{key}.name", f"{obj.name!r} {why}; every object needs a name of its own "
+                                f"(not {', '.join(RESERVED_NAMES)})")
+        name = obj.name or unique_name(obj.label, names)
+        names.add(name)
+        radius = scene.kinds[obj.label].radius
+        gap = table_gap(scene, obj.position, radius)
+        if gap < -OVERLAP_TOLERANCE:
+            raise SettingsError(source, f"{key}.position", f"{list(obj.position)} puts {name!r} {-gap:.3f} m inside "
+                                f"the table; place it clear (e.g. on the top, z = table_top + {radius:g})")
+        if each_other:
+            for other_key, other, spec in placed:
+                apart = math.dist(obj.position, spec.position) - radius - scene.kinds[spec.label].radius
+                if apart < -OVERLAP_TOLERANCE:
+                    raise SettingsError(source, f"{key}.position", f"{list(obj.position)} puts {name!r} "
+                                        f"{-apart:.3f} m inside {other!r} ({other_key}); place it clear")
+        placed.append((key, name, obj))
+    return names
+
+
+def unique_name(label: str, taken: set[str]) -> str:
+    """`label` if free, else `label-2`, `label-3`, ... (the world names unnamed objects so)."""
+    if label not in taken:
+        return label
+    n = 2
+    while f"{label}-{n}" in taken:
+        n += 1
+    return f"{label}-{n}"
 
 
 def resolve_profile(name: str) -> Path:

@@ -6,10 +6,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import replace
 from pathlib import Path
 
-from app.config import Config, load_config
-from app.runtime import Runtime, Snapshot
+from app.config import Config, check_live, check_objects, load_config
+from app.runtime import Driver, Runtime, Snapshot
 from app.scenario import Scenario, ScenarioDriver, load_scenario
 from app.settings import SettingsError
+from app.world.scene import SpawnError
 
 
 def configure(scenario: Scenario, profile: str | None = None, seed: int | None = None) -> Config:
@@ -24,23 +25,55 @@ def configure(scenario: Scenario, profile: str | None = None, seed: int | None =
 
 
 def check_scenario(scenario: Scenario, config: Config) -> None:
-    """Refuse at load time what would fail mid-run: unknown kinds, bad `set` keys or values."""
+    """Refuse at load time what would fail or mean nothing mid-run: a run shorter than one tick,
+    unknown kinds, taken or reserved names, objects inside the table or each other, grabs and
+    removals of objects that are not there, `set` keys that cannot change while running."""
+    source = scenario.source
+    dt = config.physics.control_dt
+    if scenario.duration < dt - 1e-12:
+        raise SettingsError(source, "duration", f"{scenario.duration} s is shorter than one control tick "
+                            f"({dt:g} s): nothing would run")
     trial = config
     for i, event in enumerate(scenario.events):
         if event.set:
-            trial = trial.with_overrides(event.set, f"{scenario.source} events[{i}].set")
-    known = ", ".join(config.scene.kinds)
-    placed = [(f"objects[{i}].label", o.label) for i, o in enumerate(scenario.objects or ())]
-    spawned = [(f"events[{i}].spawn.label", e.spawn.label) for i, e in enumerate(scenario.events) if e.spawn]
-    for key, label in placed + spawned:
-        if label not in config.scene.kinds:
-            raise SettingsError(scenario.source, key, f"unknown label {label!r}; known: {known}")
+            check_live(list(event.set), source, f"events[{i}].set")
+            trial = trial.with_overrides(event.set, f"{source} events[{i}].set")
+    if scenario.objects is not None:
+        names = check_objects([(f"objects[{i}]", o) for i, o in enumerate(scenario.objects)], config.scene, source)
+    else:
+        names = check_objects([(f"scene.objects[{i}]", o) for i, o in enumerate(config.scene.objects)],
+                              config.scene, config.source)
+    for i, event in enumerate(scenario.events):
+        key = f"events[{i}]"
+        if event.spawn is not None:
+            check_objects([(f"{key}.spawn", event.spawn)], config.scene, source, names, each_other=False)
+        for action in ("grab", "remove"):
+            name = getattr(event, action)
+            if name is not None and name not in names - {"pointer", "table"}:
+                raise SettingsError(source, f"{key}.{action}", f"no object named {name!r} at t={event.t}; "
+                                    f"there are: {', '.join(sorted(names - {'pointer', 'table'})) or 'none'}")
+        if event.remove is not None:
+            names.discard(event.remove)
+
+
+def start_runtime(scenario: Scenario | None, config: Config, driver: Driver) -> Runtime:
+    """The runtime with the scenario's objects (or the profile's); an object that would start inside
+    the creature or another body is a SettingsError naming the file and the object."""
+    objects = scenario.objects if scenario is not None else None
+    try:
+        return Runtime(config, objects, driver)
+    except SpawnError as error:
+        if objects is not None and scenario is not None:
+            source, key = scenario.source, f"objects[{error.index}].position"
+        else:
+            source, key = config.source, "scene.floor" if error.index is None else f"scene.objects[{error.index}]"
+        raise SettingsError(source, key, str(error)) from None
 
 
 def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot]]:
     """Yield the runtime and its snapshot at t=0 and after every control tick to the end."""
     driver = ScenarioDriver(scenario, config.pointer.start)
-    runtime = Runtime(config, scenario.objects, driver)
+    runtime = start_runtime(scenario, config, driver)
     try:
         start = driver.target(0.0)
         runtime.world.set_pointer_target(start)

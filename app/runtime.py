@@ -89,6 +89,7 @@ class Runtime:
         self.snapshot = self._think()
 
     def _think(self) -> Snapshot:
+        self.world.remove_strays()
         state = self.world.read_state(self.clock.t, self.clock.step)
         thought, command = self.agent.tick(state)
         self.world.set_torques(command.torques)

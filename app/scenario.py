@@ -16,9 +16,10 @@ from typing import Any
 
 import numpy as np
 
+from app.bounds import MAX_DURATION, MAX_SEED, WORLD_RADIUS
 from app.config import ObjectSpec
 from app.settings import SettingsError, build, read_toml, rule
-from app.world.scene import GrabError, World
+from app.world.scene import GrabError, SpawnError, World
 
 ACTIONS = ("pointer", "shake", "grab", "release", "spawn", "remove", "set", "marker")
 
@@ -29,16 +30,16 @@ class Shake:
 
     amplitude: float = field(metadata=rule(0.0, 1.0))
     frequency: float = field(metadata=rule(0.0, 50.0))
-    duration: float = field(metadata=rule(0.0, 1e6))
-    axis: tuple[float, ...] = field(default=(0.0, 1.0, 0.0), metadata=rule(length=3))
+    duration: float = field(metadata=rule(0.0, MAX_DURATION))
+    axis: tuple[float, ...] = field(default=(0.0, 1.0, 0.0), metadata=rule(-1.0, 1.0, length=3))
 
 
 @dataclass(frozen=True)
 class Event:
     """One timed action; exactly one of the action fields is set."""
 
-    t: float = field(metadata=rule(0.0, 1e7))
-    pointer: tuple[float, ...] | None = field(default=None, metadata=rule(length=3))
+    t: float = field(metadata=rule(0.0, MAX_DURATION))
+    pointer: tuple[float, ...] | None = field(default=None, metadata=rule(-WORLD_RADIUS, WORLD_RADIUS, length=3))
     shake: Shake | None = None
     grab: str | None = None
     release: bool | None = None
@@ -58,9 +59,9 @@ class Scenario:
     """A validated scenario file."""
 
     name: str
-    duration: float = field(metadata=rule(0.0, 1e7, low_open=True))
+    duration: float = field(metadata=rule(0.0, MAX_DURATION, low_open=True))
     profile: str | None = None
-    seed: int | None = field(default=None, metadata=rule(0, 2**63 - 1))
+    seed: int | None = field(default=None, metadata=rule(0, MAX_SEED))
     set: Mapping[str, Any] = field(default_factory=dict)
     objects: tuple[ObjectSpec, ...] | None = None
     events: tuple[Event, ...] = ()
@@ -91,6 +92,8 @@ def load_scenario(path: Path) -> Scenario:
         if raw.get("release") is False:
             raise SettingsError(source, f"{key}.release", "expected true")
         event = build(Event, raw, source, key)
+        if event.shake is not None and not any(event.shake.axis):
+            raise SettingsError(source, f"{key}.shake.axis", "expected a direction, not [0, 0, 0]")
         if built and event.t < built[-1].t:
             raise SettingsError(source, f"{key}.t", f"events must be sorted by t; {event.t} < {built[-1].t}")
         built.append(event)
@@ -105,6 +108,10 @@ def load_scenario(path: Path) -> Scenario:
     built_objects = None
     if objects is not None:
         built_objects = tuple(build(ObjectSpec, o, source, f"objects[{i}]") for i, o in enumerate(objects))
+    for i, event in enumerate(built):
+        if event.t > scenario.duration:
+            raise SettingsError(source, f"events[{i}].t", f"{event.t} is after the end (duration "
+                                f"{scenario.duration}); events must lie within the run")
     return replace(scenario, events=tuple(built), objects=built_objects, set=dict(_flatten(overrides)))
 
 
@@ -188,5 +195,5 @@ class ScenarioDriver:
                 world.remove(event.remove)
             elif event.marker is not None:
                 self.markers.append((event.t, event.marker))
-        except (GrabError, KeyError) as error:
-            raise ScenarioError(f"{where}: {error}") from None
+        except (GrabError, SpawnError, KeyError) as error:
+            raise ScenarioError(f"{where}: {str(error).strip(chr(34))}") from None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from typing import IO, Any
 
 import numpy as np
@@ -15,15 +16,17 @@ from app.world.body import Creature
 DIGITS = 5
 
 
-def _vec(v: np.ndarray) -> list[float]:
-    return [round(float(x), DIGITS) for x in v]
+def _vec(v: np.ndarray) -> list[float | None]:
+    return [_num(x) for x in v]
 
 
-def _num(x: float) -> float:
-    return round(float(x), DIGITS)
+def _num(x: float, digits: int = DIGITS) -> float | None:
+    """Rounded; a non-finite number (which JSON cannot hold) becomes null."""
+    x = float(x)
+    return round(x, digits) if math.isfinite(x) else None
 
 
-def bend_degrees(snapshot: Snapshot, creature: Creature) -> dict[str, float]:
+def bend_degrees(snapshot: Snapshot, creature: Creature) -> dict[str, float | None]:
     """Each body joint's rotation away from rest, in degrees."""
     state = snapshot.state
     ball = np.degrees(np.linalg.norm(quat_to_rotvec(state.ball_q), axis=1))
@@ -31,7 +34,7 @@ def bend_degrees(snapshot: Snapshot, creature: Creature) -> dict[str, float]:
     names = [j.name for j in creature.joints if j.kind == "ball"] + [j.name for j in creature.joints
                                                                      if j.kind == "hinge"]
     angles = dict(zip(names, np.concatenate([ball, hinge]).tolist(), strict=True))
-    return {j.name: round(angles[j.name], 3) for j in creature.joints if j.kind != "eye"}
+    return {j.name: _num(angles[j.name], 3) for j in creature.joints if j.kind != "eye"}
 
 
 def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -48,7 +51,7 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
         "a_top": _num(att.a_top[focus]) if focus >= 0 else None,
         "rules": list(decision.rules),
         "gaze": _vec(thought.visual.eyes.gaze),
-        "gaze_error_deg": None if thought.gaze_error_deg is None else round(thought.gaze_error_deg, 3),
+        "gaze_error_deg": None if thought.gaze_error_deg is None else _num(thought.gaze_error_deg, 3),
         "gaze_mode": thought.gaze.mode,
         "hands": {h: _vec(p) for h, p in thought.motion.palms.items()},
         "reach_targets": {h: _vec(p) for h, p in thought.motion.reach_targets.items()},
@@ -62,7 +65,7 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
             for i in range(len(att.names))
         ],
         "contacts": [
-            {"part": p, "other": o, "force": _num(f), "pressure": round(float(pr), 1)}
+            {"part": p, "other": o, "force": _num(f), "pressure": _num(pr, 1)}
             for p, o, f, pr in zip(thought.touch.parts, thought.touch.others, thought.touch.force,
                                    thought.touch.pressure, strict=True)
         ],
@@ -73,4 +76,4 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
 
 def write_line(handle: IO[str], line: dict[str, Any]) -> None:
     """One compact JSON line."""
-    handle.write(json.dumps(line, separators=(",", ":")) + "\n")
+    handle.write(json.dumps(line, separators=(",", ":"), allow_nan=False) + "\n")

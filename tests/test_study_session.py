@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import shutil
 import signal
 import sqlite3
 import subprocess
@@ -247,7 +248,9 @@ def test_rendered_video_has_the_frames_and_size_asked_for(session, tmp_path):
 
 def test_report_has_figures_and_summaries(session, tmp_path):
     out = tmp_path / "report"
-    result = study("report", str(session), str(session), str(out), "--bin", "1")
+    copy = tmp_path / "copy"
+    shutil.copytree(session, copy)  # a second session (the same one twice is refused)
+    result = study("report", str(session), str(copy), str(out), "--bin", "1")
     assert result.returncode == 0, result.stderr
     page = (out / "index.html").read_text()
     assert page.count("<svg") == 2 * 4
@@ -268,7 +271,7 @@ def test_report_has_figures_and_summaries(session, tmp_path):
         shares = list(csv.DictReader(handle))
     for minute in ("1", "2", "3"):
         total = sum(float(s["share"]) for s in shares if s["minute"] == minute)
-        assert total == pytest.approx(2.0, abs=1e-5)  # the session is given twice: its shares, twice
+        assert total == pytest.approx(2.0, abs=1e-5)  # two sessions (a copy): its shares, twice
     again = study("report", str(session), str(out))
     assert again.returncode == 2 and "already exists" in again.stderr
 

@@ -26,36 +26,43 @@ def _kiosk_config(args: argparse.Namespace) -> Any:
 
 def cmd_stats(args: argparse.Namespace) -> int:
     """Print the anonymous counters stored in the counters database."""
-    from app.kiosk.counters import Counters, format_stats
+    from app.kiosk.counters import format_stats, read_counters
+    from app.readonly_db import NotADatabase
 
     path = Path(args.db) if args.db else _kiosk_config(args).counters_path
     if not path.exists():
         raise SettingsError(str(path), "", "no counters database here yet (the kiosk has not run)")
-    counters = Counters(path)
+    if path.is_dir():
+        raise SettingsError(str(path), "", "is a folder; --db needs the counters database file")
     try:
-        rows = counters.hours()
-        print(format_stats(counters.totals(), len(rows)))
-        if args.hours:
-            for hour, values in rows[-args.hours:]:
-                shown = ", ".join(f"{k} {v:.0f}" for k, v in values.items() if v)
-                print(f"  {hour}  {shown or '-'}")
-    finally:
-        counters.close(flush=False)  # reading must not add uptime
+        totals, rows = read_counters(path)  # read-only: nothing is added, not even uptime
+    except NotADatabase as error:
+        raise SettingsError(str(path), "", str(error).removeprefix(f"{path}: ")) from None
+    print(format_stats(totals, len(rows)))
+    if args.hours:
+        for hour, values in rows[-args.hours:]:
+            shown = ", ".join(f"{k} {v:.0f}" for k, v in values.items() if v)
+            print(f"  {hour}  {shown or '-'}")
     return 0
 
 
 def cmd_pin(args: argparse.Namespace) -> int:
     """Ask for a PIN twice (or read one line from stdin) and print the kiosk.toml line holding its hash."""
-    from app.kiosk.pin import hash_pin
+    from app.kiosk.pin import hash_pin, is_pin
 
     if args.stdin:
         pin = sys.stdin.readline().strip()
     else:
-        pin = getpass.getpass("operator PIN (digits): ")
-        if getpass.getpass("again: ") != pin:
-            raise SettingsError("kiosk-pin", "", "the two PINs differ")
-    if not pin.isdigit() or not 4 <= len(pin) <= 12:
-        raise SettingsError("kiosk-pin", "", "the PIN must be 4 to 12 digits (the menu takes digits only)")
+        try:
+            pin = getpass.getpass("operator PIN (digits): ")
+            if getpass.getpass("again: ") != pin:
+                raise SettingsError("kiosk-pin", "", "the two PINs differ")
+        except EOFError:
+            raise SettingsError("kiosk-pin", "", "no PIN typed (no terminal?); give it on one line with "
+                                "--stdin") from None
+    if not is_pin(pin):
+        raise SettingsError("kiosk-pin", "", "the PIN must be 4 to 12 of the digits 0-9 (the menu's keys type "
+                            "only those)")
     try:
         line = f'pin_hash = "{hash_pin(pin, args.iterations)}"'
     except ValueError as error:  # too few iterations
@@ -120,14 +127,20 @@ def cmd_kiosk(args: argparse.Namespace) -> int:
 
 def add_commands(subparsers: Any) -> None:
     """Register kiosk-stats, kiosk-pin and kiosk on the `vcreature` subparsers."""
+    from app import arguments
+    from app.kiosk.pin import DEFAULT_ITERATIONS, MAX_ITERATIONS, MIN_ITERATIONS
+
     p = subparsers.add_parser("kiosk-stats", help="print the exhibit's anonymous operation counters")
     p.add_argument("--kiosk-config", help="site kiosk settings laid over config/kiosk.toml")
     p.add_argument("--db", help="counters database (default: counters.db from the kiosk settings)")
-    p.add_argument("--hours", type=int, default=0, help="also list the last N hourly rows")
+    p.add_argument("--hours", type=arguments.integer("--hours", 0, 10**6), default=0,
+                   help="also list the last N hourly rows")
     p.set_defaults(func=cmd_stats)
     p = subparsers.add_parser("kiosk-pin", help="hash an operator PIN for operator.pin_hash in kiosk.toml")
     p.add_argument("--stdin", action="store_true", help="read the PIN from one line of stdin (for scripts)")
-    p.add_argument("--iterations", type=int, default=200_000, help="PBKDF2 iterations (default 200000)")
+    p.add_argument("--iterations", type=arguments.integer("--iterations", MIN_ITERATIONS, MAX_ITERATIONS),
+                   default=DEFAULT_ITERATIONS,
+                   help=f"PBKDF2 iterations, {MIN_ITERATIONS} to {MAX_ITERATIONS} (default {DEFAULT_ITERATIONS})")
     p.set_defaults(func=cmd_pin)
     p = subparsers.add_parser("kiosk", help="run as an unattended exhibit (fullscreen window; --headless: soak runs)")
     p.add_argument("--kiosk-config", help="site kiosk settings laid over config/kiosk.toml")
@@ -136,8 +149,9 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--windowed", action="store_true",
                    help="an ordinary window instead of fullscreen (for testing the kiosk on a desktop)")
     p.add_argument("--size", default="1280x720", help="with --windowed: window size WIDTHxHEIGHT")
-    p.add_argument("--seconds", type=float, default=60.0, help="with --headless: simulated seconds to run")
-    p.add_argument("--seed", type=int)
+    p.add_argument("--seconds", type=arguments.seconds, default=60.0,
+                   help="with --headless: simulated seconds to run (at most a day)")
+    p.add_argument("--seed", type=arguments.seed)
     p.add_argument("--scratch", action="store_true",
                    help="with --headless: counters and logs in a temporary folder, not the configured ones")
     p.add_argument("--verbose", action="store_true", help="also log to stderr")

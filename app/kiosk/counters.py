@@ -95,6 +95,37 @@ class Counters:
         self._db.close()
 
 
+def read_counters(path: Path) -> tuple[dict[str, float], list[tuple[str, dict[str, float]]]]:
+    """(totals, hourly rows) of a counters database, opened read-only so that reading it never
+    writes (not even a table into some other database given by mistake); NotADatabase names the
+    file when it is not a counters database or is damaged."""
+    from app.readonly_db import NotADatabase, check_sqlite, connect_readonly
+
+    what = "a counters database"
+    check_sqlite(path, what)
+    try:
+        conn = connect_readonly(path)
+    except sqlite3.DatabaseError as error:
+        raise NotADatabase(f"{path}: is not {what}, or it is damaged ({error})") from None
+    try:
+        columns = {r[1] for r in conn.execute("PRAGMA table_info(hourly)")}
+        missing = [n for n in ("hour", *NAMES) if n not in columns]
+        if missing:
+            raise NotADatabase(f"{path}: is not {what} (no table hourly with columns "
+                               f"{', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''})")
+        row = conn.execute("SELECT " + ", ".join(f"COALESCE(SUM({n}), 0)" for n in NAMES) + " FROM hourly").fetchone()
+        totals = {n: float(v) for n, v in zip(NAMES, row, strict=True)}
+        hours = [(str(r[0]), dict(zip(NAMES, (float(v) for v in r[1:]), strict=True)))
+                 for r in conn.execute("SELECT hour, " + ", ".join(NAMES) + " FROM hourly ORDER BY hour")]
+    except sqlite3.DatabaseError as error:
+        raise NotADatabase(f"{path}: is not {what}, or it is damaged ({error})") from None
+    except (TypeError, ValueError) as error:
+        raise NotADatabase(f"{path}: holds values that are not counts ({error})") from None
+    finally:
+        conn.close()
+    return totals, hours
+
+
 def format_stats(totals: dict[str, float], hours: int | None = None) -> str:
     """The counters as aligned text lines, for `vcreature kiosk-stats`."""
     lines = [f"vcreature exhibit counters ({'all stored hours' if hours is None else f'{hours} rows'})"]

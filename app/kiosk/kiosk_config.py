@@ -157,7 +157,7 @@ def parse_chord(text: str) -> tuple[frozenset[str], str]:
     if len(set(mods)) != len(mods):
         raise ValueError("a modifier is repeated")
     function_key = key.startswith("f") and key[1:].isdigit() and 1 <= int(key[1:]) <= 12
-    if not ((len(key) == 1 and key.isalnum()) or function_key):
+    if not ((len(key) == 1 and key.isascii() and key.isalnum()) or function_key):
         raise ValueError(f"the key must be a letter, a digit or f1..f12, got {key!r}")
     if "ctrl" not in mods and "alt" not in mods and "super" not in mods:
         raise ValueError("needs ctrl, alt or super, so that a visitor's typing cannot hit it")

@@ -140,7 +140,7 @@ class OperatorMenu:
             self.close()
         elif press.key == "backspace":
             self.digits = self.digits[:-1]
-        elif press.key.isdigit() and len(press.key) == 1 and not press.mods - {"shift"}:
+        elif len(press.key) == 1 and press.key in "0123456789" and not press.mods - {"shift"}:
             if len(self.digits) < MAX_PIN_DIGITS:
                 self.digits += press.key
         elif press.key == "enter":

@@ -9,7 +9,6 @@ warm-up.
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 import tempfile
@@ -61,12 +60,16 @@ def failures(report: SoakReport, warmup: float) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the soak and print its figures; exit 1 on a failed check, 2 on bad settings."""
-    parser = argparse.ArgumentParser(prog="python -m app.kiosk.soak", description=__doc__.splitlines()[0])
-    parser.add_argument("--hours", type=float, default=1.0, help="simulated hours (default 1)")
-    parser.add_argument("--seed", type=int, default=7)
+    from app import arguments
+
+    parser = arguments.OneLineParser(prog="python -m app.kiosk.soak", description=__doc__.splitlines()[0])
+    parser.add_argument("--hours", type=arguments.number("--hours", 0.0, 24.0 * 7, low_open=True), default=1.0,
+                        help="simulated hours (default 1, at most a week)")
+    parser.add_argument("--seed", type=arguments.seed, default=7)
     parser.add_argument("--profile", help="config profile name or path")
     parser.add_argument("--kiosk-config", help="site kiosk settings laid over config/kiosk.toml")
-    parser.add_argument("--away", type=float, default=150.0, help="mean seconds between visitors (default 150)")
+    parser.add_argument("--away", type=arguments.number("--away", 1.0, 86400.0), default=150.0,
+                        help="mean seconds between visitors (default 150)")
     parser.add_argument("--json", help="also write the report as JSON to this file")
     args = parser.parse_args(argv)
     try:

@@ -21,7 +21,10 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from app.arguments import seed as seed_arg
+from app.bounds import MAX_DURATION
 from app.settings import SettingsError
+from app.study.report import MIN_BIN
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -48,6 +51,11 @@ def guarded(handler: Handler) -> Handler:
             return handler(args)
         except _errors() as error:
             print(f"vcreature {getattr(args, 'command', 'study')}: {error}", file=sys.stderr)
+            return 2
+        except OSError as error:  # a folder that cannot be written, a file in the way, a full disk
+            from app.cli import os_error_line
+
+            print(f"vcreature {getattr(args, 'command', 'study')}: {os_error_line(error)}", file=sys.stderr)
             return 2
     run.__doc__ = handler.__doc__
     return run
@@ -136,10 +144,16 @@ def _study_window(args: argparse.Namespace, protocol_path: Path, root: Path) -> 
 
 def cmd_export(args: argparse.Namespace) -> int:
     """Export a session's tables."""
-    from app.study.export import export
+    from app.study.export import SKIPPED_FILE, export
 
-    for path in export(args.session, Path(args.out), args.format, args.force):
+    written = export(args.session, Path(args.out), args.format, args.force)
+    for path in written:
         print(path)
+    notes = [p for p in written if p.name == SKIPPED_FILE]
+    skipped = notes[0].read_text(encoding="utf-8").splitlines() if notes else []
+    if skipped:
+        print(f"vcreature export: the session is damaged: {len(skipped)} row(s) or value(s) skipped, everything "
+              f"else exported; first: {skipped[0]} (all in {Path(args.out) / 'skipped.txt'})", file=sys.stderr)
     return 0
 
 
@@ -238,13 +252,12 @@ def cmd_sessions(args: argparse.Namespace) -> int:
     return 0
 
 
-def _float(name: str) -> Callable[[str], float]:
-    def parse(text: str) -> float:
-        try:
-            return float(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{name}: {text!r} is not a number") from None
-    return parse
+def _float(name: str, low: float | None = 0.0, high: float | None = MAX_DURATION,
+           low_open: bool = False) -> Callable[[str], float]:
+    """A finite number option within its range (seconds unless said otherwise)."""
+    from app.arguments import number
+
+    return number(name, low, high, low_open)
 
 
 def _speed(text: str) -> float:
@@ -265,7 +278,7 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--headless", action="store_true", help="no window: --input drives the session")
     p.add_argument("--input", help="with --headless: scenario file whose inputs drive the session")
     p.add_argument("--realtime", action="store_true", help="with --headless: pace ticks to the wall clock")
-    p.add_argument("--seed", type=int, help="seed (default: the protocol's)")
+    p.add_argument("--seed", type=seed_arg, help="seed (default: the protocol's)")
     p.add_argument("--lsl", action="store_true",
                    help="send markers and the focus on Lab Streaming Layer streams (needs pylsl)")
     p.add_argument("--sessions", help="folder of session databases (default: $VCREATURE_SESSIONS or out/sessions)")
@@ -275,7 +288,7 @@ def add_commands(subparsers: Any) -> None:
                    help="windowed: glfw (a real window) or null (EGL offscreen, for tests)")
     p.add_argument("--physics", default="process", choices=("process", "inline"),
                    help="windowed: the simulation (and the session's log) in its own process, or in the window's")
-    p.add_argument("--max-seconds", type=float, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--max-seconds", type=_float("--max-seconds", low_open=True), default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=guarded(cmd_study))
     p = subparsers.add_parser("export", help="export a session's tables as CSV or Parquet")
     p.add_argument("session", help="session folder or its session.sqlite")
@@ -293,7 +306,7 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--size", default="1280x720", help="with --window: window size WIDTHxHEIGHT")
     p.add_argument("--fullscreen", action="store_true", help="with --window: fullscreen on the primary monitor")
     p.add_argument("--backend", default="glfw", choices=("glfw", "null"), help="with --window: glfw or null (tests)")
-    p.add_argument("--max-seconds", type=float, default=None, help=argparse.SUPPRESS)
+    p.add_argument("--max-seconds", type=_float("--max-seconds", low_open=True), default=None, help=argparse.SUPPRESS)
     p.set_defaults(func=guarded(cmd_replay))
     p = subparsers.add_parser("render-video", help="render a session offline to MP4 (EGL)")
     p.add_argument("session", help="session folder or its session.sqlite")
@@ -301,14 +314,15 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--from", dest="start", type=_float("--from"), default=0.0, help="start, simulated seconds")
     p.add_argument("--to", dest="end", type=_float("--to"), default=None, help="end, simulated seconds")
     p.add_argument("--size", default="640x360", help="WIDTHxHEIGHT, even numbers (default 640x360)")
-    p.add_argument("--fps", type=_float("--fps"), default=30.0, help="frames per second (default 30)")
+    p.add_argument("--fps", type=_float("--fps", 1.0, 240.0), default=30.0, help="frames per second (default 30)")
     p.add_argument("--overlay", action="store_true", help="draw the visual aids and a time bar")
     p.add_argument("--force", action="store_true", help="overwrite an existing file")
     p.set_defaults(func=guarded(cmd_render_video))
     p = subparsers.add_parser("report", help="HTML report with figures and summary CSVs across sessions")
     p.add_argument("sessions_in", nargs="+", metavar="SESSION", help="session folders (then OUT)")
     p.add_argument("out", help="output folder")
-    p.add_argument("--bin", type=_float("--bin"), default=60.0, help="summary bin in seconds (default 60)")
+    p.add_argument("--bin", type=_float("--bin", MIN_BIN, MAX_DURATION), default=60.0,
+                   help=f"summary bin in seconds, {MIN_BIN:g} to {MAX_DURATION:g} (default 60)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
     p.set_defaults(func=guarded(cmd_report))
     p = subparsers.add_parser("sessions", help="list sessions and flag unfinished ones")
@@ -319,7 +333,9 @@ def add_commands(subparsers: Any) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """`python -m app.study COMMAND ...`: the study commands on their own."""
-    parser = argparse.ArgumentParser(prog="vcreature", description="Study sessions: record, replay, export, report.")
+    from app.arguments import OneLineParser
+
+    parser = OneLineParser(prog="vcreature", description="Study sessions: record, replay, export, report.")
     sub = parser.add_subparsers(dest="command", required=True)
     add_commands(sub)
     args = parser.parse_args(argv)

@@ -16,12 +16,15 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
-from app.config import CONFIG_DIR, Config, load_config, resolve_profile
+from app.bounds import MAX_DURATION, MAX_SEED
+from app.config import CONFIG_DIR, Config, check_live, load_config, resolve_profile
 from app.settings import SettingsError, build, read_toml, rule
 
 STUDY_DIR = CONFIG_DIR / "studies"
 COUNTERBALANCE = ("none", "between", "within")
-CODE_PATTERN = re.compile(r"^[A-Z]{1,4}[0-9]{1,4}$")
+CODE_PATTERN = re.compile(r"[A-Z]{1,4}[0-9]{1,4}")  # matched whole (fullmatch): no trailing newline
+#: The most steps a protocol may expand to: one every second for a day is far more than any study.
+MAX_STEPS = 100_000
 
 
 @dataclass(frozen=True)
@@ -31,9 +34,9 @@ class Ramp:
     key: str
     start: float = field(metadata=rule(-1e6, 1e6))
     step: float = field(metadata=rule(-1e6, 1e6))
-    every: float = field(metadata=rule(0.0, 1e7, low_open=True))
-    begin: float = field(default=0.0, metadata=rule(0.0, 1e7))
-    count: int | None = field(default=None, metadata=rule(1, 100000))
+    every: float = field(metadata=rule(0.0, MAX_DURATION, low_open=True))
+    begin: float = field(default=0.0, metadata=rule(0.0, MAX_DURATION))
+    count: int | None = field(default=None, metadata=rule(1, MAX_STEPS))
 
 
 @dataclass(frozen=True)
@@ -58,12 +61,12 @@ class Protocol:
     """A validated protocol file; `steps_for(code)` is the schedule one participant gets."""
 
     name: str
-    duration: float = field(metadata=rule(0.0, 1e6, low_open=True))
+    duration: float = field(metadata=rule(0.0, MAX_DURATION, low_open=True))
     profile: str | None = None
-    seed: int | None = field(default=None, metadata=rule(0, 2**63 - 1))
+    seed: int | None = field(default=None, metadata=rule(0, MAX_SEED))
     description: str = ""
     counterbalance: str = field(default="none", metadata=rule(choices=COUNTERBALANCE))
-    block: float | None = field(default=None, metadata=rule(0.0, 1e6, low_open=True))
+    block: float | None = field(default=None, metadata=rule(0.0, MAX_DURATION, low_open=True))
     ramp: tuple[Ramp, ...] = ()
     source: str = ""
     schedule: tuple[Step, ...] = ()
@@ -102,7 +105,7 @@ def ramp_steps(ramps: tuple[Ramp, ...], begin: float, end: float, label: str) ->
     out = []
     for ramp in ramps:
         k = 0
-        while ramp.count is None or k < ramp.count:
+        while (ramp.count is None or k < ramp.count) and k < MAX_STEPS:
             t = begin + ramp.begin + k * ramp.every
             if t >= end - 1e-9:
                 break
@@ -112,12 +115,21 @@ def ramp_steps(ramps: tuple[Ramp, ...], begin: float, end: float, label: str) ->
     return out
 
 
+class StepConflict(ValueError):
+    """Two steps at one time set one key to different values."""
+
+
 def merge_steps(steps: list[Step]) -> tuple[Step, ...]:
-    """Steps sorted by time; steps at the same time become one (later keys win, labels joined)."""
+    """Steps sorted by time; steps at the same time become one (labels joined).  Two that set one
+    key to different values at one time are a StepConflict: which should win is not said."""
     merged: list[Step] = []
     for step in sorted(steps, key=lambda s: s.t):
         if merged and abs(merged[-1].t - step.t) < 1e-9:
             last = merged[-1]
+            for key, value in step.changes.items():
+                if key in last.changes and last.changes[key] != value:
+                    raise StepConflict(f"at t={step.t:g} s, '{last.label}' sets {key} = {last.changes[key]!r} but "
+                                       f"'{step.label}' sets it to {value!r}; give them different times")
             merged[-1] = Step(last.t, {**last.changes, **step.changes}, f"{last.label}; {step.label}")
         else:
             merged.append(step)
@@ -141,7 +153,7 @@ def latin_row(k: int, row: int) -> list[int]:
 
 def check_code(code: str) -> str:
     """A participant code such as P01: letters then digits, never a name; SettingsError otherwise."""
-    if not isinstance(code, str) or not CODE_PATTERN.match(code):
+    if not isinstance(code, str) or not CODE_PATTERN.fullmatch(code):
         raise SettingsError("--participant", "", f"{code!r} is not a participant code: use 1 to 4 capital "
                             "letters and 1 to 4 digits, e.g. P01 (never a name; no spaces or other signs)")
     return code
@@ -238,14 +250,20 @@ def load_protocol(path: Path) -> Protocol:
         if not isinstance(label, str):
             raise SettingsError(source, f"{key}.label", f"expected a string, got {label!r}")
         changes = _set_table(raw["set"], source, f"{key}.set")
+        check_live(list(changes), source, f"{key}.set")
         _try(config, changes, source, f"{key}.set")
         steps.append(Step(t, changes, label))
+    dt = config.physics.control_dt
+    if protocol.duration < dt:
+        raise SettingsError(source, "duration", f"{protocol.duration} s is shorter than one control tick "
+                            f"({dt:g} s): nothing would run")
     for i, ramp in enumerate(protocol.ramp):
         _check_ramp(config, ramp, source, f"ramp[{i}]", protocol.duration)
     conditions, sets = [], []
     for i, raw in enumerate(conditions_raw):
         key = f"conditions[{i}]"
         changes = _set_table(raw.get("set", {}), source, f"{key}.set")
+        check_live(list(changes), source, f"{key}.set")
         condition = build(Condition, {k: v for k, v in raw.items() if k != "set"}, source, key)
         if condition.name in (c.name for c in conditions):
             raise SettingsError(source, f"{key}.name", f"condition {condition.name!r} is named twice")
@@ -266,18 +284,42 @@ def load_protocol(path: Path) -> Protocol:
         if protocol.block * len(conditions) > protocol.duration + 1e-9:
             raise SettingsError(source, "block", f"{len(conditions)} blocks of {protocol.block} s do not fit "
                                 f"in duration {protocol.duration} s")
-    return replace(protocol, profile=profile, schedule=tuple(steps), conditions=tuple(conditions),
-                   condition_sets=tuple(sets))
+    loaded = replace(protocol, profile=profile, schedule=tuple(steps), conditions=tuple(conditions),
+                     condition_sets=tuple(sets))
+    for code in _one_code_per_order(loaded):
+        try:
+            loaded.steps_for(code)
+        except StepConflict as error:
+            raise SettingsError(source, "schedule", str(error)) from None
+    return loaded
+
+
+def _one_code_per_order(protocol: Protocol) -> list[str]:
+    """Participant codes that between them get every condition order the protocol hands out."""
+    k = len(protocol.conditions)
+    if protocol.counterbalance == "none" or not k:
+        return ["P1"]
+    return [f"P{n}" for n in range(1, 2 * k + 1)]
 
 
 @dataclass(frozen=True)
 class _Time:
-    t: float = field(metadata=rule(0.0, 1e6))
+    t: float = field(metadata=rule(0.0, MAX_DURATION))
 
 
 def _check_ramp(config: Config, ramp: Ramp, source: str, key: str, duration: float) -> None:
-    """Every value a ramp reaches must be one the config accepts."""
-    for step in ramp_steps((ramp,), 0.0, duration, "ramp"):
+    """A ramp steps no faster than the control tick, at most MAX_STEPS times, through values the
+    config accepts, of a key that may change while running."""
+    check_live([ramp.key], source, f"{key}.key")
+    dt = config.physics.control_dt
+    if ramp.every < dt:
+        raise SettingsError(source, f"{key}.every", f"{ramp.every} s is shorter than one control tick ({dt:g} s); "
+                            "a key cannot change faster than the creature thinks")
+    if ramp.count is None and (duration - ramp.begin) / ramp.every > MAX_STEPS:
+        raise SettingsError(source, f"{key}.every", f"{ramp.every} s over {duration} s makes more than {MAX_STEPS} "
+                            "steps; step less often or give count")
+    steps = ramp_steps((ramp,), 0.0, duration, "ramp")
+    for step in steps[:1] + steps[-1:]:  # values change linearly: the ends are the extremes
         value = next(iter(step.changes.values()))
         try:
             config.with_overrides({ramp.key: value}, source)

@@ -20,7 +20,7 @@ from app.runtime import Runtime, Snapshot
 from app.settings import build
 from app.study.recording import ReplayDriver, TickInput
 from app.study.session import Setup, build_runtime, config_hash, state_digest
-from app.study.store import SessionError, open_session, read_manifest
+from app.study.store import SessionError, database_path, open_session, read_manifest
 from app.trace import trace_line
 
 
@@ -35,21 +35,31 @@ def load_setup(manifest: dict[str, Any], source: str) -> Setup:
         objects = manifest.get("objects")
         built = None if objects is None else tuple(build(ObjectSpec, o, source, f"objects[{i}]")
                                                    for i, o in enumerate(objects))
+        start = manifest.get("start_pointer")
+        start_pointer = None if start is None else tuple(float(v) for v in start)
     except SettingsError as error:
         raise SessionError(f"{source}: the recorded config is not valid in this version ({error})") from None
-    start = manifest.get("start_pointer")
-    return Setup(config, built, None if start is None else tuple(start))
+    except (TypeError, ValueError, AttributeError) as error:
+        raise SessionError(f"{source}: table manifest: objects or start_pointer is damaged ({error})") from None
+    return Setup(config, built, start_pointer)
 
 
-def load_inputs(conn: sqlite3.Connection) -> dict[int, TickInput]:
-    """Every tick's recorded inputs, by tick."""
+def load_inputs(conn: sqlite3.Connection, source: str = "session") -> dict[int, TickInput]:
+    """Every tick's recorded inputs, by tick; a damaged row is a SessionError naming it (a replay
+    without one of its inputs would not be the session)."""
     inputs: dict[int, TickInput] = {}
-    for tick, t, action, args in conn.execute("SELECT tick, t, action, args FROM inputs ORDER BY tick, seq"):
+    for tick, seq, t, action, args in conn.execute("SELECT tick, seq, t, action, args FROM inputs "
+                                                   "ORDER BY tick, seq"):
+        try:
+            value = json.loads(args)
+        except (TypeError, ValueError):
+            raise SessionError(f"{source}: table inputs, row tick {tick}, seq {seq}: args is not valid JSON; the "
+                               "session cannot be replayed (export still gives every intact row)") from None
         record = inputs.setdefault(tick, TickInput(t))
         if action == "set":
-            record.changes.update(json.loads(args))
+            record.changes.update(value)
         else:
-            record.calls.append((action, json.loads(args)))
+            record.calls.append((action, value))
     return inputs
 
 
@@ -67,11 +77,12 @@ class Replay:
     def open(cls, session: str | Path) -> Replay:
         """Read a session's manifest and inputs (SessionError for a path that is not a session)."""
         conn = open_session(session)
+        source = str(database_path(session))
         try:
-            manifest = read_manifest(conn)
+            manifest = read_manifest(conn, source)
             if "config" not in manifest:
-                raise SessionError(f"{session}: the session has no manifest config")
-            inputs = load_inputs(conn)
+                raise SessionError(f"{source}: table manifest has no key 'config'; the session cannot be replayed")
+            inputs = load_inputs(conn, source)
             ticks = conn.execute("SELECT COALESCE(MAX(tick), 0) FROM ticks").fetchone()[0]
         finally:
             conn.close()
@@ -113,7 +124,11 @@ def check(session: str | Path, progress: Callable[[int, int], None] | None = Non
                 return n, Mismatch(k, "tick number", row[0], k)
             line = json.dumps(trace_line(snapshot, runtime.world.creature), separators=(",", ":"))
             if line != row[1]:
-                return n, Mismatch(k, first_difference(json.loads(row[1]), json.loads(line)), row[1], line)
+                try:
+                    logged_line = json.loads(row[1])
+                except (TypeError, ValueError):
+                    return n, Mismatch(k, "the logged trace is not valid JSON (a damaged row)", row[1], line)
+                return n, Mismatch(k, first_difference(logged_line, json.loads(line)), row[1], line)
             digest = state_digest(snapshot)
             if digest != row[2]:
                 return n, Mismatch(k, "raw state digest", row[2], digest)

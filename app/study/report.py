@@ -20,7 +20,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from app.study.store import is_finished, open_session, read_manifest
+from app.atomic import whole_folder
+from app.bounds import MAX_DURATION
+from app.study.store import database_path, is_finished, open_session, read_manifest
 
 PALETTE = ("#d62728", "#2ca02c", "#1f77b4", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
            "#17becf")
@@ -31,6 +33,8 @@ MARKER_COLOR = "#ff7f0e"
 #: The events listed under "Markers and pauses".
 NOTED = ("marker", "pause", "resume")
 REPORT_FILES = ("index.html", "minute_summary.csv", "focus_share.csv")
+#: s: the shortest summary bin (finer says nothing a person could count, and makes millions of rows).
+MIN_BIN = 0.1
 
 
 class ReportError(Exception):
@@ -50,6 +54,7 @@ class SessionData:
     rules: list[tuple[str, ...]] = field(default_factory=list)
     attention: dict[str, list[float]] = field(default_factory=dict)
     events: list[tuple[float, str, str | None, dict[str, Any]]] = field(default_factory=list)
+    skipped: list[str] = field(default_factory=list)  #: damaged rows left out, one line each
 
     @property
     def length(self) -> float:
@@ -64,27 +69,44 @@ class SessionData:
 def load_session(session: str | Path) -> SessionData:
     """Read ticks, per-object attention and events from a session."""
     conn = open_session(session)
+    source = str(database_path(session))
     try:
-        manifest = read_manifest(conn)
+        skipped: list[str] = []
+        manifest = read_manifest(conn, source, skipped)
+        dt = manifest.get("control_dt", 0.02)
         data = SessionData(str(manifest.get("session_id", Path(session).name)), manifest, is_finished(conn),
-                           float(manifest.get("control_dt", 0.02)))
-        for t, focus, rules, trace in conn.execute("SELECT t, focus, rules, trace FROM ticks ORDER BY tick"):
+                           float(dt) if isinstance(dt, (int, float)) and dt > 0 else 0.02)
+        data.skipped = skipped
+        for tick, t, focus, rules, trace in conn.execute("SELECT tick, t, focus, rules, trace FROM ticks "
+                                                         "ORDER BY tick"):
+            try:
+                rule_names = tuple(json.loads(rules))
+                items = [(str(item["name"]), float(item["a_bot"]) + float(item["a_top"]))
+                         for item in json.loads(trace)["items"]]
+            except (TypeError, ValueError, KeyError):
+                skipped.append(f"{source}: table ticks, row tick = {tick}: rules or trace is damaged; row skipped")
+                continue
             i = len(data.t)
             data.t.append(t)
             data.focus.append(focus)
-            data.rules.append(tuple(json.loads(rules)))
+            data.rules.append(rule_names)
             best: dict[str, float] = {}
-            for item in json.loads(trace)["items"]:
-                total = item["a_bot"] + item["a_top"]
-                best[item["name"]] = max(best.get(item["name"], -math.inf), total)
+            for name, total in items:
+                best[name] = max(best.get(name, -math.inf), total)
             for name, value in best.items():
                 series = data.attention.setdefault(name, [math.nan] * i)
                 series.append(value)
             for series in data.attention.values():
                 if len(series) < i + 1:
                     series.append(math.nan)
-        for t, kind, subject, detail in conn.execute("SELECT t, kind, subject, detail FROM events ORDER BY id"):
-            data.events.append((t, kind, subject, json.loads(detail)))
+        for event_id, t, kind, subject, detail in conn.execute("SELECT id, t, kind, subject, detail FROM events "
+                                                               "ORDER BY id"):
+            try:
+                parsed = json.loads(detail)
+            except (TypeError, ValueError):
+                skipped.append(f"{source}: table events, row id = {event_id}: detail is damaged; row skipped")
+                continue
+            data.events.append((t, kind, subject, parsed if isinstance(parsed, dict) else {}))
     finally:
         conn.close()
     return data
@@ -317,6 +339,15 @@ def session_html(data: SessionData, bin_s: float) -> str:
             f"<h3>Per {bin_s:g} s</h3>{_table(wide, columns)}</section>")
 
 
+def skipped_html(data: SessionData) -> str:
+    """What a damaged session's report left out (nothing for an intact session)."""
+    if not data.skipped:
+        return ""
+    items = "".join(f"<li>{html.escape(note)}</li>" for note in data.skipped[:50])
+    more = f"<li>... and {len(data.skipped) - 50} more</li>" if len(data.skipped) > 50 else ""
+    return f"<p><b>{len(data.skipped)} damaged row(s) left out of this report:</b></p><ul>{items}{more}</ul>"
+
+
 STYLE = ("body{font-family:sans-serif;margin:24px;max-width:960px} table{border-collapse:collapse;font-size:12px}"
          "td,th{border:1px solid #ccc;padding:2px 6px;text-align:right} h2{border-top:2px solid #333;padding-top:8px}")
 
@@ -328,10 +359,15 @@ def write_report(sessions: list[str | Path], out: Path, bin_s: float = 60.0, for
     existing = [out / f for f in REPORT_FILES if (out / f).exists()]
     if existing and not force:
         raise ReportError(f"{existing[0]}: already exists; use --force to overwrite")
-    if not bin_s > 0:
-        raise ReportError(f"--bin {bin_s}: expected seconds > 0")
+    if not (math.isfinite(bin_s) and MIN_BIN <= bin_s <= MAX_DURATION):
+        raise ReportError(f"--bin {bin_s}: expected seconds in [{MIN_BIN:g}, {MAX_DURATION:g}]")
+    seen: dict[Path, str | Path] = {}
+    for s in sessions:
+        db = database_path(s).resolve()
+        if db in seen:
+            raise ReportError(f"{s}: the same session as {seen[db]}; give each session once")
+        seen[db] = s
     loaded = [load_session(s) for s in sessions]
-    out.mkdir(parents=True, exist_ok=True)
     summary_all, shares_all = [], []
     for data in loaded:
         summary, shares = minute_rows(data, bin_s)
@@ -339,13 +375,14 @@ def write_report(sessions: list[str | Path], out: Path, bin_s: float = 60.0, for
         shares_all += shares
     page = (f"<!doctype html><html><head><meta charset='utf-8'><title>vcreature study report</title>"
             f"<style>{STYLE}</style></head><body><h1>Study report: {len(loaded)} session(s)</h1>"
-            + "".join(session_html(d, bin_s) for d in loaded) + "</body></html>\n")
-    paths = [out / f for f in REPORT_FILES]
-    paths[0].write_text(page, encoding="utf-8")
-    for path, data_rows in ((paths[1], summary_all), (paths[2], shares_all)):
-        with path.open("w", newline="", encoding="utf-8") as handle:
-            if data_rows:
-                writer = csv.DictWriter(handle, fieldnames=list(data_rows[0]))
-                writer.writeheader()
-                writer.writerows(data_rows)
-    return paths
+            + "".join(session_html(d, bin_s) + skipped_html(d) for d in loaded) + "</body></html>\n")
+    with whole_folder(out) as staging:  # a report that fails part-way leaves nothing
+        paths = [staging / f for f in REPORT_FILES]
+        paths[0].write_text(page, encoding="utf-8")
+        for path, data_rows in ((paths[1], summary_all), (paths[2], shares_all)):
+            with path.open("w", newline="", encoding="utf-8") as handle:
+                if data_rows:
+                    writer = csv.DictWriter(handle, fieldnames=list(data_rows[0]))
+                    writer.writeheader()
+                    writer.writerows(data_rows)
+    return [out / f for f in REPORT_FILES]

@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import json
 import platform
+import shutil
 import signal
 import sys
 import time
@@ -48,6 +49,7 @@ from app.study.store import (
 from app.study.streams import LslStreams, NoStreams, check_lsl
 from app.trace import trace_line
 from app.world.body import Creature
+from app.world.scene import SpawnError
 
 #: Rows go to the writer thread in batches: every FLUSH_TICKS ticks or FLUSH_EVERY seconds, whichever
 #: comes first, so the thread wakes a few times a second and a crash loses at most ~0.5 s.
@@ -193,18 +195,41 @@ def default_sessions_dir() -> Path:
 
 
 def new_session_dir(root: Path, code: str) -> Path:
-    """A fresh folder CODE_YYYYmmdd-HHMMSS (a suffix if two start in one second)."""
+    """A fresh folder CODE_YYYYmmdd-HHMMSS (a suffix if two start in one second).
+
+    Made with a `mkdir` that fails if the folder exists, so two sessions started at the same
+    moment (in two processes) can never share one: the second takes the next suffix."""
     if root.exists() and not root.is_dir():
         raise SessionError(f"{root}: is not a folder; --sessions needs a folder for the session databases")
-    root.mkdir(parents=True, exist_ok=True)
+    try:
+        root.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise SessionError(f"{root}: the sessions folder cannot be made ({error.strerror})") from None
     stamp = time.strftime("%Y%m%d-%H%M%S", time.gmtime())
-    path = root / f"{code}_{stamp}"
-    n = 2
-    while path.exists():
-        path = root / f"{code}_{stamp}-{n}"
-        n += 1
-    path.mkdir()
-    return path
+    for n in range(1, 10_000):
+        path = root / (f"{code}_{stamp}" if n == 1 else f"{code}_{stamp}-{n}")
+        try:
+            path.mkdir()
+        except FileExistsError:
+            continue
+        except OSError as error:
+            raise SessionError(f"{root}: a session folder cannot be made here ({error.strerror}); "
+                               "--sessions needs a folder you may write") from None
+        return path
+    raise SessionError(f"{root}: 10000 sessions of {code} in one second; wait a second")
+
+
+def manifest_path(path: Path) -> str:
+    """How a manifest names a file: relative to the config root when it lies inside it
+    (`studies/paper.toml`), else by its name only, so no user's folders are recorded (the
+    file's text and sha256 are in the manifest too)."""
+    from app.config import CONFIG_DIR
+
+    resolved = path.resolve()
+    try:
+        return resolved.relative_to(CONFIG_DIR).as_posix()
+    except ValueError:
+        return resolved.name
 
 
 class StudySession:
@@ -241,7 +266,7 @@ class StudySession:
             "schema_version": SCHEMA_VERSION,
             "participant": code,
             "protocol": {
-                "name": protocol.name, "file": str(protocol_path.resolve()),
+                "name": protocol.name, "file": manifest_path(protocol_path),
                 "sha256": file_hash(protocol_path), "text": protocol_path.read_text(encoding="utf-8"),
                 "description": protocol.description, "duration": protocol.duration,
                 "counterbalance": protocol.counterbalance,
@@ -269,7 +294,11 @@ class StudySession:
         }
         path = new_session_dir(root, code)
         manifest["session_id"] = path.name
-        create_database(path / DB_NAME, manifest)
+        try:
+            create_database(path / DB_NAME, manifest)
+        except BaseException:
+            shutil.rmtree(path, ignore_errors=True)  # a session that never started leaves nothing
+            raise
         return cls(path, manifest, steps, lsl)
 
     def wrap(self, driver: Driver) -> Driver:
@@ -363,15 +392,23 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
     setup = setup_for(protocol, scenario, seed)
     input_info: dict[str, Any] = {"kind": "none"}
     if scenario is not None and input_path is not None:
-        input_info = {"kind": "scenario", "file": str(input_path.resolve()), "sha256": file_hash(input_path),
+        input_info = {"kind": "scenario", "file": manifest_path(input_path), "sha256": file_hash(input_path),
                       "name": scenario.name}
-    session = StudySession.start(root, code, protocol, setup, "scenario" if scenario else "none", input_info, lsl)
     inner: Driver = ScenarioDriver(scenario, setup.config.pointer.start) if scenario is not None else NoInput()
+    try:  # the world is built before the session exists, so a world that cannot be built leaves nothing
+        runtime = build_runtime(setup, NoInput())
+    except SpawnError as error:
+        if scenario is not None and scenario.objects is not None:
+            raise SettingsError(scenario.source, f"objects[{error.index}].position", str(error)) from None
+        key = "scene.floor" if error.index is None else f"scene.objects[{error.index}]"
+        raise SettingsError(setup.config.source, key, str(error)) from None
     try:
-        runtime = build_runtime(setup, session.wrap(inner))
-    except BaseException as error:
-        session.close(f"stopped by an error ({error})", complete=False)
+        session = StudySession.start(root, code, protocol, setup, "scenario" if scenario else "none", input_info,
+                                     lsl)
+    except BaseException:
+        runtime.close()
         raise
+    runtime.driver = session.wrap(inner)
     ticks = round(protocol.duration / setup.config.physics.control_dt)
     dt = setup.config.physics.control_dt
     start = time.monotonic()

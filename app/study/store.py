@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from app.readonly_db import connect_readonly
+
 SCHEMA_VERSION = 1
 DB_NAME = "session.sqlite"
 COMMIT_EVERY = 0.25
@@ -205,14 +207,15 @@ def database_path(session: str | Path) -> Path:
     return path
 
 
-def open_session(session: str | Path) -> sqlite3.Connection:
-    """An open connection to an existing session database (checked to be one)."""
+def open_session(session: str | Path, write: bool = False) -> sqlite3.Connection:
+    """An open connection to an existing session database (checked to be one); read-only
+    unless `write` (only closing a cut-off session writes)."""
     path = database_path(session)
     try:
-        conn = sqlite3.connect(str(path), timeout=10.0)
+        conn = sqlite3.connect(str(path), timeout=10.0) if write else connect_readonly(path)
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
     except sqlite3.DatabaseError as error:
-        raise SessionError(f"{path}: is not a session database ({error})") from None
+        raise SessionError(f"{path}: is not a session database, or it is damaged ({error})") from None
     missing = {"manifest", "ticks", "inputs", "events"} - tables
     if missing:
         conn.close()
@@ -220,9 +223,26 @@ def open_session(session: str | Path) -> sqlite3.Connection:
     return conn
 
 
-def read_manifest(conn: sqlite3.Connection) -> dict[str, Any]:
-    """The manifest as a dict of its JSON values."""
-    return {k: json.loads(v) for k, v in conn.execute("SELECT key, value FROM manifest")}
+def read_manifest(conn: sqlite3.Connection, source: str = "session",
+                  skipped: list[str] | None = None) -> dict[str, Any]:
+    """The manifest as a dict of its JSON values.  A value that is not JSON is a SessionError
+    naming the database, the table and the key; with `skipped`, it is left out and noted there."""
+    out: dict[str, Any] = {}
+    for key, value in conn.execute("SELECT key, value FROM manifest"):
+        try:
+            out[key] = json.loads(value)
+        except (TypeError, ValueError):
+            note = f"{source}: table manifest, key {key!r}: the value is not valid JSON"
+            if skipped is None:
+                raise SessionError(f"{note}; the session is damaged") from None
+            skipped.append(note)
+    return out
+
+
+def database_name(conn: sqlite3.Connection) -> str:
+    """The file a connection reads (for messages)."""
+    row = conn.execute("PRAGMA database_list").fetchone()
+    return str(row[2]) if row and row[2] else "session"
 
 
 def is_finished(conn: sqlite3.Connection) -> bool:
@@ -234,7 +254,7 @@ def session_info(path: Path) -> SessionInfo:
     """What `sessions` shows of one session."""
     conn = open_session(path)
     try:
-        m = read_manifest(conn)
+        m = read_manifest(conn, str(database_path(path)), [])
         count, last_t = conn.execute("SELECT COUNT(*), MAX(t) FROM ticks").fetchone()
         end = conn.execute("SELECT detail FROM events WHERE kind = 'end' ORDER BY id DESC LIMIT 1").fetchone()
     finally:
@@ -262,7 +282,7 @@ def find_sessions(root: Path) -> list[SessionInfo]:
 
 def close_session(session: str | Path, reason: str = "closed after the run was cut off") -> bool:
     """Write the end row of an unfinished session; False if it was already finished."""
-    conn = open_session(session)
+    conn = open_session(session, write=True)
     try:
         if is_finished(conn):
             return False

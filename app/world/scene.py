@@ -15,13 +15,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.config import Config, ObjectSpec
+from app.bounds import BELOW_FLOOR, OVERLAP_TOLERANCE, RESERVED_NAMES, WORLD_RADIUS
+from app.config import Config, ObjectSpec, unique_name
 from app.physics import Physics
 from app.rotations import quat_to_matrix
 from app.world.body import BodySpec, Creature, Shape, build_creature
 from app.world.state import ContactReading, WorldState
 
 POINTER = "pointer"
+#: m: the least height of the creature's stand (floor to seat) that still holds it up.
+MIN_STAND = 0.05
 
 
 StepObserver = Callable[[tuple[float, float, float], tuple[float, float, float]], None]
@@ -34,6 +37,16 @@ def no_observer(position: tuple[float, float, float], velocity: tuple[float, flo
 
 class GrabError(Exception):
     """A grasp was asked for that the hand cannot make."""
+
+
+class SpawnError(Exception):
+    """An object was asked for where it cannot be: inside another body, or a name taken.
+
+    `index` is the object's place in the starting objects (None for a spawn during the run)."""
+
+    def __init__(self, message: str, index: int | None = None) -> None:
+        super().__init__(message)
+        self.index = index
 
 
 @dataclass(frozen=True)
@@ -64,6 +77,9 @@ class World:
         self.floor_id = self._static_box((0.0, 0.0, scene.floor - 0.05), (3.0, 3.0, 0.05))
         waist = body.parts[0]
         stand_top = waist.com()[2] - waist.half_extents[2]
+        if scene.floor > stand_top - MIN_STAND:
+            raise SpawnError(f"scene.floor = {scene.floor} m is not below the creature's seat "
+                             f"({stand_top:.3f} m, at least {MIN_STAND} m of stand needed)")
         stand_half = (0.12, 0.14, (stand_top - scene.floor) / 2.0)
         self.stand_id = self._static_box(
             (float(waist.com()[0]), 0.0, scene.floor + stand_half[2]), stand_half)
@@ -106,8 +122,12 @@ class World:
         self._ball_rows = [row_of[j.links[0]] for j in self.creature.joints if j.kind == "ball"]
         self._hinge_rows = [row_of[j.links[0]] for j in self.creature.joints if j.kind == "hinge"]
         self._eye_rows = [row_of[link] for j in self.creature.joints if j.kind == "eye" for link in j.links]
-        for spec in objects if objects is not None else scene.objects:
-            self.spawn(spec.label, spec.position, spec.velocity, spec.name)
+        self.strays_removed = 0  #: objects taken out because they left the world (`remove_strays`)
+        for i, spec in enumerate(objects if objects is not None else scene.objects):
+            try:
+                self.spawn(spec.label, spec.position, spec.velocity, spec.name)
+            except (SpawnError, KeyError) as error:
+                raise SpawnError(str(error).strip('"'), i) from None
 
     # -- building ---------------------------------------------------------------------------
     def _keep_awake(self, body_id: int) -> None:
@@ -134,12 +154,7 @@ class World:
 
     def unique_name(self, label: str) -> str:
         """`label` if free, else `label-2`, `label-3`, ..."""
-        if label not in self._by_name:
-            return label
-        n = 2
-        while f"{label}-{n}" in self._by_name:
-            n += 1
-        return f"{label}-{n}"
+        return unique_name(label, set(self._by_name))
 
     def spawn(self, label: str, position: Sequence[float],
               velocity: Sequence[float] = (0.0, 0.0, 0.0), name: str | None = None) -> str:
@@ -151,8 +166,15 @@ class World:
             raise KeyError(f"an object named {name!r} already exists")
         kind = kinds[label]
         name = name or self.unique_name(label)
+        if name in RESERVED_NAMES:
+            raise SpawnError(f"the name {name!r} is reserved for the world's own bodies")
         shape = self.physics.createCollisionShape(self.physics.GEOM_SPHERE, radius=kind.radius)
         body = self.physics.createMultiBody(kind.mass, shape, -1, list(position))
+        inside = self._inside(body)
+        if inside is not None:
+            self.physics.removeBody(body)
+            raise SpawnError(f"{name!r} at {[round(float(v), 4) for v in position]} would start "
+                             f"{inside[1]:.3f} m inside {inside[0]}; place it clear")
         self.physics.changeDynamics(body, -1, lateralFriction=kind.friction,
                                     rollingFriction=kind.rolling_friction,
                                     spinningFriction=kind.rolling_friction, restitution=0.2)
@@ -160,6 +182,34 @@ class World:
         self._keep_awake(body)
         self._add_thing(name, label, body, kind.radius)
         return name
+
+    def _inside(self, body: int) -> tuple[str, float] | None:
+        """The first body a new one starts inside (beyond OVERLAP_TOLERANCE), and how deep."""
+        others = [(self.creature.body_id, "the creature"), (self.stand_id, "the creature's stand"),
+                  (self.floor_id, "the floor")] + [(t.body_id, repr(t.name)) for t in self._things]
+        for other, what in others:
+            points = self.physics.getClosestPoints(body, other, 0.0)
+            depth = -min((p[8] for p in points), default=0.0)
+            if depth > OVERLAP_TOLERANCE:
+                return what, depth
+        return None
+
+    def remove_strays(self) -> list[str]:
+        """Take out objects that have left the world (non-finite, more than BELOW_FLOOR under the floor,
+        or beyond WORLD_RADIUS of the eyes) and count them; returns their names.  A safety net: nothing
+        that fell off the room or blew up keeps being simulated, sensed and logged."""
+        gone = []
+        floor = self.config.scene.floor - BELOW_FLOOR
+        for thing in list(self._things):
+            if thing.label in (POINTER, "table"):
+                continue
+            position = self.physics.getBasePositionAndOrientation(thing.body_id)[0]
+            if not all(math.isfinite(v) for v in position) or position[2] < floor or \
+                    math.hypot(*position) > WORLD_RADIUS:
+                self.remove(thing.name)
+                gone.append(thing.name)
+        self.strays_removed += len(gone)
+        return gone
 
     def remove(self, name: str) -> None:
         """Take an object out of the world (releasing it first if the hand holds it)."""
