@@ -21,9 +21,13 @@ class NotADatabase(Exception):
 
 def connect_readonly(path: Path) -> sqlite3.Connection:
     """A read-only connection (`mode=ro`: nothing can be written through it, not even a WAL
-    checkpoint).  A database in a folder this user cannot write is opened `immutable`, since
-    SQLite cannot make the WAL index beside it; no one can be writing it then either."""
+    checkpoint).  A WAL database that no one has open, or one in a folder this user cannot
+    write, is opened `immutable`, so that not even SQLite's -wal and -shm files are made."""
     uri = f"file:{quote(str(path.absolute()))}?mode=ro"
+    if is_wal(path) and not Path(f"{path}-wal").exists():
+        # A WAL database nobody has open (its last connection removed the -wal file): even a
+        # mode=ro reader would create -wal and -shm files beside it, so read it as immutable.
+        return sqlite3.connect(f"{uri}&immutable=1", uri=True, timeout=10.0)
     conn = sqlite3.connect(uri, uri=True, timeout=10.0)
     try:
         conn.execute("SELECT COUNT(*) FROM sqlite_master").fetchone()
@@ -34,6 +38,16 @@ def connect_readonly(path: Path) -> sqlite3.Connection:
             raise
     return sqlite3.connect(f"{uri}&immutable=1", uri=True, timeout=10.0)
 
+
+
+def is_wal(path: Path) -> bool:
+    """Whether an SQLite file's header says WAL mode (file format versions 2 at bytes 18-19)."""
+    try:
+        with path.open("rb") as handle:
+            head = handle.read(20)
+    except OSError:
+        return False
+    return head.startswith(SQLITE_HEADER) and head[18:20] == b"\x02\x02"
 
 
 def check_sqlite(path: Path, what: str) -> None:

@@ -29,7 +29,8 @@ class VideoError(Exception):
 class Progress:
     """A one-line progress bar on a terminal; silent when the stream is not one."""
 
-    def __init__(self, total: int, label: str, stream: IO[str] = sys.stderr) -> None:
+    def __init__(self, total: int, label: str, stream: IO[str] | None = None) -> None:
+        stream = stream if stream is not None else sys.stderr  # the stderr of now, not of the import
         self.total, self.label, self.stream = max(total, 1), label, stream
         self.enabled = bool(getattr(stream, "isatty", lambda: False)())
         self.shown = -1
