@@ -17,7 +17,8 @@ run: $(STAMP)
 	$(BIN)/vcreature run
 
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	@.ci/system-deps
+	$(BIN)/python -m pytest -q -rs
 
 bench: $(STAMP)
 	$(BIN)/python -m app.bench
