@@ -250,3 +250,34 @@ def test_objects_that_leave_the_world_are_removed_and_counted():
         assert np.isfinite(snapshot.state.obj_pos).all()
     finally:
         runtime.close()
+
+
+def test_load_session_gives_the_documented_tables_as_data_frames(session, tmp_path):
+    """One line in a notebook: the same tables from the session, its CSV export and its Parquet export."""
+    import pandas as pd
+
+    from app.study import load_session
+    from app.study.export import TABLES, export
+
+    tables = load_session(session)
+    assert set(tables) == {stem for stem, _ in TABLES}
+    ticks = tables["ticks"]
+    assert len(ticks) == 30 and ticks["t"].iloc[-1] == pytest.approx(0.6)
+    assert list(ticks.columns[:4]) == ["tick", "t", "step", "mono"] and "trace" not in ticks.columns
+    assert ticks.attrs["manifest"]["participant"] == "P01" and ticks.attrs["skipped"] == []
+    assert set(tables["items"]["name"]) >= {"redapple", "greenapple", "pointer"}
+    assert (tables["events"]["kind"] == "marker").sum() == 1
+    for fmt in ("csv", "parquet"):
+        export(session, tmp_path / fmt, fmt)
+        again = load_session(tmp_path / fmt)
+        for stem, frame in tables.items():
+            pd.testing.assert_frame_equal(frame.reset_index(drop=True), again[stem].reset_index(drop=True),
+                                          check_dtype=False, obj=f"{fmt} {stem}")
+
+
+def test_load_session_of_a_damaged_session_names_what_it_left_out(session, tmp_path):
+    from app.study import load_session
+
+    tables = load_session(damage(session, tmp_path))
+    assert len(tables["ticks"]) == 29 and 5 not in set(tables["ticks"]["tick"])
+    assert any("row tick = 5" in note for note in tables["ticks"].attrs["skipped"])
