@@ -181,7 +181,7 @@ class SceneReset:
                 world.remove(name)  # a spawned extra: not part of the start-up scene
         for name, label in self.initial.labels.items():
             if name not in present:  # lost: it reappears at home, held still while the rest glides
-                world.spawn(label, self.initial.positions[name], name=name)
+                world.spawn(label, self.initial.positions[name], name=name, clear=False)  # collisions off below
         for name, home in self.initial.positions.items():
             body = world.thing(name).body_id
             pos, orn = ph.getBasePositionAndOrientation(body)

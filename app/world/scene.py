@@ -157,8 +157,10 @@ class World:
         return unique_name(label, set(self._by_name))
 
     def spawn(self, label: str, position: Sequence[float],
-              velocity: Sequence[float] = (0.0, 0.0, 0.0), name: str | None = None) -> str:
-        """Add an object of a configured kind; returns its unique name."""
+              velocity: Sequence[float] = (0.0, 0.0, 0.0), name: str | None = None, clear: bool = True) -> str:
+        """Add an object of a configured kind; returns its unique name.  With `clear` (the default)
+        a SpawnError refuses one that would start inside another body (the solver would throw it
+        metres); a scene reset that glides objects home with collisions off passes False."""
         kinds = self.config.scene.kinds
         if label not in kinds:
             raise KeyError(f"unknown label {label!r}; known: {', '.join(kinds)}")
@@ -170,7 +172,7 @@ class World:
             raise SpawnError(f"the name {name!r} is reserved for the world's own bodies")
         shape = self.physics.createCollisionShape(self.physics.GEOM_SPHERE, radius=kind.radius)
         body = self.physics.createMultiBody(kind.mass, shape, -1, list(position))
-        inside = self._inside(body)
+        inside = self._inside(body) if clear else None
         if inside is not None:
             self.physics.removeBody(body)
             raise SpawnError(f"{name!r} at {[round(float(v), 4) for v in position]} would start "
