@@ -281,3 +281,14 @@ def test_load_session_of_a_damaged_session_names_what_it_left_out(session, tmp_p
     tables = load_session(damage(session, tmp_path))
     assert len(tables["ticks"]) == 29 and 5 not in set(tables["ticks"]["tick"])
     assert any("row tick = 5" in note for note in tables["ticks"].attrs["skipped"])
+
+
+@pytest.mark.parametrize("content", [b"just text\n", b"SQLite format 3\x00" + bytes(200)])
+def test_the_kiosk_refuses_a_counters_file_that_is_not_one(tmp_path, capsys, content):
+    bad = tmp_path / "counters.sqlite3"
+    bad.write_bytes(content)
+    site = tmp_path / "kiosk.toml"
+    site.write_text(f'[counters]\ndb = "{bad}"\n[logs]\ndir = "{tmp_path / "logs"}"\n')
+    code, _, err = run(capsys, "kiosk", "--headless", "--seconds", "1", "--kiosk-config", str(site))
+    assert code == 2 and str(bad) in err and "counters" in err
+    assert bad.read_bytes() == content

@@ -14,6 +14,8 @@ from collections.abc import Callable
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+from app.settings import SettingsError
+
 #: Every counter, in display order: (column, what it counts).
 FIELDS = (
     ("uptime_s", "seconds the exhibit ran"),
@@ -46,8 +48,18 @@ class Counters:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._db = sqlite3.connect(str(path))
         columns = ", ".join(f"{n} REAL NOT NULL DEFAULT 0" for n in NAMES)
-        self._db.execute(f"CREATE TABLE IF NOT EXISTS hourly (hour TEXT PRIMARY KEY, {columns})")
-        self._db.commit()
+        try:
+            self._db.execute(f"CREATE TABLE IF NOT EXISTS hourly (hour TEXT PRIMARY KEY, {columns})")
+            self._db.commit()
+            found = {r[1] for r in self._db.execute("PRAGMA table_info(hourly)")}
+        except sqlite3.DatabaseError as error:
+            self._db.close()
+            raise SettingsError(str(path), "counters.db", f"cannot be used as the counters database ({error})") \
+                from None
+        if not set(NAMES) <= found:
+            self._db.close()
+            raise SettingsError(str(path), "counters.db", "holds a table 'hourly' that is not the counters' "
+                                "(another program's file?); give the counters a file of their own")
         self.pending: dict[str, float] = dict.fromkeys(NAMES, 0.0)
         self._uptime_from = self.clock()
 

@@ -287,14 +287,23 @@ def close_session(session: str | Path, reason: str = "closed after the run was c
         if is_finished(conn):
             return False
         row = conn.execute("SELECT tick, t FROM ticks ORDER BY tick DESC LIMIT 1").fetchone() or (0, 0.0)
-        with conn:
-            conn.execute(INSERT_EVENT, (row[0], row[1], time.monotonic(), "end", reason,
-                                        json.dumps({"reason": reason, "ticks": row[0], "complete": False})))
-            conn.execute(INSERT_MANIFEST, ("end_wall", json.dumps(wall_now())))
-            conn.execute(INSERT_MANIFEST, ("end_reason", json.dumps(reason)))
+        try:
+            _write_end(conn, row, reason)
+        except sqlite3.DatabaseError as error:
+            raise SessionError(f"{database_path(session)}: cannot be closed ({error}); it can still be exported "
+                               "as it is") from None
         return True
     finally:
         conn.close()
+
+
+def _write_end(conn: sqlite3.Connection, row: tuple[int, float], reason: str) -> None:
+    """The end row and the manifest's end keys, in one transaction."""
+    with conn:
+        conn.execute(INSERT_EVENT, (row[0], row[1], time.monotonic(), "end", reason,
+                                    json.dumps({"reason": reason, "ticks": row[0], "complete": False})))
+        conn.execute(INSERT_MANIFEST, ("end_wall", json.dumps(wall_now())))
+        conn.execute(INSERT_MANIFEST, ("end_reason", json.dumps(reason)))
 
 
 def wall_now() -> str:
