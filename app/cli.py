@@ -66,6 +66,8 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 def parse_size(text: str) -> tuple[int, int]:
     """'1280x720' to (1280, 720); anything else is a SettingsError naming the flag."""
     try:
+        if not text.isascii():
+            raise ValueError(text)
         width, height = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise SettingsError("--size", "", f"{text!r} is not WIDTHxHEIGHT, e.g. 1280x720") from None

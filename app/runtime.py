@@ -89,8 +89,9 @@ class Runtime:
         self.snapshot = self._think()
 
     def _think(self) -> Snapshot:
-        self.world.remove_strays()
         state = self.world.read_state(self.clock.t, self.clock.step)
+        if self.world.remove_strays(state):  # objects that left the world are not sensed or logged
+            state = self.world.read_state(self.clock.t, self.clock.step)
         thought, command = self.agent.tick(state)
         self.world.set_torques(command.torques)
         self.world.set_eye_targets(command.eye_angles, command.eye_rates)

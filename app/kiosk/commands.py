@@ -75,11 +75,10 @@ def cmd_kiosk(args: argparse.Namespace) -> int:
     """Run the kiosk: the exhibit window until the operator quits; with --headless, simulated
     visitors for --seconds of simulated time."""
     if not args.headless:
+        from app.cli import parse_size
         from app.window.kiosk_app import run_kiosk_window
 
-        width, _, height = args.size.partition("x")
-        if not (width.isdigit() and height.isdigit()):
-            raise SettingsError("--size", args.size, "expected WIDTHxHEIGHT, e.g. 1280x720")
+        width, height = parse_size(args.size)
         kiosk = _kiosk_config(args)
         if args.profile is not None:
             from app.config import load_config
@@ -93,7 +92,7 @@ def cmd_kiosk(args: argparse.Namespace) -> int:
                 choose_device(args.device)
             except DeviceError as error:
                 raise SettingsError("--device", args.device, str(error)) from None
-        return run_kiosk_window(kiosk, args.profile, windowed=args.windowed, size=(int(width), int(height)),
+        return run_kiosk_window(kiosk, args.profile, windowed=args.windowed, size=(width, height),
                                 verbose=args.verbose, device=args.device, physics=args.physics)
     from app.config import load_config
     from app.kiosk.counters import Counters

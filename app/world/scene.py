@@ -196,20 +196,20 @@ class World:
                 return what, depth
         return None
 
-    def remove_strays(self) -> list[str]:
-        """Take out objects that have left the world (non-finite, more than BELOW_FLOOR under the floor,
-        or beyond WORLD_RADIUS of the eyes) and count them; returns their names.  A safety net: nothing
-        that fell off the room or blew up keeps being simulated, sensed and logged."""
-        gone = []
+    def remove_strays(self, state: WorldState) -> list[str]:
+        """Take out objects that `state` shows have left the world (non-finite, more than BELOW_FLOOR
+        under the floor, or beyond WORLD_RADIUS of the eyes) and count them; returns their names.  A
+        safety net: nothing that fell out of the room or blew up keeps being simulated, sensed and logged."""
         floor = self.config.scene.floor - BELOW_FLOOR
-        for thing in list(self._things):
-            if thing.label in (POINTER, "table"):
+        gone = []
+        for name, label, position in zip(state.names, state.labels, state.obj_pos, strict=True):
+            if label in (POINTER, "table"):
                 continue
-            position = self.physics.getBasePositionAndOrientation(thing.body_id)[0]
-            if not all(math.isfinite(v) for v in position) or position[2] < floor or \
-                    math.hypot(*position) > WORLD_RADIUS:
-                self.remove(thing.name)
-                gone.append(thing.name)
+            x, y, z = (float(v) for v in position)
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(z)) or z < floor or \
+                    math.sqrt(x * x + y * y + z * z) > WORLD_RADIUS:
+                self.remove(name)
+                gone.append(name)
         self.strays_removed += len(gone)
         return gone
 
