@@ -81,7 +81,7 @@ def objects(draw: st.DrawFn) -> dict[str, Any]:
 
 @st.composite
 def events(draw: st.DrawFn) -> dict[str, Any]:
-    event: dict[str, Any] = {"t": draw(st.one_of(st.floats(0.0, 0.1), numbers))}
+    event: dict[str, Any] = {"t": draw(st.floats(0.0, 0.02) if draw(st.integers(0, 3)) else numbers)}
     action = draw(st.sampled_from(["pointer", "spawn", "grab", "remove", "release", "marker", "set", "shake",
                                    "two", "none"]))
     if action == "pointer":
@@ -106,8 +106,9 @@ def events(draw: st.DrawFn) -> dict[str, Any]:
 
 @st.composite
 def scenario_files(draw: st.DrawFn) -> str:
-    top: dict[str, Any] = {"name": draw(st.one_of(st.just("gen"), anything)),
-                           "duration": draw(st.one_of(st.sampled_from([0.02, 0.06, 0.1]), numbers))}
+    mostly_valid = draw(st.integers(0, 3)) > 0  # most files get a plausible head, so the rest is reached
+    top: dict[str, Any] = {"name": "gen" if mostly_valid else draw(anything),
+                           "duration": draw(st.sampled_from([0.02, 0.06, 0.1]) if mostly_valid else numbers)}
     if draw(st.booleans()):
         top["seed"] = draw(st.one_of(st.integers(-(2**64), 2**65), anything))
     if draw(st.booleans()):
@@ -130,7 +131,8 @@ def ramps(draw: st.DrawFn) -> dict[str, Any]:
 
 @st.composite
 def protocol_files(draw: st.DrawFn) -> str:
-    top: dict[str, Any] = {"name": "gen", "duration": draw(st.one_of(st.sampled_from([1.0, 60.0, 600.0]), numbers))}
+    plausible = st.sampled_from([1.0, 60.0, 600.0])
+    top: dict[str, Any] = {"name": "gen", "duration": draw(plausible if draw(st.integers(0, 3)) else numbers)}
     profile = draw(st.sampled_from([None, "paper", "default", "nonexistent", "../x.toml"]))
     if profile is not None:
         top["profile"] = profile
