@@ -292,3 +292,12 @@ def test_the_kiosk_refuses_a_counters_file_that_is_not_one(tmp_path, capsys, con
     code, _, err = run(capsys, "kiosk", "--headless", "--seconds", "1", "--kiosk-config", str(site))
     assert code == 2 and str(bad) in err and "counters" in err
     assert bad.read_bytes() == content
+
+
+def test_manifest_paths_inside_the_config_root_are_relative_to_it(tmp_path):
+    from app.config import CONFIG_DIR
+    from app.study.session import manifest_path
+
+    assert manifest_path(CONFIG_DIR / "studies" / "paper.toml") == "studies/paper.toml"
+    assert manifest_path(CONFIG_DIR / "scenarios" / ".." / "scenarios" / "demo.toml") == "scenarios/demo.toml"
+    assert manifest_path(tmp_path / "home" / "someone" / "mine.toml") == "mine.toml"

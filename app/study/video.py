@@ -10,6 +10,7 @@ and the visual aids) and a thin time bar along the bottom edge.
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 from typing import IO, Any
@@ -105,6 +106,7 @@ def render_video(session: str | Path, out: Path, start: float = 0.0, end: float 
     bar = Progress(len(ticks), f"render {out.name}", sys.stderr if progress else _Silent())
     writer: Any = None
     written = 0
+    partial = out.with_name(f".{out.stem}.partial{out.suffix}")  # renamed to `out` only when complete
     try:
         # The live window's own drawing code on an offscreen window: the same frames it shows.
         sim = PlaybackSim(replay, runtime.snapshot)
@@ -116,7 +118,7 @@ def render_video(session: str | Path, out: Path, start: float = 0.0, end: float 
             sim.close()
             raise
         try:
-            writer = imageio_ffmpeg.write_frames(str(out), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
+            writer = imageio_ffmpeg.write_frames(str(partial), size, fps=fps, codec="libx264", pix_fmt_out="yuv420p",
                                                  macro_block_size=2, quality=7, ffmpeg_log_level="error")
             writer.send(None)
             tick, snapshot = 0, runtime.snapshot
@@ -140,13 +142,14 @@ def render_video(session: str | Path, out: Path, start: float = 0.0, end: float 
                 bar.update(i + 1)
             writer.close()
             writer = None
+            os.replace(partial, out)
         finally:
             app.close()
             sim.close()
     except BaseException:
         if writer is not None:
             writer.close()
-        out.unlink(missing_ok=True)
+        partial.unlink(missing_ok=True)  # an existing video (with --force) is left as it was
         raise
     finally:
         runtime.close()
