@@ -196,4 +196,4 @@ class ScenarioDriver:
             elif event.marker is not None:
                 self.markers.append((event.t, event.marker))
         except (GrabError, SpawnError, KeyError) as error:
-            raise ScenarioError(f"{where}: {str(error).strip(chr(34))}") from None
+            raise ScenarioError(f"{where}: {error.args[0] if error.args else error}") from None

@@ -127,7 +127,7 @@ class World:
             try:
                 self.spawn(spec.label, spec.position, spec.velocity, spec.name)
             except (SpawnError, KeyError) as error:
-                raise SpawnError(str(error).strip('"'), i) from None
+                raise SpawnError(str(error.args[0] if error.args else error), i) from None
 
     # -- building ---------------------------------------------------------------------------
     def _keep_awake(self, body_id: int) -> None:
