@@ -301,3 +301,9 @@ def test_manifest_paths_inside_the_config_root_are_relative_to_it(tmp_path):
     assert manifest_path(CONFIG_DIR / "studies" / "paper.toml") == "studies/paper.toml"
     assert manifest_path(CONFIG_DIR / "scenarios" / ".." / "scenarios" / "demo.toml") == "scenarios/demo.toml"
     assert manifest_path(tmp_path / "home" / "someone" / "mine.toml") == "mine.toml"
+
+
+def test_one_session_given_twice_to_report_is_refused(session, tmp_path, capsys):
+    code, _, err = run(capsys, "report", str(session), str(session / "session.sqlite"), str(tmp_path / "out"))
+    assert code == 2 and "the same session" in err and str(session) in err
+    assert not (tmp_path / "out").exists()
