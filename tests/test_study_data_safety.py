@@ -146,6 +146,8 @@ def test_a_damaged_session_is_diagnosed_and_its_intact_rows_exported(session, tm
     code, _, err = run(capsys, "report", str(copy), str(tmp_path / "report"))
     assert code == 0, err
     assert "damaged row(s) left out" in (tmp_path / "report" / "index.html").read_text()
+    code, out, err = run(capsys, "sessions", "--sessions", str(tmp_path))
+    assert code == 0 and "P01" in out and "finished" in out, err
 
 
 def test_a_damaged_input_row_stops_replay_naming_it(session, tmp_path, capsys):

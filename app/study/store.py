@@ -275,7 +275,7 @@ def find_sessions(root: Path) -> list[SessionInfo]:
         if (child / DB_NAME).exists():
             try:
                 out.append(session_info(child))
-            except (SessionError, sqlite3.DatabaseError, ValueError) as error:
+            except (SessionError, sqlite3.DatabaseError, ValueError, TypeError, AttributeError) as error:
                 out.append(SessionInfo(child, child.name, "?", "?", "?", 0, 0.0, False, f"unreadable: {error}"))
     return out
 
