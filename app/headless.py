@@ -26,8 +26,8 @@ def configure(scenario: Scenario, profile: str | None = None, seed: int | None =
 
 def check_scenario(scenario: Scenario, config: Config) -> None:
     """Refuse at load time what would fail or mean nothing mid-run: a run shorter than one tick,
-    unknown kinds, taken or reserved names, objects inside the table or each other, grabs and
-    removals of objects that are not there, `set` keys that cannot change while running."""
+    unknown kinds, taken or reserved names, objects inside the table or each other, removals of
+    objects that are not there, `set` keys that cannot change while running."""
     source = scenario.source
     dt = config.physics.control_dt
     if scenario.duration < dt - 1e-12:
@@ -47,12 +47,11 @@ def check_scenario(scenario: Scenario, config: Config) -> None:
         key = f"events[{i}]"
         if event.spawn is not None:
             check_objects([(f"{key}.spawn", event.spawn)], config.scene, source, names, each_other=False)
-        for action in ("grab", "remove"):
-            name = getattr(event, action)
-            if name is not None and name not in names - {"pointer", "table"}:
-                raise SettingsError(source, f"{key}.{action}", f"no object named {name!r} at t={event.t}; "
-                                    f"there are: {', '.join(sorted(names - {'pointer', 'table'})) or 'none'}")
+        # (a grab's target is checked when it happens: the hand may also take hold of other things)
         if event.remove is not None:
+            if event.remove not in names - {"pointer", "table"}:
+                raise SettingsError(source, f"{key}.remove", f"no object named {event.remove!r} at t={event.t}; "
+                                    f"there are: {', '.join(sorted(names - {'pointer', 'table'})) or 'none'}")
             names.discard(event.remove)
 
 
