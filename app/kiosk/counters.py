@@ -14,6 +14,8 @@ from collections.abc import Callable
 from datetime import UTC, datetime, timedelta
 from pathlib import Path
 
+from app.settings import SettingsError
+
 #: Every counter, in display order: (column, what it counts).
 FIELDS = (
     ("uptime_s", "seconds the exhibit ran"),
@@ -46,8 +48,18 @@ class Counters:
         path.parent.mkdir(parents=True, exist_ok=True)
         self._db = sqlite3.connect(str(path))
         columns = ", ".join(f"{n} REAL NOT NULL DEFAULT 0" for n in NAMES)
-        self._db.execute(f"CREATE TABLE IF NOT EXISTS hourly (hour TEXT PRIMARY KEY, {columns})")
-        self._db.commit()
+        try:
+            self._db.execute(f"CREATE TABLE IF NOT EXISTS hourly (hour TEXT PRIMARY KEY, {columns})")
+            self._db.commit()
+            found = {r[1] for r in self._db.execute("PRAGMA table_info(hourly)")}
+        except sqlite3.DatabaseError as error:
+            self._db.close()
+            raise SettingsError(str(path), "counters.db", f"cannot be used as the counters database ({error})") \
+                from None
+        if not set(NAMES) <= found:
+            self._db.close()
+            raise SettingsError(str(path), "counters.db", "holds a table 'hourly' that is not the counters' "
+                                "(another program's file?); give the counters a file of their own")
         self.pending: dict[str, float] = dict.fromkeys(NAMES, 0.0)
         self._uptime_from = self.clock()
 
@@ -93,6 +105,37 @@ class Counters:
         if flush:
             self.flush()
         self._db.close()
+
+
+def read_counters(path: Path) -> tuple[dict[str, float], list[tuple[str, dict[str, float]]]]:
+    """(totals, hourly rows) of a counters database, opened read-only so that reading it never
+    writes (not even a table into some other database given by mistake); NotADatabase names the
+    file when it is not a counters database or is damaged."""
+    from app.readonly_db import NotADatabase, check_sqlite, connect_readonly
+
+    what = "a counters database"
+    check_sqlite(path, what)
+    try:
+        conn = connect_readonly(path)
+    except sqlite3.DatabaseError as error:
+        raise NotADatabase(f"{path}: is not {what}, or it is damaged ({error})") from None
+    try:
+        columns = {r[1] for r in conn.execute("PRAGMA table_info(hourly)")}
+        missing = [n for n in ("hour", *NAMES) if n not in columns]
+        if missing:
+            raise NotADatabase(f"{path}: is not {what} (no table hourly with columns "
+                               f"{', '.join(missing[:3])}{', ...' if len(missing) > 3 else ''})")
+        row = conn.execute("SELECT " + ", ".join(f"COALESCE(SUM({n}), 0)" for n in NAMES) + " FROM hourly").fetchone()
+        totals = {n: float(v) for n, v in zip(NAMES, row, strict=True)}
+        hours = [(str(r[0]), dict(zip(NAMES, (float(v) for v in r[1:]), strict=True)))
+                 for r in conn.execute("SELECT hour, " + ", ".join(NAMES) + " FROM hourly ORDER BY hour")]
+    except sqlite3.DatabaseError as error:
+        raise NotADatabase(f"{path}: is not {what}, or it is damaged ({error})") from None
+    except (TypeError, ValueError) as error:
+        raise NotADatabase(f"{path}: holds values that are not counts ({error})") from None
+    finally:
+        conn.close()
+    return totals, hours
 
 
 def format_stats(totals: dict[str, float], hours: int | None = None) -> str:

@@ -19,6 +19,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from app.readonly_db import connect_readonly
+
 SCHEMA_VERSION = 1
 DB_NAME = "session.sqlite"
 COMMIT_EVERY = 0.25
@@ -206,14 +208,15 @@ def database_path(session: str | Path) -> Path:
     return path
 
 
-def open_session(session: str | Path) -> sqlite3.Connection:
-    """An open connection to an existing session database (checked to be one)."""
+def open_session(session: str | Path, write: bool = False) -> sqlite3.Connection:
+    """An open connection to an existing session database (checked to be one); read-only
+    unless `write` (only closing a cut-off session writes)."""
     path = database_path(session)
     try:
-        conn = sqlite3.connect(str(path), timeout=10.0)
+        conn = sqlite3.connect(str(path), timeout=10.0) if write else connect_readonly(path)
         tables = {r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type IN ('table', 'view')")}
     except sqlite3.DatabaseError as error:
-        raise SessionError(f"{path}: is not a session database ({error})") from None
+        raise SessionError(f"{path}: is not a session database, or it is damaged ({error})") from None
     missing = {"manifest", "ticks", "inputs", "events"} - tables
     if missing:
         conn.close()
@@ -221,9 +224,26 @@ def open_session(session: str | Path) -> sqlite3.Connection:
     return conn
 
 
-def read_manifest(conn: sqlite3.Connection) -> dict[str, Any]:
-    """The manifest as a dict of its JSON values."""
-    return {k: json.loads(v) for k, v in conn.execute("SELECT key, value FROM manifest")}
+def read_manifest(conn: sqlite3.Connection, source: str = "session",
+                  skipped: list[str] | None = None) -> dict[str, Any]:
+    """The manifest as a dict of its JSON values.  A value that is not JSON is a SessionError
+    naming the database, the table and the key; with `skipped`, it is left out and noted there."""
+    out: dict[str, Any] = {}
+    for key, value in conn.execute("SELECT key, value FROM manifest"):
+        try:
+            out[key] = json.loads(value)
+        except (TypeError, ValueError):
+            note = f"{source}: table manifest, key {key!r}: the value is not valid JSON"
+            if skipped is None:
+                raise SessionError(f"{note}; the session is damaged") from None
+            skipped.append(note)
+    return out
+
+
+def database_name(conn: sqlite3.Connection) -> str:
+    """The file a connection reads (for messages)."""
+    row = conn.execute("PRAGMA database_list").fetchone()
+    return str(row[2]) if row and row[2] else "session"
 
 
 def is_finished(conn: sqlite3.Connection) -> bool:
@@ -235,7 +255,7 @@ def session_info(path: Path) -> SessionInfo:
     """What `sessions` shows of one session."""
     conn = open_session(path)
     try:
-        m = read_manifest(conn)
+        m = read_manifest(conn, str(database_path(path)), [])
         count, last_t = conn.execute("SELECT COUNT(*), MAX(t) FROM ticks").fetchone()
         end = conn.execute("SELECT detail FROM events WHERE kind = 'end' ORDER BY id DESC LIMIT 1").fetchone()
     finally:
@@ -257,26 +277,35 @@ def find_sessions(root: Path) -> list[SessionInfo]:
         if (child / DB_NAME).exists():
             try:
                 out.append(session_info(child))
-            except (SessionError, sqlite3.DatabaseError, ValueError) as error:
+            except (SessionError, sqlite3.DatabaseError, ValueError, TypeError, AttributeError) as error:
                 out.append(SessionInfo(child, child.name, "?", "?", "?", 0, 0.0, False, f"unreadable: {error}"))
     return out
 
 
 def close_session(session: str | Path, reason: str = "closed after the run was cut off") -> bool:
     """Write the end row of an unfinished session; False if it was already finished."""
-    conn = open_session(session)
+    conn = open_session(session, write=True)
     try:
         if is_finished(conn):
             return False
         row = conn.execute("SELECT tick, t FROM ticks ORDER BY tick DESC LIMIT 1").fetchone() or (0, 0.0)
-        with conn:
-            conn.execute(INSERT_EVENT, (row[0], row[1], time.monotonic(), "end", reason,
-                                        json.dumps({"reason": reason, "ticks": row[0], "complete": False})))
-            conn.execute(INSERT_MANIFEST, ("end_wall", json.dumps(wall_now())))
-            conn.execute(INSERT_MANIFEST, ("end_reason", json.dumps(reason)))
+        try:
+            _write_end(conn, row, reason)
+        except sqlite3.DatabaseError as error:
+            raise SessionError(f"{database_path(session)}: cannot be closed ({error}); it can still be exported "
+                               "as it is") from None
         return True
     finally:
         conn.close()
+
+
+def _write_end(conn: sqlite3.Connection, row: tuple[int, float], reason: str) -> None:
+    """The end row and the manifest's end keys, in one transaction."""
+    with conn:
+        conn.execute(INSERT_EVENT, (row[0], row[1], time.monotonic(), "end", reason,
+                                    json.dumps({"reason": reason, "ticks": row[0], "complete": False})))
+        conn.execute(INSERT_MANIFEST, ("end_wall", json.dumps(wall_now())))
+        conn.execute(INSERT_MANIFEST, ("end_reason", json.dumps(reason)))
 
 
 def wall_now() -> str:
