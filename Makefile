@@ -4,7 +4,7 @@ VENV := .venv
 STAMP := $(VENV)/.installed
 BIN := $(VENV)/bin
 
-.PHONY: run test bench soak lint clean
+.PHONY: run test bench soak lint clean skin
 
 $(STAMP): requirements.lock pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -24,6 +24,10 @@ bench: $(STAMP)
 	$(BIN)/python -m app.window.bench
 	$(BIN)/python -m app.devices.bench
 	$(BIN)/python -m app.study.bench
+
+# Rebuild the creature's skin mesh (assets/creature_skin.npz) after changing assets/creature.toml.
+skin: $(STAMP)
+	$(BIN)/python -m app.render.skin
 
 soak: $(STAMP)
 	$(BIN)/python -m app.kiosk.soak --hours 1

@@ -83,3 +83,38 @@ def test_golden_images_stay_small() -> None:
         if path.exists():
             assert read_png(path).shape == (SIZE[1], SIZE[0], 3)
             assert path.stat().st_size < 120_000, path
+
+
+def test_screenshot_shows_the_lids_closed_during_a_blink() -> None:
+    """`vcreature screenshot`'s frame follows the motion report's eyelid: the eyes show white and
+    pupil with the lids open and only skin with them closed."""
+    import dataclasses
+
+    from app.render.camera import exhibit_camera
+    from app.runtime import Snapshot
+    from app.window.screenshot import play_to, render_frame
+
+    size = (640, 360)
+    runtime, snapshots = play_to(None, 0.0)
+    try:
+        snap = runtime.snapshot
+        cam = exhibit_camera(size[0] / size[1])
+        eyes = [snap.state.frame_pos[runtime.world.creature.part_link[n] + 1] for n in ("eye_left", "eye_right")]
+        centres = np.round(cam.project(np.asarray(eyes), size)).astype(int)
+        shares = {}
+        for lid in (0.0, 1.0):
+            motion = dataclasses.replace(snap.thought.motion, eyelid=lid)
+            runtime.snapshot = Snapshot(snap.state, dataclasses.replace(snap.thought, motion=motion))
+            try:
+                image = render_frame(runtime, snapshots, size)
+            except RenderUnavailable as exc:
+                pytest.skip(f"no OpenGL 3.3 offscreen context: {exc}")
+            share = []
+            for col, row in centres:
+                box = image[row - 6:row + 7, col - 6:col + 7].astype(int)
+                share.append(float(((box.min(axis=2) > 200) | (box.max(axis=2) < 50)).mean()))
+            shares[lid] = share
+    finally:
+        runtime.close()
+    assert min(shares[0.0]) > 0.4, shares
+    assert max(shares[1.0]) < 0.03, shares

@@ -15,10 +15,12 @@ import pytest
 
 from app.config import Config, load_config
 from app.physics import Physics
-from app.render import meshes
+from app.render import features, meshes
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable
+from app.render.face import CreatureLook, FaceExpression, face_expression
 from app.render.offscreen import Offscreen, read_png, render_png
+from app.render.skin import read_skin, skin_parts, source_hash
 from app.world.body import load_body_spec
 from app.world.scene import World
 from app.world.state import WorldState
@@ -270,3 +272,157 @@ def test_bad_shader_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, world: Wor
     config: Config = world.config
     with pytest.raises(RenderUnavailable, match="vcreature scenario"):
         renderer.Renderer(off.ctx, world.creature, config)
+
+
+# -- the organic creature ---------------------------------------------------------------------
+def test_shipped_skin_is_current_and_well_formed() -> None:
+    """assets/creature_skin.npz was built from today's body file; every vertex is weighted to at
+    most four skinned parts (never an eye) with weights summing to 1, and the face moves with the
+    head alone, so it never stretches or tears when the neck turns."""
+    spec = load_body_spec()
+    skin = read_skin()
+    assert skin is not None, "no assets/creature_skin.npz: run python -m app.render.skin"
+    assert skin.source == source_hash(spec), "the skin is stale: run python -m app.render.skin"
+    assert 5000 <= skin.triangles <= 30000
+    assert skin.indices.max() < len(skin.positions)
+    assert np.allclose(skin.weights.sum(axis=1), 1.0, atol=1e-3)
+    assert set(np.unique(skin.bones[skin.weights > 0.0]).astype(int)) <= set(skin_parts(spec))
+    assert np.allclose(np.linalg.norm(skin.normals, axis=1), 1.0, atol=2e-2)
+    head_index = next(i for i, p in enumerate(spec.parts) if p.name == "head")
+    head = spec.parts[head_index].com()
+    rel = skin.positions - head
+    face = (rel[:, 0] > 0.03) & (rel[:, 2] > -0.06) & (np.linalg.norm(rel, axis=1) < 0.11)
+    assert face.sum() > 100
+    head_weight = np.where(skin.bones[face] == head_index, skin.weights[face], 0.0).sum(axis=1)
+    assert head_weight.min() > 0.99
+    # Outward winding: triangle normals agree with the smooth vertex normals.
+    tri = skin.positions[skin.indices]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    assert (np.einsum("ij,ij->i", normal, skin.normals[skin.indices].mean(axis=1)) > 0).mean() > 0.99
+
+
+def eye_boxes(state: WorldState, world: World) -> list[tuple[int, int]]:
+    """(column, row) of each eye's centre in the test frame."""
+    out = []
+    for name in ("eye_left", "eye_right"):
+        row = world.creature.part_link[name] + 1
+        col, r = camera().project(state.frame_pos[row][None], SIZE)[0]
+        out.append((int(round(col)), int(round(r))))
+    return out
+
+
+def eye_share(img: np.ndarray, centre: tuple[int, int], radius: int = 6) -> float:
+    """Share of the pixels around an eye's centre that show the eye: white sclera, blue iris or
+    black pupil (the lids and face are warm skin)."""
+    col, row = centre
+    box = img[row - radius:row + radius + 1, col - radius:col + radius + 1].astype(int)
+    white = box.min(axis=2) > 200
+    black = box.max(axis=2) < 50
+    blue = box[..., 2] > box[..., 0] + 30
+    return float((white | black | blue).mean())
+
+
+def test_eyelids_close_over_the_eyes(world: World, off: Offscreen, state: WorldState) -> None:
+    """With the lids open the eyes show white and pupil; half closed, less; closed, only skin."""
+    shares = {}
+    for lid in (0.0, 0.5, 1.0):
+        img = off.render(state, look=CreatureLook(face_expression(lid)))
+        shares[lid] = [eye_share(img, c) for c in eye_boxes(state, world)]
+    for k in range(2):
+        assert shares[0.0][k] > 0.45, shares
+        assert shares[0.0][k] > shares[0.5][k] + 0.15, shares
+        assert shares[1.0][k] < 0.03, shares
+
+
+def head_camera() -> Camera:
+    """A close-up of the face from the front."""
+    return Camera.looking((0.45, 0.0, 0.0), (-0.065, 0.0, -0.02), SIZE[0] / SIZE[1])
+
+
+def mouth_curve_px(img: np.ndarray) -> float:
+    """How much higher (pixels) the mouth's corners sit than its middle: dark red pixels in the lower face."""
+    r, g, b = (img[..., k].astype(int) for k in range(3))
+    dark = (r < 130) & (r > g + 25) & (g < 70)
+    h, w = dark.shape
+    dark[: int(0.45 * h)] = False
+    dark[int(0.85 * h):] = False
+    rows, cols = np.nonzero(dark)
+    assert len(rows) > 30, "no mouth found"
+    mid = np.abs(cols - cols.mean()) < 0.15 * np.ptp(cols)
+    ends = np.abs(cols - cols.mean()) > 0.35 * np.ptp(cols)
+    return float(rows[mid].mean() - rows[ends].mean())
+
+
+def test_mouth_smiles_and_frowns_with_valence(off: Offscreen, state: WorldState) -> None:
+    """A pleased face lifts the mouth's corners above its middle, a displeased one drops them;
+    an excited one opens the mouth (more dark pixels)."""
+    happy = off.render(state, head_camera(), look=CreatureLook(face_expression(0.0, 0.0, 1.0)))
+    sad = off.render(state, head_camera(), look=CreatureLook(face_expression(0.0, 0.0, -1.0)))
+    assert mouth_curve_px(happy) > 3.0
+    assert mouth_curve_px(sad) < -3.0
+    calm = off.render(state, head_camera(), look=CreatureLook(FaceExpression(mouth_open=0.0)))
+    wide = off.render(state, head_camera(), look=CreatureLook(FaceExpression(mouth_open=1.0)))
+    inside = [((im[..., 0].astype(int) > im[..., 1].astype(int) + 40) & (im[..., 1] < 80)).sum()
+              for im in (calm, wide)]
+    assert inside[1] > 1.5 * inside[0]
+
+
+def test_brows_follow_arousal() -> None:
+    """Excitement raises the brows, calm lowers them; displeasure tilts their inner ends."""
+    assert face_expression(0.0, 1.0, 0.0).brow_raise > 0.003 > 0.0 > face_expression(0.0, -1.0, 0.0).brow_raise
+    assert face_expression(0.0, -1.0, -1.0).brow_tilt > 0.2
+    assert face_expression(1.0, 0.0, 0.0).upper_lid == 1.0
+
+
+def test_fingers_close_on_a_grasp(world: World, off: Offscreen, state: WorldState) -> None:
+    """Closing the grip curls the fingertips under the palm and back towards the wrist, and the
+    hand's picture changes where the open fingers were."""
+    open_hand, fist = features.fingers(1.0, 0.0), features.fingers(1.0, 1.0)
+    assert open_hand.positions[:, 0].max() > 0.10
+    assert fist.positions[:, 0].max() < open_hand.positions[:, 0].max() - 0.02
+    assert fist.positions[:, 2].min() < open_hand.positions[:, 2].min() - 0.005
+    cam = Camera.looking((0.35, 0.05, -0.05), (0.14, 0.195, -0.22), SIZE[0] / SIZE[1])
+    a = off.render(state, cam, look=CreatureLook(grip=(0.0, 0.0)))
+    b = off.render(state, cam, look=CreatureLook(grip=(1.0, 0.0)))
+    c = off.render(state, cam, look=CreatureLook(grip=(0.0, 1.0)))  # the right hand is out of this view
+    assert (np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 40).mean() > 0.01
+    assert np.array_equal(a, c)
+
+
+def test_antialiasing_smooths_edges_without_moving_anything(world: World, off: Offscreen,
+                                                            state: WorldState) -> None:
+    """Multisampling (llvmpipe offers 4 samples) and FXAA both add in-between colours along edges,
+    and neither moves the scene: their frames stay within a few levels of the aliased one."""
+    from app.render.renderer import Renderer
+
+    plain = off.render(state)
+    frames = {}
+    for mode in ("msaa", "fxaa"):
+        with off.ctx:
+            renderer = Renderer(off.ctx, world.creature, world.config, antialias=mode)
+            try:
+                if mode == "msaa" and off.ctx.max_samples >= 2:
+                    assert renderer.samples >= 2
+                off.fbo.use()
+                renderer.render(state, camera())
+                data = off.fbo.read(components=3, alignment=1)
+                frames[mode] = np.frombuffer(data, np.uint8).reshape(SIZE[1], SIZE[0], 3)[::-1]
+            finally:
+                renderer.release()
+    # Edge pixels: where the aliased frame jumps by a lot between horizontal neighbours.
+    jump = np.abs(np.diff(plain.astype(int), axis=1)).max(axis=2) > 60
+    for mode, img in frames.items():
+        diff = np.abs(img.astype(int) - plain.astype(int))
+        assert diff.mean() < 3.0, mode
+        steps = np.abs(np.diff(img.astype(int), axis=1)).max(axis=2)
+        assert steps[jump].mean() < 0.85 * np.abs(np.diff(plain.astype(int), axis=1)).max(axis=2)[jump].mean(), mode
+
+
+def test_seat_is_furniture(off: Offscreen, state: WorldState) -> None:
+    """Seen from the side the creature sits on a wooden chair with a back rest and a cushion."""
+    cam = OrbitCamera(yaw=70.0, pitch=10.0, distance=1.8).camera(SIZE[0] / SIZE[1])
+    img = off.render(state, camera=cam).astype(int)
+    wood = (np.abs(img[..., 0] - 150) < 50) & (np.abs(img[..., 1] - 100) < 40) & (img[..., 2] < 90)
+    cushion = (img[..., 2] > img[..., 0] + 10) & (img[..., 1] > img[..., 0]) & (img[..., 1] < 200)
+    assert wood.sum() > 300
+    assert cushion.sum() > 50

@@ -33,12 +33,18 @@ HEAD_PARTS = ("neck", "head")
 
 @dataclass(frozen=True)
 class MotionReport:
-    """What the controllers are doing, for traces and visual aids."""
+    """What the controllers are doing, for traces, visual aids and the creature's look.
+
+    eyelid: how closed the eyelids are, 0 open .. 1 closed (blinks).
+    grip: how closed the (left, right) hands are, 0 open .. 1 closed (grasps).
+    """
 
     gaze_mode: str
     gaze_target: np.ndarray | None
     reach_targets: dict[str, np.ndarray]
     palms: dict[str, np.ndarray]
+    eyelid: float = 0.0
+    grip: tuple[float, float] = (0.0, 0.0)
 
 
 def _group(name: str) -> str:

@@ -18,6 +18,7 @@ import numpy as np
 from app.config import Config
 from app.render.camera import Camera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable
+from app.render.face import CreatureLook
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -44,7 +45,8 @@ def create_context() -> Any:
 class Offscreen:
     """A headless context with a `size` (width, height) framebuffer and a Renderer.
 
-    `samples` > 0 renders multisampled (anti-aliased) and resolves before reading back.
+    `samples` > 0 renders multisampled (anti-aliased) and resolves before reading back;
+    0 draws without anti-aliasing (exact, aliased edges: for tests that count pixels).
     """
 
     def __init__(self, creature: Creature, config: Config, size: tuple[int, int] = (1280, 720),
@@ -70,21 +72,25 @@ class Offscreen:
             raise RenderUnavailable(f"the OpenGL driver refused a {self.size} framebuffer ({exc}). "
                                     f"{HEADLESS_HINT}") from exc
         try:
-            self.renderer = Renderer(self.ctx, creature, config)
+            self.renderer = Renderer(self.ctx, creature, config, antialias="auto" if samples > 0 else "none")
         except RenderUnavailable:
             self.ctx.release()
             raise
 
-    def render(self, state: WorldState, camera: Camera | None = None, aids: Aids | None = None) -> np.ndarray:
-        """Render `state` and return the image (height, width, 3) uint8, top row first."""
+    def render(self, state: WorldState, camera: Camera | None = None, aids: Aids | None = None,
+               look: CreatureLook | None = None) -> np.ndarray:
+        """Render `state` (the creature's face and hands as `look` says) and return the image
+        (height, width, 3) uint8, top row first."""
         width, height = self.size
         cam = camera if camera is not None else exhibit_camera(width / height)
         target = self.msaa or self.fbo
-        target.use()
-        self.renderer.render(state, cam, aids)
-        if self.msaa is not None:
-            self.ctx.copy_framebuffer(self.fbo, self.msaa)
-        data = self.fbo.read(components=3, alignment=1)
+        # Current first: another context made and released in this process (render_png) leaves none.
+        with self.ctx:
+            target.use()
+            self.renderer.render(state, cam, aids, look)
+            if self.msaa is not None:
+                self.ctx.copy_framebuffer(self.fbo, self.msaa)
+            data = self.fbo.read(components=3, alignment=1)
         image = np.frombuffer(data, dtype=np.uint8).reshape(height, width, 3)
         return image[::-1].copy()
 

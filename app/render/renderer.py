@@ -1,12 +1,15 @@
 """The exhibit renderer: draws one `WorldState` with OpenGL 3.3 core shaders (moderngl).
 
-Every rigid body is drawn from its pose in the state: the creature's 17 bodies and two
-eyes (whose irises and pupils sit around each eye's local +x, so the gaze turns with the
-eye joints), the apples, the table (legs added from config), the stand, the floor and the
-player's hand.  One 1024x1024 shadow map from a warm key light gives contact shadows on
-the table; the floor is left out of the shadow pass (it is far below and would only cost
-resolution).  Optional `Aids` overlay plain data the core fills in: the view cone, gaze
-rays, a focus highlight, contact markers sized by pressure and reach targets.
+The creature is one smooth skinned mesh (`app.render.skin`: linear-blend skinning by its
+17 bodies' link poses, in the vertex shader), two eyes (whose irises and pupils sit around
+each eye's local +x, so the gaze turns with the eye joints), lids, brows and fingers that a
+`CreatureLook` opens and closes; then the apples, the table (legs added from config), the
+creature's chair, the floor and the player's hand, each from its pose in the state.  One
+1024x1024 shadow map from a warm key light gives contact shadows on the table; the floor is
+left out of the shadow pass (it is far below and would only cost resolution).  The frame is
+anti-aliased: multisampled where the GL offers samples (Mesa's llvmpipe offers 4), else FXAA
+over the finished image.  Optional `Aids` overlay plain data the core fills in: the view
+cone, gaze rays, a focus highlight, contact markers sized by pressure and reach targets.
 """
 
 from __future__ import annotations
@@ -14,22 +17,36 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import moderngl
 import numpy as np
 
 from app.config import Config
-from app.render import meshes
+from app.render import features, meshes
 from app.render.camera import Camera, look_at, orthographic
 from app.render.common import PALETTE, Aids, Palette, Point, RenderUnavailable, as_point, contact_marks
-from app.render.shaders import BACKDROP_FS, BACKDROP_VS, DEPTH_FS, DEPTH_VS, SCENE_FS, SCENE_VS
+from app.render.face import CreatureLook
+from app.render.shaders import (
+    BACKDROP_FS,
+    BACKDROP_VS,
+    DEPTH_FS,
+    DEPTH_VS,
+    FXAA_FS,
+    FXAA_VS,
+    SCENE_FS,
+    SCENE_VS,
+    SKIN_DEPTH_VS,
+    SKIN_VS,
+)
+from app.render.skin import CREAM, FUR, HEAD_OFFSET, HEAD_RADII, Skin, belly, group, load_skin, rest_origin
 from app.rotations import quat_to_matrix
 from app.world.body import Creature, Shape
 from app.world.state import WorldState
 
-__all__ = ["PALETTE", "Aids", "Palette", "RenderUnavailable", "Renderer", "contact_marks"]
+__all__ = ["PALETTE", "Aids", "CreatureLook", "Palette", "RenderUnavailable", "Renderer", "contact_marks"]
 
-MODE_LIT, MODE_UNLIT, MODE_EYE, MODE_FACE, MODE_FLOOR = 0, 1, 2, 3, 4
+MODE_LIT, MODE_UNLIT, MODE_EYE, MODE_FACE, MODE_FLOOR, MODE_SKIN = 0, 1, 2, 3, 4, 5
 
 #: Toward the key light (world frame): above, from the player's side and the creature's left,
 #: so shadows fall across the table towards the image's left and stay visible.
@@ -39,6 +56,21 @@ SHADOW_BOX = ((-0.35, 0.85), (-0.6, 0.6), (-0.85, 0.2))
 #: Eyes are drawn this much larger than their 21 mm collision spheres so that they stand out
 #: of the head and the gaze reads from across the table; their centres and poses are exact.
 EYE_SCALE = 1.25
+#: Lid shells are this much larger than the drawn eye, so they slide over it without touching.
+LID_SCALE = 1.08
+#: Elevation (deg, above the eye's centre) of the upper and lower lids' edges, open and closed:
+#: open, the whole iris shows; closed, the lids overlap below the centre, as in a real blink.
+UPPER_LID_DEG = (40.0, -22.0)
+LOWER_LID_DEG = (-56.0, -12.0)
+#: Brows: height above the eyes' centre (m), half spacing (m), resting tilt (rad, outer ends down).
+BROW_HEIGHT, BROW_SPACING, BROW_REST_TILT = 0.036, 0.037, 0.12
+BROW_COLOR = (0.58, 0.31, 0.16)
+#: Normal offset (m) of the skin's shadow lookups: its triangles are larger than the shadow map's
+#: texels are fine, so a bigger offset than other meshes' (4 mm) keeps the lit face free of the
+#: faceted self-shadowing ("shadow terminator") that would otherwise follow the triangles.
+SKIN_SHADOW_OFFSET = 0.012
+#: Samples per pixel asked for when the GL offers multisampling.
+MSAA_SAMPLES = 4
 
 
 @dataclass
@@ -57,6 +89,7 @@ class _Item:
     rim: float = 0.0
     alpha: float = 1.0
     name: str = ""
+    visible: bool = True  # False: a creature part's collision shape, drawn only as a focus outline
 
 
 class _GpuMesh:
@@ -76,6 +109,32 @@ class _GpuMesh:
     def release(self) -> None:
         """Free the GL objects."""
         for obj in (self.vao, self.depth_vao, self.vbo, self.ibo):
+            obj.release()
+
+
+class _GpuSkin:
+    """The skin uploaded once (attributes position, normal, colour, 4 bones, 4 weights) and its
+    coarser shadow mesh."""
+
+    def __init__(self, ctx: moderngl.Context, skin: Skin, scene: moderngl.Program,
+                 depth: moderngl.Program) -> None:
+        self.vbo = ctx.buffer(skin.interleaved().tobytes())
+        self.ibo = ctx.buffer(skin.indices.astype("u4").tobytes())
+        self.vao = ctx.vertex_array(
+            scene, [(self.vbo, "3f 3f 3f 4f 4f", "in_pos", "in_normal", "in_color", "in_bones", "in_weights")],
+            index_buffer=self.ibo, index_element_size=4)
+        # The shadow pass draws the coarser shadow mesh: shadows need no fine detail.
+        shadow = skin.shadow
+        self.shadow_vbo = ctx.buffer(np.hstack([shadow.positions, shadow.bones, shadow.weights]).astype("f4").tobytes())
+        self.shadow_ibo = ctx.buffer(shadow.indices.astype("u4").tobytes())
+        self.shadow_vao = ctx.vertex_array(
+            depth, [(self.shadow_vbo, "3f 4f 4f", "in_pos", "in_bones", "in_weights")],
+            index_buffer=self.shadow_ibo, index_element_size=4)
+        self.triangles = skin.triangles
+
+    def release(self) -> None:
+        """Free the GL objects."""
+        for obj in (self.vao, self.shadow_vao, self.vbo, self.ibo, self.shadow_vbo, self.shadow_ibo):
             obj.release()
 
 
@@ -106,7 +165,9 @@ class Renderer:
     """
 
     def __init__(self, ctx: moderngl.Context, creature: Creature, config: Config,
-                 palette: Palette = PALETTE, shadow_size: int = 1024) -> None:
+                 palette: Palette = PALETTE, shadow_size: int = 1024, antialias: str = "auto") -> None:
+        """`antialias`: "auto" (multisampling where offered, else FXAA), "msaa", "fxaa" or "none";
+        a target that is already multisampled is drawn into directly."""
         if ctx.version_code < 330:
             raise RenderUnavailable(
                 f"the OpenGL context is version {ctx.version_code / 100:.1f}; the renderer needs 3.3 core. "
@@ -115,9 +176,23 @@ class Renderer:
         self.creature = creature
         self.config = config
         self.palette = palette
+        if antialias not in ("auto", "msaa", "fxaa", "none"):
+            raise ValueError(f"antialias must be auto, msaa, fxaa or none, not {antialias!r}")
+        samples = min(MSAA_SAMPLES, int(ctx.max_samples))
+        if antialias in ("auto", "msaa") and samples >= 2:
+            self.antialias, self.samples = "msaa", samples
+        else:
+            self.antialias, self.samples = ("none" if antialias == "none" else "fxaa"), 0
+        skin = load_skin(creature.spec)
+        nbones = str(len(creature.parts))
         try:
             self.scene = ctx.program(vertex_shader=SCENE_VS, fragment_shader=SCENE_FS)
             self.depth = ctx.program(vertex_shader=DEPTH_VS, fragment_shader=DEPTH_FS)
+            self.skin_prog = ctx.program(vertex_shader=SKIN_VS.replace("NBONES", nbones), fragment_shader=SCENE_FS)
+            self.skin_depth = ctx.program(vertex_shader=SKIN_DEPTH_VS.replace("NBONES", nbones),
+                                          fragment_shader=DEPTH_FS)
+            self.fxaa = ctx.program(vertex_shader=FXAA_VS, fragment_shader=FXAA_FS)
+            self.fxaa_vao = ctx.vertex_array(self.fxaa, [])
             self.backdrop = ctx.program(vertex_shader=BACKDROP_VS, fragment_shader=BACKDROP_FS)
             self.backdrop_vao = ctx.vertex_array(self.backdrop, [])
             self.shadow_tex = ctx.depth_texture((shadow_size, shadow_size))
@@ -130,6 +205,12 @@ class Renderer:
                 f"the OpenGL driver refused the renderer's shaders or shadow map ({exc}). "
                 "Headless commands (vcreature scenario) still work without rendering.") from exc
         self._meshes: dict[str, _GpuMesh] = {}
+        self._skin = _GpuSkin(ctx, skin, self.skin_prog, self.skin_depth)
+        self._rest_inv = np.stack([_pose(-rest_origin(part)) for part in creature.parts])  # (P, 4, 4)
+        self._part_rows = np.asarray([creature.part_link[part.name] + 1 for part in creature.parts])
+        by_name = {part.name: part for part in creature.parts}
+        self._head_rest = by_name["head"].com()
+        self._aa_target: tuple[tuple[int, int], list[Any]] | None = None
         self._light_dir = np.asarray(LIGHT_DIR) / np.linalg.norm(LIGHT_DIR)
         self._light_vp = self._fit_light()
         self._static = self._static_items()
@@ -154,8 +235,8 @@ class Renderer:
         return self._mesh(key, lambda: meshes.rounded_box(h, min(0.9 * min(h), 0.045)))
 
     def mesh_triangles(self) -> dict[str, int]:
-        """Triangle count of every uploaded mesh (for checks and budgets)."""
-        return {k: m.triangles for k, m in self._meshes.items()}
+        """Triangle count of every uploaded mesh, the skin's under "skin" (for checks and budgets)."""
+        return {"skin": self._skin.triangles, **{k: m.triangles for k, m in self._meshes.items()}}
 
     # -- static scenery --------------------------------------------------------------------
     def _fit_light(self) -> np.ndarray:
@@ -178,10 +259,10 @@ class Renderer:
                        size=3.0, spec=0.05, name="floor")]
         waist = self.creature.spec.parts[0]
         stand_top = float(waist.com()[2] - waist.half_extents[2])
-        half = (0.12, 0.14, (stand_top - scene.floor) / 2.0)
-        items.append(_Item(self._mesh("stand", lambda: meshes.rounded_box(half, 0.02)),
-                           _pose((float(waist.com()[0]), 0.0, scene.floor + half[2])), pal.stand,
-                           size=0.3, spec=0.15, name="stand"))
+        chair = self._mesh("chair", lambda: features.chair(stand_top, scene.floor, float(waist.com()[0])))
+        # The chair casts no shadow: from the exhibit's side the table hides where it would fall.
+        items.append(_Item(chair, np.eye(4), pal.stand, size=0.3, spec=0.2, shininess=30.0, name="stand",
+                           cast=False))
         return items
 
     def _table_items(self, pos: np.ndarray, rot: np.ndarray, shape: Shape) -> list[_Item]:
@@ -201,26 +282,70 @@ class Renderer:
         return items
 
     # -- per frame -------------------------------------------------------------------------
-    def _creature_items(self, state: WorldState) -> list[_Item]:
-        """The creature's 19 rigid bodies at their link poses."""
+    def _creature_items(self, state: WorldState, look: CreatureLook) -> list[_Item]:
+        """The creature's features around its skin: eyes, lids, brows and fingers, and its 19 collision
+        shapes as invisible items (drawn only as a focus outline).  Only the fingers cast shadows
+        (the face's features sit in the head's own shadow): the shadow pass stays cheap."""
         items = []
+        face = look.face
+        head_row = self.creature.part_link["head"] + 1
+        head = _pose(state.frame_pos[head_row], state.frame_rot[head_row])
+        head_at = np.asarray(self.creature.spec.parts[self._index("head")].at, dtype=float)
         for part in self.creature.parts:
             row = self.creature.part_link[part.name] + 1
             shape = self.creature.shapes[part.name]
             link = _pose(state.frame_pos[row], state.frame_rot[row])
             local = _pose(shape.offset, quat_to_matrix(np.asarray(shape.orientation)))
-            mode, scale, spec, shin, rim = MODE_LIT, 1.0, 0.18, 18.0, 0.35
             size = max(shape.radius, *shape.half_extents) + shape.length / 2
-            if shape.kind == "sphere":
-                scale = shape.radius
+            scale = shape.radius if shape.kind == "sphere" else 1.0
             if part.name.startswith("eye"):
-                mode, scale, rim = MODE_EYE, shape.radius * EYE_SCALE, 0.0
-            elif part.name == "head":
-                mode = MODE_FACE
+                eye_r = shape.radius * EYE_SCALE
+                items.append(_Item(self._part_mesh[part.name], link @ local @ _pose((0, 0, 0), None, eye_r),
+                                   as_point(part.color), MODE_EYE, size=size, spec=0.18, shininess=18.0,
+                                   name=part.name, cast=False))
+                centre = np.asarray(part.at, dtype=float) + np.asarray(shape.offset) - head_at
+                for upper, (open_deg, shut_deg), amount in ((True, UPPER_LID_DEG, face.upper_lid),
+                                                            (False, LOWER_LID_DEG, face.lower_lid)):
+                    edge = math.radians(open_deg + (shut_deg - open_deg) * amount)
+                    key = self._mesh(f"lid:{upper}", lambda upper=upper: features.lid(upper))
+                    model = head @ _pose(centre, _rot_y(-edge), eye_r * LID_SCALE)
+                    items.append(_Item(key, model, CREAM, spec=0.12, shininess=16.0, rim=0.2, size=eye_r,
+                                       name=f"lid_{part.name}", cast=False))
+                continue
             items.append(_Item(self._part_mesh[part.name], link @ local @ _pose((0, 0, 0), None, scale),
-                               as_point(part.color), mode, size=size, spec=spec,
-                               shininess=shin, rim=rim, name=part.name))
+                               as_point(part.color), size=size, name=part.name, visible=False, cast=False))
+            if group(part.name) == "hand":
+                side = 1.0 if part.name.endswith("_left") else -1.0
+                level = features.grip_level(look.grip[0 if side > 0 else 1])
+                key = self._mesh(f"fingers:{side}:{level}",
+                                 lambda side=side, level=level: features.fingers(side, level / features.GRIP_LEVELS))
+                items.append(_Item(key, link, FUR, spec=0.12, shininess=16.0, rim=0.3, size=0.05,
+                                   name=f"fingers_{part.name}"))
+        items += self._brow_items(head, face.brow_raise, face.brow_tilt, head_at)
         return items
+
+    def _index(self, name: str) -> int:
+        """Index of a part in the body spec."""
+        return next(i for i, part in enumerate(self.creature.parts) if part.name == name)
+
+    def _brow_items(self, head: np.ndarray, raise_m: float, tilt: float, head_at: np.ndarray) -> list[_Item]:
+        """Two brows on the forehead, raised by `raise_m` and tilted by `tilt` (inner ends up, rad)."""
+        centre = self._head_rest + np.asarray(HEAD_OFFSET) - head_at  # the head look's centre, link frame
+        rx, ry, rz = HEAD_RADII
+        key = self._mesh("brow", features.brow)
+        eye_z = float(np.mean([p.at[2] for p in self.creature.parts if p.name.startswith("eye")]))
+        out = []
+        for s in (1.0, -1.0):
+            y = s * BROW_SPACING
+            z = eye_z - self._head_rest[2] - HEAD_OFFSET[2] + BROW_HEIGHT + raise_m
+            # On the head's front, just proud of the skin (the skin's head is an ellipsoid about centre).
+            x = rx * math.sqrt(max(1.0 - (y / ry) ** 2 - (z / rz) ** 2, 0.05)) + 0.001
+            yaw = math.atan2(y, x)
+            roll = -s * (tilt + BROW_REST_TILT)  # about x: the inner ends up, the outer ends down
+            rot = _rot_z(yaw) @ _rot_x(roll)
+            out.append(_Item(key, head @ _pose(centre + np.array([x, y, z]), rot), BROW_COLOR, spec=0.05,
+                             size=0.02, name="brow", cast=False))
+        return out
 
     def _object_items(self, state: WorldState) -> list[_Item]:
         """Environment objects at their poses: the table, the hand, apples and any other kind."""
@@ -247,25 +372,83 @@ class Renderer:
                                    spec=spec, shininess=shin, name=name))
         return items
 
-    def items(self, state: WorldState) -> list[_Item]:
-        """Everything drawn for `state`, scenery first."""
-        return self._static + self._object_items(state) + self._creature_items(state)
+    def items(self, state: WorldState, look: CreatureLook | None = None) -> list[_Item]:
+        """Everything drawn for `state` besides the skin, scenery first."""
+        return self._static + self._object_items(state) + self._creature_items(state, look or CreatureLook())
 
-    def render(self, state: WorldState, camera: Camera, aids: Aids | None = None) -> None:
-        """Draw `state` seen by `camera` into the currently bound framebuffer (its viewport)."""
+    def bones(self, state: WorldState) -> np.ndarray:
+        """Skinning matrices (P, 4, 4), one per body part: its link's pose now times its rest pose's inverse."""
+        links = np.zeros((len(self._part_rows), 4, 4))
+        links[:, :3, :3] = state.frame_rot[self._part_rows]
+        links[:, :3, 3] = state.frame_pos[self._part_rows]
+        links[:, 3, 3] = 1.0
+        return links @ self._rest_inv
+
+    def render(self, state: WorldState, camera: Camera, aids: Aids | None = None,
+               look: CreatureLook | None = None) -> None:
+        """Draw `state` seen by `camera` into the currently bound framebuffer (its viewport), the
+        creature's face and hands as `look` says (default: eyes open, a calm smile, hands open)."""
         ctx = self.ctx
         target = ctx.fbo
         viewport = target.viewport
-        items = self.items(state)
+        size = (int(viewport[2]), int(viewport[3]))
+        direct = (self.antialias == "none" or getattr(target, "samples", 0) > 0
+                  or tuple(viewport[:2]) != (0, 0) or size != tuple(target.size))
+        if direct:
+            self._render_scene(state, camera, aids, look, target, viewport)
+            return
+        fbo, colour = self._offscreen(size)
+        self._render_scene(state, camera, aids, look, fbo, (0, 0, *size))
+        if self.antialias == "msaa":
+            ctx.copy_framebuffer(target, fbo)
+            target.use()
+            ctx.viewport = viewport
+        else:
+            target.use()
+            ctx.viewport = viewport
+            ctx.disable(moderngl.DEPTH_TEST | moderngl.BLEND | moderngl.CULL_FACE)
+            colour.use(location=0)
+            self.fxaa["u_tex"].value = 0
+            self.fxaa_vao.render(moderngl.TRIANGLES, vertices=3)
+
+    def _offscreen(self, size: tuple[int, int]) -> tuple[Any, Any]:
+        """The anti-aliasing framebuffer of `size` and its colour attachment, made once per size."""
+        if self._aa_target is None or self._aa_target[0] != size:
+            if self._aa_target is not None:
+                for obj in self._aa_target[1]:
+                    obj.release()
+            ctx = self.ctx
+            if self.antialias == "msaa":
+                colour = ctx.renderbuffer(size, 4, samples=self.samples)
+                depth = ctx.depth_renderbuffer(size, samples=self.samples)
+            else:
+                colour = ctx.texture(size, 4)
+                colour.filter = (moderngl.LINEAR, moderngl.LINEAR)
+                colour.repeat_x = colour.repeat_y = False
+                depth = ctx.depth_renderbuffer(size)
+            fbo = ctx.framebuffer(color_attachments=[colour], depth_attachment=depth)
+            self._aa_target = (size, [fbo, colour, depth])
+        fbo, colour, _ = self._aa_target[1]
+        return fbo, colour
+
+    def _render_scene(self, state: WorldState, camera: Camera, aids: Aids | None, look: CreatureLook | None,
+                      target: Any, viewport: tuple[int, int, int, int]) -> None:
+        """Shadow pass, then the scene into `target` at `viewport`."""
+        ctx = self.ctx
+        items = self.items(state, look)
+        bones = np.ascontiguousarray(self.bones(state).transpose(0, 2, 1), dtype=np.float32).tobytes()
         # Shadow pass: casters only (the floor is not one).
         self.shadow_fbo.use()
         self.shadow_fbo.clear(depth=1.0)
         ctx.enable_only(moderngl.DEPTH_TEST)
         self._write(self.depth, "u_light_vp", self._light_vp)
         for item in items:
-            if item.cast:
+            if item.cast and item.visible:
                 self._write(self.depth, "u_model", item.model)
                 self._meshes[item.mesh].depth_vao.render(moderngl.TRIANGLES)
+        self._write(self.skin_depth, "u_light_vp", self._light_vp)
+        self.skin_depth["u_bones"].write(bones)
+        self._skin.shadow_vao.render(moderngl.TRIANGLES)
         # Colour pass.
         target.use()
         ctx.viewport = viewport
@@ -276,26 +459,54 @@ class Renderer:
         self.backdrop_vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.cull_face = "back"
-        prog = self.scene
-        self._write(prog, "u_view_proj", camera.view_projection)
-        self._write(prog, "u_light_vp", self._light_vp)
-        self._set(prog, "u_cam_pos", tuple(float(v) for v in camera.eye))
-        self._set(prog, "u_light_dir", tuple(float(v) for v in self._light_dir))
-        self._set(prog, "u_iris", self.palette.iris)
-        self._set(prog, "u_fog_color", self.palette.horizon)
-        self._set(prog, "u_fog_range", (2.5, 5.5))
-        self._set(prog, "u_shadow", 0)
+        for prog in (self.scene, self.skin_prog):
+            self._write(prog, "u_view_proj", camera.view_projection)
+            self._write(prog, "u_light_vp", self._light_vp)
+            self._set(prog, "u_cam_pos", tuple(float(v) for v in camera.eye))
+            self._set(prog, "u_light_dir", tuple(float(v) for v in self._light_dir))
+            self._set(prog, "u_iris", self.palette.iris)
+            self._set(prog, "u_fog_color", self.palette.horizon)
+            self._set(prog, "u_fog_range", (2.5, 5.5))
+            self._set(prog, "u_shadow", 0)
+            self._set(prog, "u_shadow_offset", 0.004)
         self.shadow_tex.use(location=0)
-        # Near to far, floor last, so depth testing skips hidden fragments early.
+        # The skin first (it hides much of the chair), then near to far, floor last.
+        self._draw_skin(bones, look or CreatureLook())
         eye = np.asarray(camera.eye, dtype=float)
-        order = sorted(items, key=lambda it: (it.mode == MODE_FLOOR,
-                                              float(np.linalg.norm(it.model[:3, 3] - eye))))
+        order = sorted((it for it in items if it.visible),
+                       key=lambda it: (it.mode == MODE_FLOOR, float(np.linalg.norm(it.model[:3, 3] - eye))))
         for item in order:
-            self._draw(item)
+            # Lids are open shells: both faces are drawn (the shader lights the back face as its own).
+            if item.name.startswith("lid_"):
+                ctx.disable(moderngl.CULL_FACE)
+                self._draw(item)
+                ctx.enable(moderngl.CULL_FACE)
+            else:
+                self._draw(item)
         if aids is not None:
             self._draw_aids(state, aids, items)
         ctx.enable_only(moderngl.NOTHING)
         target.depth_mask = True
+
+    def _draw_skin(self, bones: bytes, look: CreatureLook) -> None:
+        """The creature's skin, posed by `bones` (P column-major mat4), with the look's mouth."""
+        prog = self.skin_prog
+        prog["u_bones"].write(bones)
+        self._set(prog, "u_head_rest", tuple(float(v) for v in self._head_rest))
+        self._set(prog, "u_mouth", (float(look.face.mouth_curve), float(look.face.mouth_open)))
+        belly_centre, belly_radii = belly(self.creature.spec)
+        self._set(prog, "u_belly", tuple(float(v) for v in np.asarray(belly_centre) - self._head_rest))
+        self._set(prog, "u_belly_radii", belly_radii)
+        self._set(prog, "u_cream", CREAM)
+        self._set(prog, "u_color", FUR)
+        self._set(prog, "u_alpha", 1.0)
+        self._set(prog, "u_mode", MODE_SKIN)
+        self._set(prog, "u_receive", 1.0)
+        self._set(prog, "u_shadow_offset", SKIN_SHADOW_OFFSET)
+        self._set(prog, "u_spec", 0.12)
+        self._set(prog, "u_shininess", 14.0)
+        self._set(prog, "u_rim", 0.35)
+        self._skin.vao.render(moderngl.TRIANGLES)
 
     def _draw(self, item: _Item) -> None:
         """Draw one item with the scene program."""
@@ -413,9 +624,32 @@ class Renderer:
         for mesh in self._meshes.values():
             mesh.release()
         self._meshes.clear()
-        for obj in (self.backdrop_vao, self.shadow_fbo, self.shadow_tex, self.scene, self.depth,
-                    self.backdrop):
+        self._skin.release()
+        if self._aa_target is not None:
+            for obj in self._aa_target[1]:
+                obj.release()
+            self._aa_target = None
+        for obj in (self.backdrop_vao, self.fxaa_vao, self.shadow_fbo, self.shadow_tex, self.scene, self.depth,
+                    self.backdrop, self.skin_prog, self.skin_depth, self.fxaa):
             obj.release()
+
+
+def _rot_x(a: float) -> np.ndarray:
+    """Rotation (3, 3) about x by `a` radians."""
+    c, t = math.cos(a), math.sin(a)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -t], [0.0, t, c]])
+
+
+def _rot_y(a: float) -> np.ndarray:
+    """Rotation (3, 3) about y by `a` radians (turns +x towards -z for a > 0)."""
+    c, t = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, t], [0.0, 1.0, 0.0], [-t, 0.0, c]])
+
+
+def _rot_z(a: float) -> np.ndarray:
+    """Rotation (3, 3) about z by `a` radians."""
+    c, t = math.cos(a), math.sin(a)
+    return np.array([[c, -t, 0.0], [t, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def _hand_mesh() -> meshes.Mesh:

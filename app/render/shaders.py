@@ -3,7 +3,9 @@
 The scene shader has one program for everything, switched by `u_mode`:
 0 lit (Blinn-Phong), 1 unlit (aids, outlines), 2 eye (sclera, iris and pupil drawn about
 the eye's local +x axis so they turn with the eye joints), 3 face (the head, with a smile
-and cheeks about its local +x axis), 4 floor (soft tiles).  Colours come in as sRGB and
+and cheeks about its local +x axis), 4 floor (soft tiles), 5 skin (the creature's skinned mesh:
+vertex colours, and over the head a nose, rosy cheeks and a mouth whose curve and opening
+come from `u_mouth`, all about the head's rest centre so the face has no seams).  Colours come in as sRGB and
 are lit in linear space, tone mapped and written back as sRGB.
 """
 
@@ -42,11 +44,16 @@ uniform vec3 u_light_dir;
 uniform mat4 u_light_vp;
 uniform sampler2DShadow u_shadow;
 uniform float u_receive;
+uniform float u_shadow_offset;
 uniform float u_spec;
 uniform float u_shininess;
 uniform float u_rim;
 uniform vec3 u_fog_color;
 uniform vec2 u_fog_range;
+uniform vec2 u_mouth;
+uniform vec3 u_cream;
+uniform vec3 u_belly;
+uniform vec2 u_belly_radii;
 in vec3 v_world;
 in vec3 v_normal;
 in vec3 v_local_n;
@@ -62,7 +69,7 @@ float band(float x, float edge) {
 }
 
 float shadow_at(vec3 world, vec3 n) {
-    vec4 lp = u_light_vp * vec4(world + n * 0.004, 1.0);
+    vec4 lp = u_light_vp * vec4(world + n * u_shadow_offset, 1.0);
     vec3 p = lp.xyz / lp.w * 0.5 + 0.5;
     if (p.x <= 0.0 || p.x >= 1.0 || p.y <= 0.0 || p.y >= 1.0 || p.z >= 1.0) return 1.0;
     vec2 texel = 1.0 / vec2(textureSize(u_shadow, 0));
@@ -108,6 +115,35 @@ void main() {
         float cheek = (1.0 - smoothstep(0.08, 0.17, cheek_r)) * front;
         albedo = mix(albedo, vec3(0.98, 0.55, 0.48), cheek * 0.65);
         albedo = mix(albedo, vec3(0.38, 0.12, 0.10), mouth);
+    } else if (u_mode == 5) {
+        // Skin: the face about the head's rest centre (v_local_n), in directions from it.
+        float r = length(v_local_n);
+        vec3 d = v_local_n / max(r, 1e-6);
+        float face = (1.0 - smoothstep(0.11, 0.13, r)) * band(d.x, 0.45);
+        float y = d.y / 0.30;
+        float yy = min(y * y, 1.0);
+        float curve = u_mouth.x, open = u_mouth.y;
+        float top = -0.50 + 0.11 * curve * (yy - 0.35);
+        float bottom = top - 0.16 * open * (1.0 - yy);
+        float t = 0.022;
+        float across = 1.0 - band(abs(y), 1.0);
+        float mouth = band(d.z, bottom - t) * (1.0 - band(d.z, top + t)) * across * face;
+        float inside = band(d.z, bottom) * (1.0 - band(d.z, top)) * across * face * step(0.02, open);
+        float nose = (1.0 - band(length(vec2(d.y * 1.15, (d.z + 0.27) * 1.5)), 0.10)) * face;
+        float cheek_r = length(vec2((abs(d.y) - 0.50) / 1.2, d.z + 0.33));
+        float cheek = (1.0 - smoothstep(0.05, 0.15, cheek_r)) * face;
+        // Cream: a face mask below the brow line and an oval belly (rest positions: no seams).
+        float mask = (1.0 - smoothstep(0.11, 0.13, r)) * smoothstep(0.40, 0.54, d.x - 0.8 * max(d.z - 0.02, 0.0))
+                   * smoothstep(-0.80, -0.68, d.z);
+        vec3 b = v_local_n - u_belly;
+        float oval = length(vec2(b.y / u_belly_radii.x, b.z / u_belly_radii.y));
+        mask = max(mask, smoothstep(-0.02, 0.0, b.x) * (1.0 - smoothstep(0.85, 1.0, oval)));
+        albedo = mix(albedo, u_cream, mask);
+        albedo = mix(albedo, vec3(0.99, 0.58, 0.52), cheek * 0.55);
+        albedo = mix(albedo, vec3(0.30, 0.11, 0.09), mouth);
+        albedo = mix(albedo, vec3(0.55, 0.16, 0.16), inside);
+        albedo = mix(albedo, vec3(0.22, 0.12, 0.10), nose);
+        spec_k = mix(spec_k, 0.8, nose);
     } else if (u_mode == 4) {
         // Floor: large soft tiles.
         vec2 cell = floor(v_world.xy / 0.5);
@@ -135,6 +171,89 @@ void main() {
     c = pow(c, vec3(1.0 / 2.2));
     float fog = smoothstep(u_fog_range.x, u_fog_range.y, length(u_cam_pos - v_world));
     f_color = vec4(mix(c, u_fog_color, fog), u_alpha);
+}
+"""
+
+SKIN_VS = """
+#version 330
+uniform mat4 u_bones[NBONES];
+uniform mat4 u_view_proj;
+uniform vec3 u_head_rest;
+in vec3 in_pos;
+in vec3 in_normal;
+in vec3 in_color;
+in vec4 in_bones;
+in vec4 in_weights;
+out vec3 v_world;
+out vec3 v_normal;
+out vec3 v_local_n;
+out vec3 v_color;
+out float v_tint;
+void main() {
+    // Linear-blend skinning: each bone matrix is its link's pose now times its rest pose's inverse.
+    mat4 m = u_bones[int(in_bones.x)] * in_weights.x + u_bones[int(in_bones.y)] * in_weights.y
+           + u_bones[int(in_bones.z)] * in_weights.z + u_bones[int(in_bones.w)] * in_weights.w;
+    vec4 w = m * vec4(in_pos, 1.0);
+    v_world = w.xyz;
+    v_normal = mat3(m) * in_normal;
+    v_local_n = in_pos - u_head_rest;
+    v_color = in_color;
+    v_tint = 1.0;
+    gl_Position = u_view_proj * w;
+}
+"""
+
+SKIN_DEPTH_VS = """
+#version 330
+uniform mat4 u_bones[NBONES];
+uniform mat4 u_light_vp;
+in vec3 in_pos;
+in vec4 in_bones;
+in vec4 in_weights;
+void main() {
+    mat4 m = u_bones[int(in_bones.x)] * in_weights.x + u_bones[int(in_bones.y)] * in_weights.y
+           + u_bones[int(in_bones.z)] * in_weights.z + u_bones[int(in_bones.w)] * in_weights.w;
+    gl_Position = u_light_vp * m * vec4(in_pos, 1.0);
+}
+"""
+
+#: FXAA 3.11-style edge smoothing (luma from the tone-mapped image), for GLs without multisampling.
+FXAA_VS = """
+#version 330
+out vec2 v_uv;
+void main() {
+    vec2 p = vec2(gl_VertexID == 1 ? 3.0 : -1.0, gl_VertexID == 2 ? 3.0 : -1.0);
+    v_uv = p * 0.5 + 0.5;
+    gl_Position = vec4(p, 0.0, 1.0);
+}
+"""
+
+FXAA_FS = """
+#version 330
+uniform sampler2D u_tex;
+in vec2 v_uv;
+out vec4 f_color;
+float luma(vec3 c) { return dot(c, vec3(0.299, 0.587, 0.114)); }
+void main() {
+    vec2 px = 1.0 / vec2(textureSize(u_tex, 0));
+    vec3 m = texture(u_tex, v_uv).rgb;
+    float lm = luma(m);
+    float nw = luma(texture(u_tex, v_uv + vec2(-1.0, -1.0) * px).rgb);
+    float ne = luma(texture(u_tex, v_uv + vec2(1.0, -1.0) * px).rgb);
+    float sw = luma(texture(u_tex, v_uv + vec2(-1.0, 1.0) * px).rgb);
+    float se = luma(texture(u_tex, v_uv + vec2(1.0, 1.0) * px).rgb);
+    float lo = min(lm, min(min(nw, ne), min(sw, se)));
+    float hi = max(lm, max(max(nw, ne), max(sw, se)));
+    if (hi - lo < max(0.0312, hi * 0.125)) { f_color = vec4(m, 1.0); return; }
+    vec2 dir = vec2(-((nw + ne) - (sw + se)), (nw + sw) - (ne + se));
+    float reduce = max((nw + ne + sw + se) * 0.25 * 0.125, 1.0 / 128.0);
+    float rcp = 1.0 / (min(abs(dir.x), abs(dir.y)) + reduce);
+    dir = clamp(dir * rcp, vec2(-8.0), vec2(8.0)) * px;
+    vec3 a = 0.5 * (texture(u_tex, v_uv + dir * (1.0 / 3.0 - 0.5)).rgb
+                  + texture(u_tex, v_uv + dir * (2.0 / 3.0 - 0.5)).rgb);
+    vec3 b = a * 0.5 + 0.25 * (texture(u_tex, v_uv - dir * 0.5).rgb + texture(u_tex, v_uv + dir * 0.5).rgb);
+    float lb = luma(b);
+    f_color = vec4((lb < lo || lb > hi) ? a : b, 1.0);
 }
 """
 

@@ -33,6 +33,7 @@ from app.devices.driver import LOST, DeviceDriver, start_device_loop
 from app.devices.loop import DeviceLoop, LoopSettings
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
+from app.render.face import look_of
 from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, StudySpec
 from app.ui.overlay import Panel
@@ -128,9 +129,10 @@ class ExhibitApp:
         try:
             from app.render.renderer import Renderer
 
-            # A software rasteriser gets a smaller shadow map: the same soft shadows, a third less fill.
-            self.renderer = Renderer(self.ctx, sim.creature, sim.config,
-                                     shadow_size=512 if software else 1024)
+            # A software rasteriser gets a smaller shadow map (the same soft shadows, a third less fill)
+            # and FXAA: llvmpipe offers 4x multisampling, but it doubles the scene's cost there.
+            self.renderer = Renderer(self.ctx, sim.creature, sim.config, shadow_size=512 if software else 1024,
+                                     antialias="fxaa" if software else "auto")
             self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
         except RenderUnavailable as exc:
             raise WindowUnavailable(f"{exc} {HEADLESS_HINT}") from exc
@@ -297,7 +299,7 @@ class ExhibitApp:
             target[2].use()
         else:
             self.window.begin_frame()
-        self.renderer.render(snapshot.state, self.camera(), aids)
+        self.renderer.render(snapshot.state, self.camera(), aids, look_of(snapshot.thought))
 
     def draw_front(self, snapshot: Snapshot, dt: float) -> None:
         """Bring the scene to the window (scaled up if drawn smaller) and draw the overlay over it."""

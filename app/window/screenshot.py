@@ -14,6 +14,7 @@ import numpy as np
 
 from app.render.camera import Camera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable
+from app.render.face import look_of
 from app.runtime import Runtime, Snapshot
 from app.window.backends import HEADLESS_HINT, NullWindow, WindowUnavailable
 
@@ -60,7 +61,7 @@ def render_frame(runtime: Runtime, snapshots: list[Snapshot], size: tuple[int, i
             raise WindowUnavailable(f"{exc}") from exc
         window.begin_frame()
         cam = camera if camera is not None else exhibit_camera(size[0] / size[1])
-        renderer.render(runtime.snapshot.state, cam, aids)
+        renderer.render(runtime.snapshot.state, cam, aids, look_of(runtime.snapshot.thought))
         if overlay:
             draw_overlay(window, runtime, snapshots, size)
         image = window.read_pixels()
