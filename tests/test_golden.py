@@ -86,8 +86,8 @@ def test_golden_images_stay_small() -> None:
 
 
 def test_screenshot_shows_the_lids_closed_during_a_blink() -> None:
-    """`vcreature screenshot`'s frame follows the motion report's eyelid: the eyes show white and
-    pupil with the lids open and only skin with them closed."""
+    """`vcreature screenshot`'s frame follows the motion report's eyelid: the eyes show white, iris
+    and pupil with the lids open and only skin with them closed."""
     import dataclasses
 
     from app.render.camera import exhibit_camera
@@ -112,7 +112,8 @@ def test_screenshot_shows_the_lids_closed_during_a_blink() -> None:
             share = []
             for col, row in centres:
                 box = image[row - 6:row + 7, col - 6:col + 7].astype(int)
-                share.append(float(((box.min(axis=2) > 200) | (box.max(axis=2) < 50)).mean()))
+                eye = (box.min(axis=2) > 200) | (box.max(axis=2) < 50) | (box[..., 2] > box[..., 0] + 30)
+                share.append(float(eye.mean()))
             shares[lid] = share
     finally:
         runtime.close()
