@@ -33,7 +33,7 @@ from app.world.body import ASSET, BodySpec, PartSpec, load_body_spec
 
 SKIN_ASSET = ASSET.parent / "creature_skin.npz"
 #: Bumped whenever the look primitives or the builder change, so shipped meshes go stale.
-BUILDER_VERSION = 8
+BUILDER_VERSION = 9
 #: Marching-cubes voxel (m): 4 mm resolves a 9 mm finger-less palm edge and the ears' rims.
 VOXEL = 0.004
 #: Triangles kept after decimation: a smooth silhouette at the exhibit's distance; llvmpipe's cost
@@ -58,6 +58,8 @@ INNER_BLEND = 0.012
 #: that the head reads big and round (a young animal's proportions) while the eyes still stand out.
 HEAD_OFFSET = (-0.020, 0.0, 0.012)
 HEAD_RADII = (0.104, 0.108, 0.098)
+#: Each ear's centre from the head's centre (m; y for the left ear), on the top of the head.
+EAR_CENTRE = (-0.030, 0.072, 0.082)
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,8 @@ def part_distance(part: PartSpec, p: np.ndarray) -> np.ndarray:
         muzzle = _ellipsoid(p, c + np.array([0.030, 0.0, -0.048]), np.array([0.054, 0.064, 0.038]))
         d = smooth_min(d, muzzle, INNER_BLEND)
         for s in (1.0, -1.0):  # two round ears on top, tipped outwards
-            ear = _ellipsoid(p, c + np.array([-0.030, s * 0.072, 0.082]), np.array([0.013, 0.030, 0.033]),
+            ear = _ellipsoid(p, c + np.array([EAR_CENTRE[0], s * EAR_CENTRE[1], EAR_CENTRE[2]]),
+                             np.array([0.013, 0.030, 0.033]),
                              _rot_x(-s * 0.55))
             d = smooth_min(d, ear, INNER_BLEND)
         return d
@@ -255,9 +258,11 @@ def _colors(spec: BodySpec, p: np.ndarray, nearest: np.ndarray) -> np.ndarray:
     head = by_name["head"].com()
     d = p - head
     on_head = groups == "head"
-    # Inner ears: the ears' front faces.
-    ear = (_smoothstep(0.055, 0.07, d[:, 2]) * _smoothstep(0.0, 0.008, d[:, 0] + 0.022)
-           * _smoothstep(0.035, 0.05, np.abs(d[:, 1])) * on_head)
+    # Inner ears: an oval on each ear's front face, above where the ear meets the head.
+    q = d - np.array([EAR_CENTRE[0], 0.0, EAR_CENTRE[2]])
+    q[:, 1] = np.abs(d[:, 1]) - EAR_CENTRE[1]
+    oval = (q[:, 1] / 0.02) ** 2 + ((q[:, 2] - 0.008) / 0.022) ** 2
+    ear = _smoothstep(0.002, 0.006, q[:, 0]) * (1.0 - _smoothstep(0.7, 1.0, oval)) * on_head
     palm = (1.0 - _smoothstep(-0.012, -0.004, p[:, 2] - np.array(
         [by_name[n].at[2] if group(n) == "hand" else 0.0 for n in names]))) * (groups == "hand")
     color = np.tile(np.asarray(FUR), (len(p), 1))
