@@ -426,3 +426,27 @@ def test_seat_is_furniture(off: Offscreen, state: WorldState) -> None:
     cushion = (img[..., 2] > img[..., 0] + 10) & (img[..., 1] > img[..., 0]) & (img[..., 1] < 200)
     assert wood.sum() > 300
     assert cushion.sum() > 50
+
+
+def test_highlights_and_drop_line(off: Offscreen, state: WorldState, image: np.ndarray) -> None:
+    """A highlighted apple gets an outline in the asked colour; a highlighted hand glows on the
+    skin; the drop line draws a thin line down to the table."""
+    cyan = (0.1, 0.9, 1.0)
+    img = off.render(state, aids=Aids(highlights=(("greenapple", cyan),)))
+    col, row = camera().project(state.position("greenapple")[None], SIZE)[0]
+    patch = img[int(row) - 25:int(row) + 25, int(col) - 25:int(col) + 25].astype(int)
+    assert ((patch[..., 2] > 200) & (patch[..., 1] > 180) & (patch[..., 0] < 90)).sum() > 20
+    hand_row = off.renderer.creature.part_link["hand_left"] + 1
+    hcol, hrow = camera().project(state.frame_pos[hand_row][None] + np.array([[0.06, 0.0, 0.0]]), SIZE)[0]
+    glow = off.render(state, aids=Aids(highlights=(("hand_left", cyan),))).astype(int)
+    box = (slice(int(hrow) - 12, int(hrow) + 12), slice(int(hcol) - 12, int(hcol) + 12))
+    bluer = (glow[box][..., 2] - glow[box][..., 0]) - (image[box][..., 2].astype(int) - image[box][..., 0])
+    assert (bluer > 60).mean() > 0.2
+    far = (slice(0, SIZE[1]), slice(0, SIZE[0] // 4))  # the image's left quarter: no hand there
+    assert np.array_equal(glow[far], image[far].astype(int))
+    top, bottom = (0.45, -0.1, -0.05), (0.45, -0.1, -0.24)
+    line = off.render(state, aids=Aids(drop_line=(top, bottom)))
+    (c0, r0), (c1, r1) = camera().project(np.array([top, bottom]), SIZE)
+    mid = line[int((r0 + r1) / 2) - 1:int((r0 + r1) / 2) + 2, int(c0) - 3:int(c0) + 4].astype(int)
+    ref = image[int((r0 + r1) / 2) - 1:int((r0 + r1) / 2) + 2, int(c0) - 3:int(c0) + 4].astype(int)
+    assert np.abs(mid - ref).sum(axis=2).max() > 60

@@ -33,6 +33,7 @@ class Palette:
     pointer: Point = (0.55, 0.80, 1.00)
     iris: Point = (0.30, 0.52, 0.80)
     highlight: Point = (1.00, 0.86, 0.20)
+    drop_line: Point = (0.20, 0.30, 0.45)
     gaze: Point = (1.00, 0.95, 0.35)
     cone: Point = (1.00, 0.93, 0.55)
     reach: Point = (0.20, 0.85, 0.75)
@@ -54,6 +55,10 @@ class Aids:
     focus: name of an environment object (state.names) or a creature part to outline.
     contacts: (point (3,), pressure) pairs; marker radius grows with pressure / pressure_full.
     reach_targets: points (3,) the hands are reaching for.
+    highlights: (name, colour) pairs: environment objects are outlined in the colour, a creature
+    part glows in it on the skin (e.g. what the visitor's hand would grab, what it holds).
+    drop_line: (top, bottom) points: a thin line straight down from the hand or what it holds to
+    the surface below, with a small ring where it lands (a depth cue).
     """
 
     fov_cone: bool = False
@@ -65,6 +70,8 @@ class Aids:
     contacts: tuple[tuple[Point, float], ...] = ()
     pressure_full: float = 2.0e4
     reach_targets: tuple[Point, ...] = field(default_factory=tuple)
+    highlights: tuple[tuple[str, Point], ...] = ()
+    drop_line: tuple[Point, Point] | None = None
 
 
 def contact_marks(state: WorldState) -> tuple[tuple[Point, float], ...]:

@@ -14,6 +14,7 @@ cone, gaze rays, a focus highlight, contact markers sized by pressure and reach 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -89,7 +90,6 @@ class _Item:
     rim: float = 0.0
     alpha: float = 1.0
     name: str = ""
-    visible: bool = True  # False: a creature part's collision shape, drawn only as a focus outline
 
 
 class _GpuMesh:
@@ -214,7 +214,8 @@ class Renderer:
         self._light_dir = np.asarray(LIGHT_DIR) / np.linalg.norm(LIGHT_DIR)
         self._light_vp = self._fit_light()
         self._static = self._static_items()
-        self._part_mesh = {part.name: self._shape_mesh(creature.shapes[part.name]) for part in creature.parts}
+        self._part_mesh = {part.name: self._shape_mesh(creature.shapes[part.name]) for part in creature.parts
+                           if part.name.startswith("eye")}
 
     # -- meshes ----------------------------------------------------------------------------
     def _mesh(self, key: str, build: Callable[[], meshes.Mesh]) -> str:
@@ -283,9 +284,8 @@ class Renderer:
 
     # -- per frame -------------------------------------------------------------------------
     def _creature_items(self, state: WorldState, look: CreatureLook) -> list[_Item]:
-        """The creature's features around its skin: eyes, lids, brows and fingers, and its 19 collision
-        shapes as invisible items (drawn only as a focus outline).  Only the fingers cast shadows
-        (the face's features sit in the head's own shadow): the shadow pass stays cheap."""
+        """The creature's features around its skin: eyes, lids, brows and fingers.  Only the fingers
+        cast shadows (the face's features sit in the head's own shadow): the shadow pass stays cheap."""
         items = []
         face = look.face
         head_row = self.creature.part_link["head"] + 1
@@ -297,7 +297,6 @@ class Renderer:
             link = _pose(state.frame_pos[row], state.frame_rot[row])
             local = _pose(shape.offset, quat_to_matrix(np.asarray(shape.orientation)))
             size = max(shape.radius, *shape.half_extents) + shape.length / 2
-            scale = shape.radius if shape.kind == "sphere" else 1.0
             if part.name.startswith("eye"):
                 eye_r = shape.radius * EYE_SCALE
                 items.append(_Item(self._part_mesh[part.name], link @ local @ _pose((0, 0, 0), None, eye_r),
@@ -312,15 +311,13 @@ class Renderer:
                     items.append(_Item(key, model, CREAM, spec=0.12, shininess=16.0, rim=0.2, size=eye_r,
                                        name=f"lid_{part.name}", cast=False))
                 continue
-            items.append(_Item(self._part_mesh[part.name], link @ local @ _pose((0, 0, 0), None, scale),
-                               as_point(part.color), size=size, name=part.name, visible=False, cast=False))
             if group(part.name) == "hand":
                 side = 1.0 if part.name.endswith("_left") else -1.0
                 level = features.grip_level(look.grip[0 if side > 0 else 1])
                 key = self._mesh(f"fingers:{side}:{level}",
                                  lambda side=side, level=level: features.fingers(side, level / features.GRIP_LEVELS))
                 items.append(_Item(key, link, FUR, spec=0.12, shininess=16.0, rim=0.3, size=0.05,
-                                   name=f"fingers_{part.name}"))
+                                   name=part.name))
         items += self._brow_items(head, face.brow_raise, face.brow_tilt, head_at)
         return items
 
@@ -443,7 +440,7 @@ class Renderer:
         ctx.enable_only(moderngl.DEPTH_TEST)
         self._write(self.depth, "u_light_vp", self._light_vp)
         for item in items:
-            if item.cast and item.visible:
+            if item.cast:
                 self._write(self.depth, "u_model", item.model)
                 self._meshes[item.mesh].depth_vao.render(moderngl.TRIANGLES)
         self._write(self.skin_depth, "u_light_vp", self._light_vp)
@@ -471,9 +468,11 @@ class Renderer:
             self._set(prog, "u_shadow_offset", 0.004)
         self.shadow_tex.use(location=0)
         # The skin first (it hides much of the chair), then near to far, floor last.
-        self._draw_skin(bones, look or CreatureLook())
+        glow_bone, glow_color = self._glow(aids)
+        self._draw_skin(bones, look or CreatureLook(), glow_bone, glow_color)
+        glowing = self.creature.parts[glow_bone].name if glow_bone >= 0 else None
         eye = np.asarray(camera.eye, dtype=float)
-        order = sorted((it for it in items if it.visible),
+        order = sorted(items,
                        key=lambda it: (it.mode == MODE_FLOOR, float(np.linalg.norm(it.model[:3, 3] - eye))))
         for item in order:
             # Lids are open shells: both faces are drawn (the shader lights the back face as its own).
@@ -481,6 +480,9 @@ class Renderer:
                 ctx.disable(moderngl.CULL_FACE)
                 self._draw(item)
                 ctx.enable(moderngl.CULL_FACE)
+            elif item.name == glowing:  # the fingers of a highlighted hand glow with its skin
+                tint = tuple(0.5 * a + 0.5 * b for a, b in zip(item.color, glow_color, strict=True))
+                self._draw(dataclasses.replace(item, color=tint, rim=0.8))
             else:
                 self._draw(item)
         if aids is not None:
@@ -488,9 +490,25 @@ class Renderer:
         ctx.enable_only(moderngl.NOTHING)
         target.depth_mask = True
 
-    def _draw_skin(self, bones: bytes, look: CreatureLook) -> None:
-        """The creature's skin, posed by `bones` (P column-major mat4), with the look's mouth."""
+    def _glow(self, aids: Aids | None) -> tuple[int, Point]:
+        """(part index, colour) of the creature part the aids highlight on the skin, or (-1, any):
+        the first creature part among `highlights`, else the focus if it is one."""
+        if aids is None:
+            return -1, self.palette.highlight
+        wanted = list(aids.highlights) + ([(aids.focus, self.palette.highlight)] if aids.focus else [])
+        names = [part.name for part in self.creature.parts]
+        for name, color in wanted:
+            if name in names:
+                return names.index(name), color
+        return -1, self.palette.highlight
+
+    def _draw_skin(self, bones: bytes, look: CreatureLook, glow_bone: int = -1,
+                   glow_color: Point = PALETTE.highlight) -> None:
+        """The creature's skin, posed by `bones` (P column-major mat4), with the look's mouth and
+        the body part `glow_bone` (index into the parts, -1 none) glowing in `glow_color`."""
         prog = self.skin_prog
+        self._set(prog, "u_glow_bone", int(glow_bone))
+        self._set(prog, "u_glow_color", glow_color)
         prog["u_bones"].write(bones)
         self._set(prog, "u_head_rest", tuple(float(v) for v in self._head_rest))
         self._set(prog, "u_mouth", (float(look.face.mouth_curve), float(look.face.mouth_open)))
@@ -549,15 +567,19 @@ class Renderer:
         """Outlines, rays, markers and the translucent view cone, after the opaque scene."""
         ctx = self.ctx
         pal = self.palette
-        if aids.focus is not None:
-            # Inverted hull: the focused body drawn a little larger, back faces only, unlit.
+        outlines = ([(aids.focus, pal.highlight)] if aids.focus is not None else []) + list(aids.highlights)
+        parts = {part.name for part in self.creature.parts}
+        if outlines:
+            # Inverted hull: the object drawn a little larger, back faces only, unlit (a creature part
+            # glows on the skin instead, see _glow).
             ctx.cull_face = "front"
-            for item in items:
-                if item.name == aids.focus:
-                    centre = item.model[:3, 3]
-                    grow = 1.0 + 0.007 / max(item.size, 1e-3)
-                    model = _pose(centre) @ _pose((0, 0, 0), None, grow) @ _pose(-centre) @ item.model
-                    self._draw(self._unlit(item.mesh, model, pal.highlight, 1.0))
+            for name, color in outlines:
+                for item in items:
+                    if item.name == name and name not in parts:
+                        centre = item.model[:3, 3]
+                        grow = 1.0 + 0.007 / max(item.size, 1e-3)
+                        model = _pose(centre) @ _pose((0, 0, 0), None, grow) @ _pose(-centre) @ item.model
+                        self._draw(self._unlit(item.mesh, model, color, 1.0))
             ctx.cull_face = "back"
         ctx.enable(moderngl.BLEND)
         ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
@@ -580,6 +602,12 @@ class Renderer:
             radius = 0.006 + 0.018 * math.sqrt(level)
             color = as_point(np.asarray(pal.contact_low) * (1 - level) + np.asarray(pal.contact_high) * level)
             self._draw(self._unlit(ball, _pose(p, None, radius), color, 0.9))
+        if aids.drop_line is not None:
+            top, bottom = (np.asarray(p, dtype=float) for p in aids.drop_line)
+            self._draw(self._stick(top, bottom, 0.0015, pal.drop_line, 0.7))
+            ring = self._mesh("ring", lambda: meshes.torus(1.0, 0.12, 24, 6))
+            self._draw(self._unlit(ring, _pose(bottom + np.array([0.0, 0.0, 0.002]), None, 0.014),
+                                   pal.drop_line, 0.7))
         for point in aids.reach_targets:
             p = np.asarray(point, dtype=float)
             self._draw(self._unlit(ball, _pose(p, None, 0.012), pal.reach, 0.9))

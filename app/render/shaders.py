@@ -22,8 +22,10 @@ out vec3 v_normal;
 out vec3 v_local_n;
 out vec3 v_color;
 out float v_tint;
+out float v_glow;
 void main() {
     vec4 w = u_model * vec4(in_pos, 1.0);
+    v_glow = 0.0;
     v_world = w.xyz;
     v_normal = mat3(u_model) * in_normal;
     v_local_n = in_normal;
@@ -59,6 +61,8 @@ in vec3 v_normal;
 in vec3 v_local_n;
 in vec3 v_color;
 in float v_tint;
+in float v_glow;
+uniform vec3 u_glow_color;
 out vec4 f_color;
 
 vec3 lin(vec3 c) { return pow(max(c, vec3(0.0)), vec3(2.2)); }
@@ -169,6 +173,9 @@ void main() {
              + rim * vec3(1.0, 0.88, 0.72) * 0.5 + a * glow;
     c = vec3(1.0) - exp(-c * 1.1);
     c = pow(c, vec3(1.0 / 2.2));
+    // A highlighted body part: tinted, brightest at its silhouette.
+    float edge = pow(1.0 - max(dot(n, V), 0.0), 2.0);
+    c = mix(c, u_glow_color, v_glow * (0.30 + 0.55 * edge));
     float fog = smoothstep(u_fog_range.x, u_fog_range.y, length(u_cam_pos - v_world));
     f_color = vec4(mix(c, u_fog_color, fog), u_alpha);
 }
@@ -179,6 +186,7 @@ SKIN_VS = """
 uniform mat4 u_bones[NBONES];
 uniform mat4 u_view_proj;
 uniform vec3 u_head_rest;
+uniform int u_glow_bone;
 in vec3 in_pos;
 in vec3 in_normal;
 in vec3 in_color;
@@ -189,7 +197,10 @@ out vec3 v_normal;
 out vec3 v_local_n;
 out vec3 v_color;
 out float v_tint;
+out float v_glow;
 void main() {
+    // How much this vertex belongs to the highlighted body part (-1: none).
+    v_glow = dot(in_weights, vec4(equal(ivec4(in_bones + 0.5), ivec4(u_glow_bone))));
     // Linear-blend skinning: each bone matrix is its link's pose now times its rest pose's inverse.
     mat4 m = u_bones[int(in_bones.x)] * in_weights.x + u_bones[int(in_bones.y)] * in_weights.y
            + u_bones[int(in_bones.z)] * in_weights.z + u_bones[int(in_bones.w)] * in_weights.w;
