@@ -63,6 +63,8 @@ LID_SCALE = 1.08
 #: open, the whole iris shows; closed, the lids overlap below the centre, as in a real blink.
 UPPER_LID_DEG = (40.0, -22.0)
 LOWER_LID_DEG = (-56.0, -12.0)
+#: Share of the gaze's elevation the open lids follow, as real lids do: looking down lowers them.
+LID_FOLLOW = 0.6
 #: Brows: height above the eyes' centre (m), half spacing (m), resting tilt (rad, outer ends down).
 BROW_HEIGHT, BROW_SPACING, BROW_REST_TILT = 0.036, 0.037, 0.12
 BROW_COLOR = (0.58, 0.31, 0.16)
@@ -303,9 +305,11 @@ class Renderer:
                                    as_point(part.color), MODE_EYE, size=size, spec=0.18, shininess=18.0,
                                    name=part.name, cast=False))
                 centre = np.asarray(part.at, dtype=float) + np.asarray(shape.offset) - head_at
+                gaze = head[:3, :3].T @ state.frame_rot[row][:, 0]  # the eye's axis in the head's frame
+                follow = LID_FOLLOW * math.degrees(math.asin(float(np.clip(gaze[2], -1.0, 1.0))))
                 for upper, (open_deg, shut_deg), amount in ((True, UPPER_LID_DEG, face.upper_lid),
                                                             (False, LOWER_LID_DEG, face.lower_lid)):
-                    edge = math.radians(open_deg + (shut_deg - open_deg) * amount)
+                    edge = math.radians(open_deg + follow + (shut_deg - open_deg - follow) * amount)
                     key = self._mesh(f"lid:{upper}", lambda upper=upper: features.lid(upper))
                     model = head @ _pose(centre, _rot_y(-edge), eye_r * LID_SCALE)
                     items.append(_Item(key, model, CREAM, spec=0.12, shininess=16.0, rim=0.2, size=eye_r,

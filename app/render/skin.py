@@ -33,7 +33,7 @@ from app.world.body import ASSET, BodySpec, PartSpec, load_body_spec
 
 SKIN_ASSET = ASSET.parent / "creature_skin.npz"
 #: Bumped whenever the look primitives or the builder change, so shipped meshes go stale.
-BUILDER_VERSION = 9
+BUILDER_VERSION = 10
 #: Marching-cubes voxel (m): 4 mm resolves a 9 mm finger-less palm edge and the ears' rims.
 VOXEL = 0.004
 #: Triangles kept after decimation: a smooth silhouette at the exhibit's distance; llvmpipe's cost
@@ -174,19 +174,20 @@ def part_distance(part: PartSpec, p: np.ndarray) -> np.ndarray:
         return _round_box(p, com, np.asarray(part.half_extents) * np.array([1.0, 0.95, 1.0]), 0.05)
     if g == "chest":
         # Narrower at the top than the collision box: shoulders slope, the belly is round.
-        upper = _ellipsoid(p, com + np.array([0.0, 0.0, 0.015]), np.array([0.075, 0.118, 0.088]))
-        d = smooth_min(upper, _round_box(p, com - np.array([0.0, 0.0, 0.02]),
-                                         np.array([0.074, 0.11, 0.06]), 0.055), 0.03)
+        # A soft round chest widening into the belly, no corners.
+        upper = _ellipsoid(p, com + np.array([0.0, 0.0, 0.01]), np.array([0.078, 0.118, 0.095]))
+        d = smooth_min(upper, _ellipsoid(p, com - np.array([-0.006, 0.0, 0.045]),
+                                         np.array([0.082, 0.112, 0.075])), 0.04)
         for s in (1.0, -1.0):  # shoulders sloping from the neck to where the arms hang
-            d = smooth_min(d, _capsule(p, com + np.array([-0.005, s * 0.03, 0.10]),
-                                       com + np.array([-0.005, s * 0.14, 0.055]), 0.042, 0.038), 0.04)
+            d = smooth_min(d, _capsule(p, com + np.array([-0.008, s * 0.03, 0.095]),
+                                       com + np.array([-0.008, s * 0.14, 0.05]), 0.04, 0.037), 0.06)
         return d
     if g == "abdomen":
         return _capsule(p, at + np.array([0.012, 0.0, 0.0]), np.asarray(part.end), 0.095, 0.082)
     if g == "neck":
         return _capsule(p, at, np.asarray(part.end), 0.05, 0.048)
     if g == "upper_arm":
-        return _capsule(p, at, np.asarray(part.end), 0.039, 0.031)
+        return _capsule(p, at, np.asarray(part.end), 0.041, 0.033)
     if g == "lower_arm":
         return _capsule(p, at, np.asarray(part.end), 0.031, 0.026)
     if g == "hand":
