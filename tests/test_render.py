@@ -450,3 +450,22 @@ def test_highlights_and_drop_line(off: Offscreen, state: WorldState, image: np.n
     mid = line[int((r0 + r1) / 2) - 1:int((r0 + r1) / 2) + 2, int(c0) - 3:int(c0) + 4].astype(int)
     ref = image[int((r0 + r1) / 2) - 1:int((r0 + r1) / 2) + 2, int(c0) - 3:int(c0) + 4].astype(int)
     assert np.abs(mid - ref).sum(axis=2).max() > 60
+
+
+def test_stale_skin_without_the_builder_is_a_clear_error(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """A skin built from another body, and no scikit-image to rebuild it: RenderUnavailable naming
+    the mesh file and the command that regenerates it, not an ImportError."""
+    import dataclasses
+    import sys
+
+    from app.render import skin as skin_module
+
+    shipped = read_skin()
+    assert shipped is not None
+    stale = tmp_path / "creature_skin.npz"
+    skin_module.save_skin(dataclasses.replace(shipped, source="another body"), stale)
+    monkeypatch.setitem(sys.modules, "skimage.measure", None)
+    monkeypatch.setattr(skin_module, "_BUILT", {})
+    with pytest.raises(RenderUnavailable, match="python -m app.render.skin") as info:
+        skin_module.load_skin(load_body_spec(), stale)
+    assert "creature_skin.npz" in str(info.value)

@@ -384,12 +384,19 @@ def read_skin(path: Path = SKIN_ASSET) -> Skin | None:
                     data["indices"].astype(np.uint32), str(data["source"]), shadow)
 
 
+_BUILT: dict[str, Skin] = {}
+
+
 def load_skin(spec: BodySpec, path: Path = SKIN_ASSET) -> Skin:
-    """The shipped skin when it was built from this body, else a fresh build in memory."""
+    """The shipped skin when it was built from this body, else a fresh build in memory (once per
+    process and body: every later renderer reuses it)."""
     skin = read_skin(path)
-    if skin is not None and skin.source == source_hash(spec):
+    key = source_hash(spec)
+    if skin is not None and skin.source == key:
         return skin
-    return build_skin(spec)
+    if key not in _BUILT:
+        _BUILT[key] = build_skin(spec)
+    return _BUILT[key]
 
 
 def main(argv: list[str] | None = None) -> int:
