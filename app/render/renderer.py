@@ -471,14 +471,19 @@ class Renderer:
             self._set(prog, "u_shadow", 0)
             self._set(prog, "u_shadow_offset", 0.004)
         self.shadow_tex.use(location=0)
-        # The skin first (it hides much of the chair), then near to far, floor last.
+        # Near to far, floor last, so depth testing skips hidden fragments early: the table before the
+        # skin (it hides the legs and the lower belly), the skin before the chair it hides.
         glow_bone, glow_color = self._glow(aids)
-        self._draw_skin(bones, look or CreatureLook(), glow_bone, glow_color)
         glowing = self.creature.parts[glow_bone].name if glow_bone >= 0 else None
         eye = np.asarray(camera.eye, dtype=float)
-        order = sorted(items,
-                       key=lambda it: (it.mode == MODE_FLOOR, float(np.linalg.norm(it.model[:3, 3] - eye))))
+        chest_row = self.creature.part_link[self.creature.parts[self._index("chest")].name] + 1
+        skin_at = float(np.linalg.norm(state.frame_pos[chest_row] - eye))
+        order = sorted(items, key=lambda it: (it.mode == MODE_FLOOR, float(np.linalg.norm(it.model[:3, 3] - eye))))
+        skin_drawn = False
         for item in order:
+            if not skin_drawn and (item.mode == MODE_FLOOR or np.linalg.norm(item.model[:3, 3] - eye) > skin_at):
+                self._draw_skin(bones, look or CreatureLook(), glow_bone, glow_color)
+                skin_drawn = True
             # Lids are open shells: both faces are drawn (the shader lights the back face as its own).
             if item.name.startswith("lid_"):
                 ctx.disable(moderngl.CULL_FACE)
@@ -489,6 +494,8 @@ class Renderer:
                 self._draw(dataclasses.replace(item, color=tint, rim=0.8))
             else:
                 self._draw(item)
+        if not skin_drawn:
+            self._draw_skin(bones, look or CreatureLook(), glow_bone, glow_color)
         if aids is not None:
             self._draw_aids(state, aids, items)
         ctx.enable_only(moderngl.NOTHING)

@@ -120,34 +120,46 @@ void main() {
         albedo = mix(albedo, vec3(0.98, 0.55, 0.48), cheek * 0.65);
         albedo = mix(albedo, vec3(0.38, 0.12, 0.10), mouth);
     } else if (u_mode == 5) {
-        // Skin: the face about the head's rest centre (v_local_n), in directions from it.
+        // Skin: the face about the head's rest centre (v_local_n), in directions from it.  The face
+        // and belly are worked out only where they can be (most of the body skips them); their
+        // edges' widths come from derivatives taken here, outside those branches.
         float r = length(v_local_n);
         vec3 d = v_local_n / max(r, 1e-6);
-        float face = (1.0 - smoothstep(0.11, 0.13, r)) * band(d.x, 0.45);
         float y = d.y / 0.30;
-        float yy = min(y * y, 1.0);
-        float curve = u_mouth.x, open = u_mouth.y;
-        float top = -0.50 + 0.11 * curve * (yy - 0.35);
-        float bottom = top - 0.16 * open * (1.0 - yy);
-        float t = 0.022;
-        float across = 1.0 - band(abs(y), 1.0);
-        float mouth = band(d.z, bottom - t) * (1.0 - band(d.z, top + t)) * across * face;
-        float inside = band(d.z, bottom) * (1.0 - band(d.z, top)) * across * face * step(0.02, open);
-        float nose = (1.0 - band(length(vec2(d.y * 1.15, (d.z + 0.27) * 1.5)), 0.10)) * face;
-        float cheek_r = length(vec2((abs(d.y) - 0.50) / 1.2, d.z + 0.33));
-        float cheek = (1.0 - smoothstep(0.05, 0.15, cheek_r)) * face;
-        // Cream: a face mask below the brow line and an oval belly (rest positions: no seams).
-        float mask = (1.0 - smoothstep(0.11, 0.13, r)) * smoothstep(0.40, 0.54, d.x - 0.8 * max(d.z - 0.02, 0.0))
-                   * smoothstep(-0.80, -0.68, d.z);
+        float fx = fwidth(d.x) * 0.75 + 1e-5, fy = fwidth(y) * 0.75 + 1e-5, fz = fwidth(d.z) * 0.75 + 1e-5;
+        float mask = 0.0;
+        if (r < 0.13) {
+            float face = (1.0 - smoothstep(0.11, 0.13, r)) * smoothstep(0.45 - fx, 0.45 + fx, d.x);
+            float yy = min(y * y, 1.0);
+            float curve = u_mouth.x, open = u_mouth.y;
+            float top = -0.50 + 0.11 * curve * (yy - 0.35);
+            float bottom = top - 0.16 * open * (1.0 - yy);
+            float t = 0.022;
+            float across = 1.0 - smoothstep(1.0 - fy, 1.0 + fy, abs(y));
+            float mouth = smoothstep(bottom - t - fz, bottom - t + fz, d.z)
+                        * (1.0 - smoothstep(top + t - fz, top + t + fz, d.z)) * across * face;
+            float inside = smoothstep(bottom - fz, bottom + fz, d.z) * (1.0 - smoothstep(top - fz, top + fz, d.z))
+                         * across * face * step(0.02, open);
+            float nr = length(vec2(d.y * 1.15, (d.z + 0.27) * 1.5));
+            float nose = (1.0 - smoothstep(0.10 - 1.5 * fz, 0.10 + 1.5 * fz, nr)) * face;
+            float cheek_r = length(vec2((abs(d.y) - 0.50) / 1.2, d.z + 0.33));
+            float cheek = (1.0 - smoothstep(0.05, 0.15, cheek_r)) * face;
+            // Cream: a face mask below the brow line (rest positions: no seams).
+            mask = (1.0 - smoothstep(0.11, 0.13, r)) * smoothstep(0.40, 0.54, d.x - 0.8 * max(d.z - 0.02, 0.0))
+                 * smoothstep(-0.80, -0.68, d.z);
+            albedo = mix(albedo, u_cream, mask);
+            albedo = mix(albedo, vec3(0.99, 0.58, 0.52), cheek * 0.55);
+            albedo = mix(albedo, vec3(0.30, 0.11, 0.09), mouth);
+            albedo = mix(albedo, vec3(0.55, 0.16, 0.16), inside);
+            albedo = mix(albedo, vec3(0.22, 0.12, 0.10), nose);
+            spec_k = mix(spec_k, 0.8, nose);
+        }
         vec3 b = v_local_n - u_belly;
-        float oval = length(vec2(b.y / u_belly_radii.x, b.z / u_belly_radii.y));
-        mask = max(mask, smoothstep(-0.02, 0.0, b.x) * (1.0 - smoothstep(0.85, 1.0, oval)));
-        albedo = mix(albedo, u_cream, mask);
-        albedo = mix(albedo, vec3(0.99, 0.58, 0.52), cheek * 0.55);
-        albedo = mix(albedo, vec3(0.30, 0.11, 0.09), mouth);
-        albedo = mix(albedo, vec3(0.55, 0.16, 0.16), inside);
-        albedo = mix(albedo, vec3(0.22, 0.12, 0.10), nose);
-        spec_k = mix(spec_k, 0.8, nose);
+        if (b.x > -0.02) {
+            // The cream belly: an oval on the trunk's front.
+            float oval = length(vec2(b.y / u_belly_radii.x, b.z / u_belly_radii.y));
+            albedo = mix(albedo, u_cream, smoothstep(-0.02, 0.0, b.x) * (1.0 - smoothstep(0.85, 1.0, oval)));
+        }
     } else if (u_mode == 4) {
         // Floor: large soft tiles.
         vec2 cell = floor(v_world.xy / 0.5);
