@@ -25,7 +25,7 @@ import numpy as np
 
 from app.config import Config
 from app.render import features, meshes
-from app.render.camera import Camera, look_at, orthographic
+from app.render.camera import EXHIBIT_EYE, Camera, look_at, orthographic
 from app.render.common import PALETTE, Aids, Palette, Point, RenderUnavailable, as_point, contact_marks
 from app.render.face import CreatureLook
 from app.render.shaders import (
@@ -121,7 +121,11 @@ class _GpuSkin:
     def __init__(self, ctx: moderngl.Context, skin: Skin, scene: moderngl.Program,
                  depth: moderngl.Program) -> None:
         self.vbo = ctx.buffer(skin.interleaved().tobytes())
-        self.ibo = ctx.buffer(skin.indices.astype("u4").tobytes())
+        # Triangles nearest the exhibit camera first (at rest): the arms and the face are drawn before
+        # the chest and the back they hide, so depth testing rejects those fragments before shading.
+        centroid = skin.positions[skin.indices].mean(axis=1)
+        order = np.argsort(np.linalg.norm(centroid - np.asarray(EXHIBIT_EYE), axis=1), kind="stable")
+        self.ibo = ctx.buffer(skin.indices[order].astype("u4").tobytes())
         self.vao = ctx.vertex_array(
             scene, [(self.vbo, "3f 3f 3f 4f 4f", "in_pos", "in_normal", "in_color", "in_bones", "in_weights")],
             index_buffer=self.ibo, index_element_size=4)
