@@ -469,3 +469,25 @@ def test_stale_skin_without_the_builder_is_a_clear_error(monkeypatch: pytest.Mon
     with pytest.raises(RenderUnavailable, match="python -m app.render.skin") as info:
         skin_module.load_skin(load_body_spec(), stale)
     assert "creature_skin.npz" in str(info.value)
+
+
+def test_open_lids_follow_the_gaze_down(world: World, off: Offscreen, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Looking down, the upper lids come down with the eyes (as real lids do): less of the eye shows
+    above its centre than if the lids stayed put."""
+    from app.render import renderer
+
+    configured = renderer.LID_FOLLOW
+    assert configured > 0.0
+    try:
+        set_pose(world, 0.0, 0.4)
+        st = world.read_state(1.0, 2000)
+        centres = eye_boxes(st, world)
+        shown = {}
+        for follow in (configured, 0.0):
+            monkeypatch.setattr(renderer, "LID_FOLLOW", follow)
+            img = off.render(st)
+            shown[follow] = sum(eye_share(img[: c[1] + 1], (c[0], c[1]), 6) for c in centres)
+    finally:
+        set_pose(world)
+    assert shown[0.0] > 0.0
+    assert shown[configured] < 0.85 * shown[0.0], shown
