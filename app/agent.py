@@ -6,15 +6,17 @@ decided, for traces, logs and visual aids) and motor commands out.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from app.appetite import Appetite
 from app.attention import AttentionState, attend
 from app.config import Config
 from app.mind import Decision, Mind
 from app.motion.controller import BodyController, MotionReport
 from app.motion.gaze import GazeCommand
+from app.motion.grasp import HandAction, Hands
 from app.rotations import angle_between
 from app.senses.touch import TouchPercept, feel
 from app.senses.vision import VisualPercept, see
@@ -43,6 +45,7 @@ class MotorCommand:
     torques: list[list[float]]
     eye_angles: np.ndarray  # (4,)
     eye_rates: np.ndarray   # (4,)
+    hand_actions: tuple[HandAction, ...] = ()  # grasps, grips, releases, bites for the world
 
 
 class Agent:
@@ -53,6 +56,8 @@ class Agent:
         self.config = config
         self.mind = Mind(config.mind, config.attention)
         self.body = BodyController(creature, config)
+        self.hands = Hands(creature, config)
+        self.appetite = Appetite(config)
         self._previous: tuple[str, str, str] | None = None
 
     def reconfigure(self, config: Config) -> None:
@@ -63,17 +68,28 @@ class Agent:
         self.body.config = config
         self.body.gaze.config = config.gaze
         self.body.reach.config = config.reach
+        self.hands.config = config
+        self.appetite.config = config
 
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
         visual = see(state, self.creature, self.config.vision)
         touch = feel(state, self.creature, self.config.touch)
-        attention = attend(visual, touch, self.config.attention, self.mind.interests, self._previous)
+        self.appetite.notice(state)
+        interests = self.appetite.interests(self.mind.interests, state.t)
+        attention = attend(visual, touch, self.config.attention, interests, self._previous)
         self._previous = attention.focus_key
         decision = self.mind.decide(attention)
-        torques, gaze, report = self.body.update(state.t, state, decision)
+        if self.config.hands.grasp:
+            decision = self.appetite.offered(decision, visual, self.hands.mouth(state)[0], state.t)
+        palms = self.body.reach.palms(state)
+        handling = self.hands.update(state.t, state, decision, palms)
+        moving = decision
+        if handling.item is not None and handling.item == decision.focus:
+            moving = replace(decision, reach=False)  # the handling carries it; the free hand stays out
+        torques, gaze, report = self.body.update(state.t, state, moving, handling)
         error = None
         if decision.target is not None:
             error = float(np.degrees(angle_between(visual.eyes.gaze, decision.target - visual.eyes.position)))
         thought = Thought(state.t, visual, touch, attention, decision, gaze, report, error)
-        return thought, MotorCommand(torques, gaze.angles, gaze.rates)
+        return thought, MotorCommand(torques, gaze.angles, gaze.rates, handling.actions)

@@ -168,6 +168,44 @@ class ObjectKind:
     color: tuple[float, ...] = field(metadata=rule(0.0, 1.0, length=3))
     friction: float = field(metadata=rule(0.0, 10.0))
     rolling_friction: float = field(metadata=rule(0.0, 1.0))
+    edible: bool = False  # the creature eats it when it brings it to its mouth
+
+
+@dataclass(frozen=True)
+class HandsConfig:
+    """The creature's hands: grasping what it reaches for, handling it, eating, being fed."""
+
+    grasp: bool
+    arrive_gap: float = field(metadata=rule(0.0, 0.5))
+    close_time: float = field(metadata=rule(0.01, 5.0))
+    grip_force: float = field(metadata=rule(0.0, 1e4, low_open=True))
+    held_mass_share: float = field(metadata=rule(0.001, 1.0))
+    look_point: tuple[float, ...] = field(metadata=rule(length=3))
+    look_time: float = field(metadata=rule(0.0, 60.0))
+    mouth_offset: tuple[float, ...] = field(metadata=rule(length=3))
+    bites: int = field(metadata=rule(1, 100))
+    eat_time: float = field(metadata=rule(0.1, 60.0))
+    bite_gap: float = field(metadata=rule(0.0, 0.5))
+    put_down_lift: float = field(metadata=rule(0.0, 0.5))
+    regrasp_after: float = field(metadata=rule(0.0, 1e4))
+    give_up_after: float = field(metadata=rule(0.1, 1e4))
+    offer_distance: float = field(metadata=rule(0.0, 2.0))
+    tug_time: float = field(metadata=rule(0.0, 10.0))
+    tug_pull: float = field(metadata=rule(0.0, 100.0))
+    offered_grip: float = field(metadata=rule(0.0, 1e4))
+    sated_drop: float = field(metadata=rule(0.0, 100.0))
+    sated_recovery: float = field(metadata=rule(0.1, 1e5))
+
+
+@dataclass(frozen=True)
+class RestockConfig:
+    """Apples that were eaten or left the table come back, rolling in from the side."""
+
+    enabled: bool
+    after: float = field(metadata=rule(0.0, 1e5))
+    off_table_below: float = field(metadata=rule(0.0, 10.0))
+    roll_from: float = field(metadata=rule(0.0, 2.0))
+    roll_speed: float = field(metadata=rule(0.0, 10.0))
 
 
 @dataclass(frozen=True)
@@ -199,6 +237,8 @@ class Config:
     actuation: ActuationConfig
     pointer: PointerConfig
     scene: SceneConfig
+    hands: HandsConfig
+    restock: RestockConfig
     source: str = ""
 
     def with_overrides(self, overrides: Mapping[str, Any], source: str) -> Config:

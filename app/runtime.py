@@ -17,7 +17,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from app.agent import Agent, Thought
+from app.agent import Agent, MotorCommand, Thought
 from app.config import Config, ObjectSpec
 from app.physics import Physics
 from app.world.body import BodySpec, load_body_spec
@@ -89,11 +89,28 @@ class Runtime:
         self.snapshot = self._think()
 
     def _think(self) -> Snapshot:
+        self.world.settle_tug(self.clock.control_dt)
         state = self.world.read_state(self.clock.t, self.clock.step)
         thought, command = self.agent.tick(state)
         self.world.set_torques(command.torques)
         self.world.set_eye_targets(command.eye_angles, command.eye_rates)
+        self._act(command)
         return Snapshot(state, thought)
+
+    def _act(self, command: MotorCommand) -> None:
+        """Carry out the hands' actions (grasps, grips, releases, bites) in the world."""
+        world = self.world
+        for action in command.hand_actions:
+            if action.kind == "grasp" and action.hand and action.name:
+                world.hand_grasp(action.hand, action.name, action.value)
+            elif action.kind == "grip" and action.hand:
+                world.hand_grip(action.hand, action.value)
+            elif action.kind == "release" and action.hand:
+                world.hand_release(action.hand)
+            elif action.kind == "bite" and action.name in world.object_names:
+                world.bite(action.name, action.value)
+            elif action.kind == "eat" and action.name in world.object_names:
+                world.eat(action.name)
 
     def tick(self) -> Snapshot:
         """One control period: input, `control_steps` physics steps, then senses to motion

@@ -54,6 +54,9 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
         "reach_targets": {h: _vec(p) for h, p in thought.motion.reach_targets.items()},
         "pointer": _vec(state.position("pointer")),
         "held": state.held,
+        "holding": dict(state.holding),
+        "grip": [_num(g) for g in thought.motion.grip],
+        "events": [{"kind": k, "subject": s, **dict(d)} for k, s, d in state.events],
         "objects": {n: _vec(p) for n, p, label in zip(state.names, state.obj_pos, state.labels, strict=True)
                     if label not in ("pointer", "table")},
         "items": [

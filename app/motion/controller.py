@@ -17,6 +17,7 @@ import numpy as np
 from app.config import Config
 from app.mind import Decision
 from app.motion.gaze import Gaze, GazeCommand
+from app.motion.grasp import Handling
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
@@ -39,6 +40,7 @@ class MotionReport:
     gaze_target: np.ndarray | None
     reach_targets: dict[str, np.ndarray]
     palms: dict[str, np.ndarray]
+    grip: tuple[float, float] = (0.0, 0.0)  # (left, right) hand closing: 0 open .. 1 closed
 
 
 def _group(name: str) -> str:
@@ -81,6 +83,10 @@ class BodyController:
             if j.kind == "eye":
                 self.eye_dofs[j.dof] = True
         self.arm_weight = {h: self._weights(h) for h in ("left", "right")}
+        #: A palm carrying something moves by its arm alone: the trunk bending back to bring an
+        #: apple to the mouth would carry the mouth away with it.
+        self.arm_only = {h: self._mask(lambda n, h=h: _group(n) in ARM_PARTS and n.endswith(h))
+                         for h in ("left", "right")}
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
 
@@ -121,14 +127,19 @@ class BodyController:
         return kp, kd
 
     # ------------------------------------------------------------------------------------
-    def update(self, t: float, state: WorldState,
-               decision: Decision) -> tuple[list[list[float]], GazeCommand, MotionReport]:
-        """One control tick: torques per pybullet joint, the eye command, and a report."""
+    def update(self, t: float, state: WorldState, decision: Decision,
+               handling: Handling | None = None) -> tuple[list[list[float]], GazeCommand, MotionReport]:
+        """One control tick: torques per pybullet joint, the eye command, and a report.
+        `handling` (the grasp controller's) overrides the gaze target and the holding palms' paths."""
         axes, origins = dof_axes(state, self.table)
         look_at = decision.target if decision.look else None
+        if handling is not None and handling.look is not None:
+            look_at = handling.look
         gaze = self.gaze.update(t, state, look_at)
         reaching = self.reach.update(t, state, decision.target if decision.reach else None,
                                      decision.target_size)
+        if handling is not None and handling.goals:
+            reaching = {**reaching, **handling.goals}
         palms = self.reach.palms(state)
 
         rows: list[np.ndarray] = []
@@ -139,7 +150,8 @@ class BodyController:
             lin, _ = jacobian(state, self.table, hand_rows, points, axes, origins)
             for k, hand in enumerate(reaching):
                 want, velocity, _ = reaching[hand]
-                rows.append(lin[k] * self.arm_weight[hand])
+                carried = handling is not None and hand in handling.goals
+                rows.append(lin[k] * (self.arm_only[hand] if carried else self.arm_weight[hand]))
                 errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
         if gaze.head_omega is not None:
             _, rot = jacobian(state, self.table, np.asarray([self.head_row]),
@@ -163,7 +175,8 @@ class BodyController:
             step *= limit / biggest
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
-        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms)
+        grip = handling.grip if handling is not None else (0.0, 0.0)
+        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms, grip)
         return torques, gaze, report
 
     def joint_damping(self) -> dict[int, float]:

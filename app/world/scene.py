@@ -97,6 +97,12 @@ class World:
         self.step_observer: StepObserver = no_observer
         self._held: Thing | None = None
         self._grasp: int | None = None
+        self._held_part: str | None = None  # a body part the hand holds instead of an object
+        #: The creature's own grasps: hand ("left"/"right") -> (the object, its constraint).
+        self._hand_holds: dict[str, tuple[Thing, int]] = {}
+        self._tug_for = 0.0                   # s both the hand and the creature have held one object
+        self._tug = (0.0, 0.0, 0.0)           # N: the creature's pull on the player's hand
+        self._events: list[tuple[str, str | None, dict]] = []
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
         self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
         self._torque_links = [j.links[0] for j in body_joints]
@@ -168,6 +174,8 @@ class World:
             raise KeyError(f"no removable object named {name!r}")
         if self._held is thing:
             self.release()
+        for hand in [h for h, (held, _) in self._hand_holds.items() if held is thing]:
+            self.hand_release(hand)
         self.physics.removeBody(thing.body_id)
         self._things.remove(thing)
         del self._by_name[name], self._by_id[thing.body_id]
@@ -200,11 +208,23 @@ class World:
         b = np.asarray(self.physics.getBasePositionAndOrientation(thing.body_id)[0])
         return float(np.linalg.norm(a - b) - self.pointer.radius - thing.radius)
 
+    def part_gap(self, part: str) -> float:
+        """Distance between the surfaces of the hand and the named body part (m; < 0 pressing in)."""
+        link = self.creature.part_link[part] if part != "waist" else -1
+        reach = self.config.pointer.grab_gap + 1.0
+        points = self.physics.getClosestPoints(self.pointer.body_id, self.creature.body_id, reach,
+                                               -1, link)
+        return min((float(p[8]) for p in points), default=math.inf)
+
     def grab(self, name: str) -> None:
-        """Grasp an object within `pointer.grab_gap` of the hand, holding it where it is."""
+        """Grasp an object, or a body part of the creature (`hand_left`, `head`, ...), within
+        `pointer.grab_gap` of the hand, holding it where it is."""
+        if name in self.creature.part_link or name == "waist":
+            self._grab_part(name)
+            return
         thing = self._by_name.get(name)
         if thing is None or thing.label in (POINTER, "table"):
-            raise GrabError(f"there is no object named {name!r} to grab")
+            raise GrabError(f"there is no object or body part named {name!r} to grab")
         gap = self.gap(name)
         if gap > self.config.pointer.grab_gap:
             raise GrabError(f"{name!r} is {gap:.3f} m from the hand; a grasp needs at most "
@@ -223,18 +243,207 @@ class World:
         self._held = thing
         self._lift = -ph.gravity * (self.config.pointer.mass + self.config.scene.kinds[thing.label].mass)
 
+    def _grab_part(self, part: str) -> None:
+        """Take the creature by a body part: a force-limited constraint from the hand to the part,
+        so the part follows the hand compliantly while the joints' springs and limits resist."""
+        gap = self.part_gap(part)
+        if gap > self.config.pointer.grab_gap:
+            raise GrabError(f"{part!r} is {gap:.3f} m from the hand; a grasp needs at most "
+                            f"{self.config.pointer.grab_gap:.3f} m")
+        self.release()
+        ph, cr = self.physics, self.creature
+        link = cr.part_link[part] if part != "waist" else -1
+        hand_pos, hand_orn = ph.getBasePositionAndOrientation(self.pointer.body_id)
+        if link >= 0:
+            ls = ph.getLinkState(cr.body_id, link, computeForwardKinematics=1)
+            part_pos, part_orn = ls[0], ls[1]
+        else:
+            part_pos, part_orn = ph.getBasePositionAndOrientation(cr.body_id)
+        inv_pos, inv_orn = ph.invertTransform(hand_pos, hand_orn)
+        rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, part_pos, part_orn)
+        self._grasp = ph.createConstraint(self.pointer.body_id, -1, cr.body_id, link,
+                                          ph.JOINT_POINT2POINT, [0, 0, 0], rel_pos, [0, 0, 0])
+        ph.changeConstraint(self._grasp, maxForce=self.config.pointer.grab_max_force)
+        ph.setCollisionFilterPair(self.pointer.body_id, cr.body_id, -1, link, 0)
+        self._held_part = part
+
     def release(self) -> None:
         """Let go of whatever the hand holds; it keeps its velocity (a throw)."""
         if self._grasp is not None and self._held is not None:
             self.physics.removeConstraint(self._grasp)
             self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, 1)
-        self._grasp, self._held = None, None
+        if self._grasp is not None and self._held_part is not None:
+            self.physics.removeConstraint(self._grasp)
+            part = self._held_part
+            link = self.creature.part_link[part] if part != "waist" else -1
+            self.physics.setCollisionFilterPair(self.pointer.body_id, self.creature.body_id, -1, link, 1)
+        self._grasp, self._held, self._held_part = None, None, None
         self._lift = -self.physics.gravity * self.config.pointer.mass
 
     @property
     def held(self) -> str | None:
-        """Name of the object in the hand, if any."""
-        return self._held.name if self._held else None
+        """Name of the object, or the body part, in the player's hand, if any."""
+        return self._held.name if self._held else self._held_part
+
+    # -- the creature's own hands ----------------------------------------------------------
+    @property
+    def holding(self) -> dict[str, str | None]:
+        """What each of the creature's hands holds: {"left": name or None, "right": ...}."""
+        return {h: (self._hand_holds[h][0].name if h in self._hand_holds else None) for h in ("left", "right")}
+
+    def hand_grasp(self, hand: str, name: str, max_force: float) -> None:
+        """Close the creature's `hand` on an object where it is: a fixed constraint from the palm
+        with a force limit (the grip), and no collisions between the palm and what it holds."""
+        thing = self._by_name.get(name)
+        if thing is None or thing.label in (POINTER, "table") or hand in self._hand_holds:
+            return
+        ph, cr = self.physics, self.creature
+        link = cr.part_link[f"hand_{hand}"]
+        ls = ph.getLinkState(cr.body_id, link, computeForwardKinematics=1)
+        obj_pos, obj_orn = ph.getBasePositionAndOrientation(thing.body_id)
+        inv_pos, inv_orn = ph.invertTransform(ls[0], ls[1])
+        rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
+        cid = ph.createConstraint(cr.body_id, link, thing.body_id, -1, ph.JOINT_FIXED, [0, 0, 0],
+                                  rel_pos, [0, 0, 0], parentFrameOrientation=rel_orn)
+        ph.changeConstraint(cid, maxForce=max(max_force, 1e-3))
+        for part in self._arm_links(hand):
+            ph.setCollisionFilterPair(cr.body_id, thing.body_id, part, -1, 0)
+        if not any(held is thing for held, _ in self._hand_holds.values()):
+            ph.changeDynamics(thing.body_id, -1, mass=self._mass(thing) * self.config.hands.held_mass_share)
+        self._hand_holds[hand] = (thing, cid)
+        self._events.append(("grasp", name, {"hand": hand}))
+
+    def _mass(self, thing: Thing) -> float:
+        """An object's own mass: its kind's, scaled by what is left of it after bites."""
+        kind = self.config.scene.kinds[thing.label]
+        return kind.mass * (thing.radius / kind.radius) ** 3
+
+    def _arm_links(self, hand: str) -> list[int]:
+        """The links a held object does not collide with: the holding arm (it rests in that palm,
+        against that forearm) and both hands (two hands may share it)."""
+        names = (f"upper_arm_{hand}", f"lower_arm_{hand}", "hand_left", "hand_right")
+        return [self.creature.part_link[n] for n in names]
+
+    def hand_grip(self, hand: str, max_force: float) -> None:
+        """Change the force limit of a hand's grasp (the fingers closing or opening)."""
+        if hand in self._hand_holds:
+            self.physics.changeConstraint(self._hand_holds[hand][1], maxForce=max(max_force, 1e-3))
+
+    def hand_release(self, hand: str, why: str = "open") -> None:
+        """Open the creature's hand: the object keeps its velocity."""
+        held = self._hand_holds.pop(hand, None)
+        if held is None:
+            return
+        thing, cid = held
+        self.physics.removeConstraint(cid)
+        for link in self._arm_links(hand):
+            self.physics.setCollisionFilterPair(self.creature.body_id, thing.body_id, link, -1, 1)
+        if not any(held is thing for held, _ in self._hand_holds.values()):
+            self.physics.changeDynamics(thing.body_id, -1, mass=self._mass(thing))
+        self._events.append(("let_go", thing.name, {"hand": hand, "why": why}))
+
+    def bite(self, name: str, radius: float) -> None:
+        """Shrink an object to `radius` (a bite), keeping its pose, velocity and whoever holds it.
+        A collision shape cannot be resized, so the body is rebuilt at once."""
+        thing = self._by_name[name]
+        ph = self.physics
+        pos, orn = ph.getBasePositionAndOrientation(thing.body_id)
+        vel, ang = ph.getBaseVelocity(thing.body_id)
+        hands = [h for h, (held, _) in self._hand_holds.items() if held is thing]
+        grips = {h: ph.getConstraintInfo(self._hand_holds[h][1])[10] for h in hands}
+        player = self._held is thing
+        for hand in hands:
+            cid = self._hand_holds.pop(hand)[1]
+            ph.removeConstraint(cid)
+        if player:
+            ph.removeConstraint(self._grasp)
+            self._grasp, self._held = None, None
+        kind = self.config.scene.kinds[thing.label]
+        mass = kind.mass * (radius / kind.radius) ** 3
+        if hands:
+            mass *= self.config.hands.held_mass_share
+        shape = ph.createCollisionShape(ph.GEOM_SPHERE, radius=radius)
+        body = ph.createMultiBody(mass, shape, -1, list(pos), list(orn))
+        ph.changeDynamics(body, -1, lateralFriction=kind.friction, rollingFriction=kind.rolling_friction,
+                          spinningFriction=kind.rolling_friction, restitution=0.2)
+        ph.resetBaseVelocity(body, list(vel), list(ang))
+        self._keep_awake(body)
+        ph.removeBody(thing.body_id)
+        new = Thing(thing.name, thing.label, body, radius,
+                    Shape("sphere", radius, (0.0, 0.0, 0.0), 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)))
+        self._things[self._things.index(thing)] = new
+        self._by_name[name] = new
+        del self._by_id[thing.body_id]
+        self._by_id[body] = new
+        for hand in hands:
+            self._hand_holds_quiet(hand, new, grips[hand])
+        if player:
+            self._regrab(new)
+        self._events.append(("bite", name, {"radius": round(radius, 4)}))
+
+    def _hand_holds_quiet(self, hand: str, thing: Thing, max_force: float) -> None:
+        """Re-make a hand's grasp on a rebuilt body (no event: the grasp never opened)."""
+        n = len(self._events)
+        self.hand_grasp(hand, thing.name, max_force)
+        del self._events[n:]
+
+    def _regrab(self, thing: Thing) -> None:
+        """Re-make the player's grasp on a rebuilt body."""
+        ph = self.physics
+        hand_pos, hand_orn = ph.getBasePositionAndOrientation(self.pointer.body_id)
+        obj_pos, obj_orn = ph.getBasePositionAndOrientation(thing.body_id)
+        inv_pos, inv_orn = ph.invertTransform(hand_pos, hand_orn)
+        rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
+        self._grasp = ph.createConstraint(self.pointer.body_id, -1, thing.body_id, -1, ph.JOINT_FIXED,
+                                          [0, 0, 0], rel_pos, [0, 0, 0], parentFrameOrientation=rel_orn)
+        ph.changeConstraint(self._grasp, maxForce=self.config.pointer.grab_max_force)
+        ph.setCollisionFilterPair(self.pointer.body_id, thing.body_id, -1, -1, 0)
+        self._held = thing
+
+    def eat(self, name: str) -> None:
+        """The last bite: the object is gone from the world."""
+        label = self._by_name[name].label
+        hands = [h for h, (held, _) in self._hand_holds.items() if held.name == name]
+        for hand in hands:
+            self.hand_release(hand, "eaten")
+        self.remove(name)
+        self._events.append(("eat", name, {"label": label}))
+
+    def note(self, kind: str, subject: str | None, detail: dict) -> None:
+        """Record an event that happened in the world this tick (it reaches the next state)."""
+        self._events.append((kind, subject, detail))
+
+    def settle_tug(self, dt: float) -> None:
+        """Once per control tick: when the player and the creature hold one object, both feel the
+        pull (a force on the player's hand towards the creature's palm, and the coupling's answer
+        on the creature's arm through the object); after `hands.tug_time` the stronger grip keeps it.
+        The creature's strength is its grips' force limits; the player's the offering grip plus
+        how hard their hand pulls away (the coupling force, beyond the creature's own pull)."""
+        hands = [h for h, (held, _) in self._hand_holds.items() if self._held is not None and held is self._held]
+        if not hands:
+            self._tug_for, self._tug = 0.0, (0.0, 0.0, 0.0)
+            return
+        ph, cr, hc = self.physics, self.creature, self.config.hands
+        pointer = np.asarray(ph.getBasePositionAndOrientation(self.pointer.body_id)[0])
+        palm = np.mean([ph.getLinkState(cr.body_id, cr.part_link[f"hand_{h}"])[0] for h in hands], axis=0)
+        towards = palm - pointer
+        towards /= max(float(np.linalg.norm(towards)), 1e-9)
+        self._tug = tuple(float(v) for v in towards * hc.tug_pull)
+        self._tug_for += dt
+        if self._tug_for < hc.tug_time:
+            return
+        creature = sum(ph.getConstraintInfo(self._hand_holds[h][1])[10] for h in hands)
+        away = -float(np.dot(np.asarray(self._force), towards)) - hc.tug_pull
+        player = hc.offered_grip + max(away, 0.0)
+        name = self._held.name
+        if creature > player:
+            self.release()
+            self._events.append(("taken", name, {"from": POINTER, "hands": hands,
+                                                 "creature_n": round(creature, 2), "player_n": round(player, 2)}))
+        else:
+            for hand in hands:
+                self.hand_release(hand, "pulled away")
+        self._tug_for, self._tug = 0.0, (0.0, 0.0, 0.0)
 
     # -- motion outputs --------------------------------------------------------------------
     def set_torques(self, torques: list[list[float]]) -> None:
@@ -279,7 +488,8 @@ class World:
             s = self._max_force / norm
             fx, fy, fz = fx * s, fy * s, fz * s
         self._force = (fx, fy, fz)
-        ph.applyExternalForce(pid, -1, (fx, fy, fz + self._lift), (px, py, pz), self._world_frame)
+        gx, gy, gz = self._tug
+        ph.applyExternalForce(pid, -1, (fx + gx, fy + gy, fz + gz + self._lift), (px, py, pz), self._world_frame)
         ph.setJointMotorControlMultiDofArray(self.creature.body_id, self._torque_links,
                                              self._torque_mode, forces=self._torques)
 
@@ -326,6 +536,9 @@ class World:
                 label=other.label, position=np.asarray(c[5]),
                 normal=np.asarray(c[7]), force=float(c[9]),
                 other_position=np.asarray(c[6])))
+        if self._held_part is not None:
+            contacts.append(self._held_part_touch())
+        events, self._events = tuple(self._events), []
         return WorldState(
             t=t, step=step,
             names=tuple(th.name for th in things), labels=tuple(th.label for th in things),
@@ -340,4 +553,22 @@ class World:
             contacts=tuple(contacts),
             pointer_target=np.asarray(self._target), pointer_force=np.asarray(self._force),
             held=self.held,
+            holding=self.holding,
+            events=events,
         )
+
+    def _held_part_touch(self) -> ContactReading:
+        """The player's grip on a body part, felt as a contact there: at the grip point, pressing
+        with the constraint's force (at least `touch.min_force`, a grip is never unfelt)."""
+        ph, cr = self.physics, self.creature
+        part = self._held_part or "waist"
+        link = cr.part_link[part] if part != "waist" else -1
+        hand = np.asarray(ph.getBasePositionAndOrientation(self.pointer.body_id)[0])
+        centre = (np.asarray(ph.getLinkState(cr.body_id, link)[0]) if link >= 0
+                  else np.asarray(ph.getBasePositionAndOrientation(cr.body_id)[0]))
+        normal = centre - hand
+        normal /= max(float(np.linalg.norm(normal)), 1e-9)
+        force = float(np.linalg.norm(ph.getConstraintState(self._grasp)[:3])) if self._grasp is not None else 0.0
+        return ContactReading(part=part, link=link, other=POINTER, label=POINTER,
+                              position=hand + normal * self.pointer.radius, normal=normal,
+                              force=max(force, self.config.touch.min_force), other_position=hand)

@@ -7,7 +7,9 @@ Link arrays are indexed by pybullet link index + 1 (row 0 is the fixed waist).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -65,7 +67,12 @@ class WorldState:
     contacts: tuple[ContactReading, ...]
     pointer_target: np.ndarray  # (3,) where the input wants the hand
     pointer_force: np.ndarray   # (3,) coupling force on the hand (the device gets minus this)
-    held: str | None            # the object the hand is holding, if any
+    held: str | None            # the object (or body part) the player's hand is holding, if any
+    #: What the creature's hands hold: {"left": name or None, "right": name or None}.
+    holding: Mapping[str, str | None] = field(default_factory=lambda: {"left": None, "right": None})
+    #: What happened in the world since the last state: (kind, subject, detail) per event
+    #: (grasp, let_go, bite, eat, taken, return).
+    events: tuple[tuple[str, str | None, Mapping[str, Any]], ...] = ()
 
     def index(self, name: str) -> int:
         """Row of the named environment object (KeyError if it is not in the world)."""

@@ -1,0 +1,44 @@
+"""Hands: grasping what it reaches for, eating, being fed, and being taken by the hand."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import trace_of
+
+
+def _events(trace: tuple[dict, ...], kind: str) -> list[tuple[float, dict]]:
+    return [(line["t"], e) for line in trace for e in line["events"] if e["kind"] == kind]
+
+
+def test_alone_with_the_red_apple_it_takes_it_looks_at_it_and_eats_it() -> None:
+    trace = trace_of("eat_red_apple")
+    held = [line for line in trace if "redapple" in line["holding"].values()]
+    assert held and held[0]["t"] <= 10.0, "it holds the apple within 10 s"
+    grasps = _events(trace, "grasp")
+    assert grasps and grasps[0][1]["subject"] == "redapple"
+    hand = grasps[0][1]["hand"]
+    closing = [line["grip"][0 if hand == "left" else 1] for line in held[:20]]
+    assert closing[0] < 0.5 and closing[-1] == 1.0, "the fingers close over a few ticks"
+    # Lifted before the eyes and looked at: within 8 cm of the look point, the gaze on it.
+    before_eyes = [line for line in held if np.linalg.norm(np.subtract(line["objects"]["redapple"],
+                                                                       [0.20, 0.0, -0.07])) < 0.08]
+    assert len(before_eyes) > 10
+    assert np.median([line["gaze_error_deg"] for line in before_eyes]) < 10.0
+    bites = _events(trace, "bite")
+    eaten = _events(trace, "eat")
+    assert len(bites) >= 2 and len(eaten) == 1 and eaten[0][1]["subject"] == "redapple"
+    assert 3.0 <= eaten[0][0] - bites[0][0] <= 6.0, "a few bites over 3-6 s"
+    radii = [e["radius"] for _, e in bites if e["subject"] == "redapple"]
+    assert radii == sorted(radii, reverse=True) and radii[-1] < 0.04, "the apple shrinks"
+    after = [line for line in trace if line["t"] > eaten[0][0]]
+    assert all("redapple" not in line["objects"] for line in after), "then it is gone"
+    assert all(line["holding"] == {"left": None, "right": None} for line in after)
+
+
+def test_after_eating_it_is_sated() -> None:
+    trace = trace_of("eat_red_apple")
+    later = [line for line in trace if line["t"] >= 10.2]
+    interest = [i["a_top"] for line in later for i in line["items"] if i["name"] == "second"]
+    assert interest and interest[0] < 0.25, "the interest in red apples has dropped (from 1.0)"
+    assert interest[-1] > interest[0], "and is coming back"
+    assert all(line["focus"] != "second" or "reach" not in line["rules"] for line in later)
