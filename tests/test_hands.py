@@ -42,3 +42,25 @@ def test_after_eating_it_is_sated() -> None:
     assert interest and interest[0] < 0.25, "the interest in red apples has dropped (from 1.0)"
     assert interest[-1] > interest[0], "and is coming back"
     assert all(line["focus"] != "second" or "reach" not in line["rules"] for line in later)
+
+
+#: The mouth at rest in the creature frame (the head's front, below the eyes).
+MOUTH = np.array([0.02, 0.0, -0.05])
+
+
+def test_an_apple_held_before_its_face_is_taken_from_the_hand_and_eaten() -> None:
+    trace = trace_of("feed_apple")
+    offered = [line for line in trace if line["held"] == "greenapple"
+               and np.linalg.norm(np.subtract(line["objects"]["greenapple"], MOUTH)) - 0.04 < 0.25]
+    assert offered, "the visitor holds the apple within 25 cm of the mouth"
+    t_offer = offered[0]["t"]
+    taken = _events(trace, "taken")
+    assert taken and taken[0][1]["subject"] == "greenapple"
+    t_taken = taken[0][0]
+    assert t_taken - t_offer <= 3.5, "taken from the hand within 3.5 s of the offer"
+    assert taken[0][1]["creature_n"] > taken[0][1]["player_n"], "the stronger grip wins"
+    after = [line for line in trace if line["t"] >= t_taken + 0.05]
+    assert after[0]["held"] is None and "greenapple" in after[0]["holding"].values()
+    eaten = _events(trace, "eat")
+    assert eaten and eaten[0][1]["subject"] == "greenapple"
+    assert eaten[0][0] - t_taken <= 8.0, "and eaten within 8 s more"
