@@ -21,6 +21,7 @@ from app.agent import Agent, MotorCommand, Thought
 from app.config import Config, ObjectSpec
 from app.physics import Physics
 from app.world.body import BodySpec, load_body_spec
+from app.world.restock import Restock
 from app.world.scene import World
 from app.world.state import WorldState
 
@@ -81,6 +82,7 @@ class Runtime:
         self.physics = Physics(config.physics.dt, config.physics.solver_iterations)
         self.world = World(self.physics, config, body or load_body_spec(), objects)
         self.agent = Agent(self.world.creature, config)
+        self.restock = Restock(self.world)
         self.world.set_joint_damping(self.agent.body.joint_damping())
         self.driver: Driver = driver or NoInput()
         self.on_tick: list[Callable[[Snapshot], None]] = []
@@ -89,6 +91,7 @@ class Runtime:
         self.snapshot = self._think()
 
     def _think(self) -> Snapshot:
+        self.restock.update(self.clock.t, self.world)
         self.world.settle_tug(self.clock.control_dt)
         state = self.world.read_state(self.clock.t, self.clock.step)
         thought, command = self.agent.tick(state)

@@ -64,3 +64,17 @@ def test_an_apple_held_before_its_face_is_taken_from_the_hand_and_eaten() -> Non
     eaten = _events(trace, "eat")
     assert eaten and eaten[0][1]["subject"] == "greenapple"
     assert eaten[0][0] - t_taken <= 8.0, "and eaten within 8 s more"
+
+
+def test_an_eaten_apple_and_one_off_the_table_come_back_home() -> None:
+    trace = trace_of("apples_come_back")
+    returns = {e["subject"]: t for t, e in _events(trace, "return")}
+    assert set(returns) == {"greenapple", "redapple"}
+    gone = next(line["t"] for line in trace if "greenapple" not in line["objects"])
+    assert abs(returns["greenapple"] - gone - 2.0) < 0.05, "it comes back after restock.after"
+    off = next(line["t"] for line in trace if line["objects"]["redapple"][2] < -0.40)  # fell off the table
+    assert returns["redapple"] - off < 2.5
+    homes = {"redapple": [0.40, 0.15, -0.26], "greenapple": [0.40, -0.15, -0.26]}
+    end = trace[-1]["objects"]
+    for name, home in homes.items():
+        assert np.linalg.norm(np.subtract(end[name], home)) < 0.05, f"{name} rolled back near home"

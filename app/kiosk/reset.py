@@ -174,6 +174,8 @@ class SceneReset:
 
     def _begin(self, t: float, world: World) -> None:
         world.release()
+        for hand in ("left", "right"):
+            world.hand_release(hand, "reset")  # the creature's own hands open too
         ph = world.physics
         present = set(world.object_names)
         for name in list(world.object_names):

@@ -142,6 +142,9 @@ class SessionLogger:
                 events.append(self.event(tick, t_in, "set", None, inputs.changes))
         for text in markers:
             events.append(self.event(tick, t_in, "marker", text, {}))
+        for happened in line.get("events", ()):
+            detail = {k: v for k, v in happened.items() if k not in ("kind", "subject")}
+            events.append(self.event(tick, t, happened["kind"], happened["subject"], detail))
         if line["focus"] != self.focus:
             events.append(self.event(tick, t, "focus", line["focus"], {
                 "from": self.focus, "kind": line["focus_kind"], "part": line["focus_part"]}))
