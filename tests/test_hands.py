@@ -78,3 +78,33 @@ def test_an_eaten_apple_and_one_off_the_table_come_back_home() -> None:
     end = trace[-1]["objects"]
     for name, home in homes.items():
         assert np.linalg.norm(np.subtract(end[name], home)) < 0.05, f"{name} rolled back near home"
+
+
+ARM = ("hand_left", "lower_arm_left", "upper_arm_left")
+
+
+def test_a_hand_taken_by_the_visitor_follows_is_felt_and_looked_at_then_recovers() -> None:
+    trace = trace_of("take_by_the_hand")
+    led = [line for line in trace if line["held"] == "hand_left"]
+    assert led and led[0]["t"] <= 0.55 and led[-1]["t"] >= 5.9
+    distance = [np.linalg.norm(np.subtract(line["hands"]["left"], line["pointer"])) for line in led]
+    assert max(distance) < 0.08, "the dragged hand stays within 8 cm of the player's hand"
+    start = np.array(trace[0]["hands"]["left"])
+    assert max(np.linalg.norm(np.subtract(line["hands"]["left"], start)) for line in led) > 0.1, "it is led"
+    felt = [line for line in led if line["focus_kind"] == "touch" and line["focus_part"] in ARM]
+    assert len(felt) >= 0.5 * len(led), "the focus is the touch on that arm at least half the time"
+    assert np.median([line["gaze_error_deg"] for line in felt]) < 10.0, "and it looks at it"
+    late = [line for line in trace if line["t"] >= 8.0]
+    assert all(line["bend"]["upper_arm_left"] < 3.0 for line in late), "let go, the arm recovers"
+    assert all(np.linalg.norm(np.subtract(line["hands"]["left"], start)) < 0.05 for line in late)
+
+
+def test_grabbing_a_body_part_out_of_reach_stops_with_exit_2(tmp_path) -> None:  # noqa: ANN001
+    from conftest import vcreature
+
+    scenario = tmp_path / "far.toml"
+    scenario.write_text('name = "far"\nduration = 1.0\n[[events]]\nt = 0.0\npointer = [0.6, -0.3, -0.2]\n'
+                        '[[events]]\nt = 0.1\ngrab = "head"\n')
+    result = vcreature("scenario", str(scenario), "--trace", str(tmp_path / "t.jsonl"))
+    assert result.returncode == 2
+    assert "'head'" in result.stderr and "a grasp needs" in result.stderr
