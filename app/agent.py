@@ -13,6 +13,7 @@ import numpy as np
 from app.appetite import Appetite
 from app.attention import AttentionState, attend
 from app.config import Config
+from app.feelings import CALM, Feelings, Mood
 from app.mind import Decision, Mind
 from app.motion.controller import BodyController, MotionReport
 from app.motion.gaze import GazeCommand
@@ -36,6 +37,7 @@ class Thought:
     gaze: GazeCommand
     motion: MotionReport
     gaze_error_deg: float | None  # angle from the eyes' gaze to the focus
+    mood: Mood = CALM             # how it feels: the face (lids, blink) and breathing read this
 
 
 @dataclass(frozen=True)
@@ -58,6 +60,7 @@ class Agent:
         self.body = BodyController(creature, config)
         self.hands = Hands(creature, config)
         self.appetite = Appetite(config)
+        self.feelings = Feelings(config.feelings)
         self._previous: tuple[str, str, str] | None = None
 
     def reconfigure(self, config: Config) -> None:
@@ -70,6 +73,7 @@ class Agent:
         self.body.reach.config = config.reach
         self.hands.config = config
         self.appetite.config = config
+        self.feelings.config = config.feelings
 
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
@@ -80,6 +84,14 @@ class Agent:
         attention = attend(visual, touch, self.config.attention, interests, self._previous)
         self._previous = attention.focus_key
         decision = self.mind.decide(attention)
+        mood = self.feelings.update(state, visual, touch, attention)
+        if mood.pusher is not None and mood.pusher in visual.names:
+            # Frightened: its attention stays on whoever pushed it, and it does not reach for them.
+            k = visual.names.index(mood.pusher)
+            decision = replace(decision, look=True, reach=False, focus=mood.pusher, focus_kind="visual",
+                               focus_part=None, target=visual.pos[k].copy(), target_size=float(visual.radius[k]))
+        self.body.set_lean(mood.lean_deg)
+        self.body.reach.speed = self.hands.speed = mood.reach_speed
         if self.config.hands.grasp:
             decision = self.appetite.offered(decision, visual, self.hands.mouth(state)[0], state.t)
         palms = self.body.reach.palms(state)
@@ -91,5 +103,5 @@ class Agent:
         error = None
         if decision.target is not None:
             error = float(np.degrees(angle_between(visual.eyes.gaze, decision.target - visual.eyes.position)))
-        thought = Thought(state.t, visual, touch, attention, decision, gaze, report, error)
+        thought = Thought(state.t, visual, touch, attention, decision, gaze, report, error, mood)
         return thought, MotorCommand(torques, gaze.angles, gaze.rates, handling.actions)

@@ -198,6 +198,34 @@ class HandsConfig:
 
 
 @dataclass(frozen=True)
+class FeelingsConfig:
+    """Startle, fright and mood: what drives them, how they decay, what they do to the body."""
+
+    enabled: bool
+    decay: float = field(metadata=rule(0.1, 1e4))
+    startle_ttc: float = field(metadata=rule(0.0, 5.0))
+    startle_range: float = field(metadata=rule(0.0, 5.0))
+    face_radius: float = field(metadata=rule(0.0, 1.0))
+    startle_hold: float = field(metadata=rule(0.0, 60.0))
+    startle_arousal: float = field(metadata=rule(0.0, 1.0))
+    blink_time: float = field(metadata=rule(0.0, 5.0))
+    startle_lean_deg: float = field(metadata=rule(0.0, 45.0))
+    fright_force: float = field(metadata=rule(0.0, 1e4))
+    fright_hold: float = field(metadata=rule(0.0, 600.0))
+    fright_lean_deg: float = field(metadata=rule(0.0, 45.0))
+    gentle_force: float = field(metadata=rule(0.0, 1e4))
+    gentle_valence: float = field(metadata=rule(0.0, 10.0))
+    calm_time: float = field(metadata=rule(0.01, 1e4))
+    novelty_arousal: float = field(metadata=rule(0.0, 1.0))
+    eat_valence: float = field(metadata=rule(0.0, 2.0))
+    breath_gain: float = field(metadata=rule(0.0, 10.0))
+    reach_hurry: float = field(metadata=rule(0.0, 5.0))
+    scared_arousal: float = field(metadata=rule(0.0, 1.0))
+    content_valence: float = field(metadata=rule(0.0, 1.0))
+    curious_arousal: float = field(metadata=rule(0.0, 1.0))
+
+
+@dataclass(frozen=True)
 class RestockConfig:
     """Apples that were eaten or left the table come back, rolling in from the side."""
 
@@ -239,6 +267,7 @@ class Config:
     scene: SceneConfig
     hands: HandsConfig
     restock: RestockConfig
+    feelings: FeelingsConfig
     source: str = ""
 
     def with_overrides(self, overrides: Mapping[str, Any], source: str) -> Config:

@@ -70,6 +70,9 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
                                    thought.touch.pressure, strict=True)
         ],
         "bend": bend_degrees(snapshot, creature),
+        "head_pos": _vec(state.link_com[creature.part_link["head"] + 1]),
+        "mood": {"name": thought.mood.name, "arousal": _num(thought.mood.arousal),
+                 "valence": _num(thought.mood.valence), "blink": thought.mood.defensive_blink},
         "markers": list(markers),
     }
 

@@ -87,6 +87,10 @@ class BodyController:
         #: apple to the mouth would carry the mouth away with it.
         self.arm_only = {h: self._mask(lambda n, h=h: _group(n) in ARM_PARTS and n.endswith(h))
                          for h in ("left", "right")}
+        #: Extra reference rotation (B, 3) rotation vectors per ball joint, held over the IK's
+        #: reference (the feelings' drawing back); not integrated, so it goes when set to zero.
+        self.lean = np.zeros((len(self.ball), 3))
+        self.lean_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in (*TRUNK_PARTS, "neck")]
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
 
@@ -179,6 +183,11 @@ class BodyController:
         report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms, grip)
         return torques, gaze, report
 
+    def set_lean(self, degrees: float) -> None:
+        """Draw trunk and neck back (towards -x) by `degrees` each; 0 stands straight again."""
+        self.lean[:] = 0.0
+        self.lean[self.lean_rows, 1] = -np.radians(degrees)
+
     def joint_damping(self) -> dict[int, float]:
         """Per pybullet joint, the PD's damping (N m s/rad), which pybullet applies inside
         every physics step: damping held over a 20 ms control tick would be unstable."""
@@ -211,7 +220,8 @@ class BodyController:
         feed = self.kd * qdot_ref
         feed += act.gravity_compensation * gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
         b, h = self.ball_dofs, self.hinge_dofs
-        ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), self.ball_ref))
+        ref = quat_multiply(self.ball_ref, rotvec_to_quat(self.lean)) if self.lean.any() else self.ball_ref
+        ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), ref))
         ball = np.clip(self.kp[b] * ball_error + feed[b], -act.max_torque, act.max_torque).tolist()
         hinge = np.clip(self.kp[h] * (self.hinge_ref - state.hinge_q) + feed[h],
                         -act.max_torque, act.max_torque).tolist()

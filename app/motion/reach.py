@@ -54,6 +54,7 @@ class Reach:
         self.plans: dict[str, Plan] = {}
         self.last_target: np.ndarray | None = None
         self.last_t = 0.0
+        self.speed = 1.0  # how quickly it reaches, over the configured speed (the mood sets it)
 
     def palms(self, state: WorldState) -> dict[str, np.ndarray]:
         """Palm centres (3,) of both hands."""
@@ -92,7 +93,7 @@ class Reach:
         return out
 
     def _duration(self, delta: np.ndarray) -> float:
-        return self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))
+        return (self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))) / self.speed
 
     def _plan(self, start: np.ndarray, aim: np.ndarray, t: float) -> Plan:
         return Plan(start.copy(), aim - start, t, self._duration(aim - start), aim)
