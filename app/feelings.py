@@ -80,8 +80,10 @@ class Feelings:
             self.startled_at = t
             blink = True
             self._feel(fc.startle_arousal, -fc.startle_arousal * 0.5)
-        # The table it sits at is known: its own hand knocking on it is no fright.
-        hard = [k for k in range(len(touch.force)) if touch.force[k] > fc.fright_force and touch.labels[k] != "table"]
+        # The table it sits at is known: its own hand knocking on it is no fright; nor is a
+        # visitor's hand leading it by a part (that grip is felt, not a blow).
+        hard = [k for k in range(len(touch.force)) if touch.force[k] > fc.fright_force
+                and touch.labels[k] != "table" and touch.parts[k] != state.held]
         if hard:
             k = max(hard, key=lambda j: touch.force[j])
             if t - self.fright_at > fc.fright_hold * 0.5:

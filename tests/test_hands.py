@@ -108,3 +108,14 @@ def test_grabbing_a_body_part_out_of_reach_stops_with_exit_2(tmp_path) -> None: 
     result = vcreature("scenario", str(scenario), "--trace", str(tmp_path / "t.jsonl"))
     assert result.returncode == 2
     assert "'head'" in result.stderr and "a grasp needs" in result.stderr
+
+
+def test_a_visitor_who_pulls_the_offered_apple_back_hard_keeps_it() -> None:
+    trace = trace_of("pull_apple_back")
+    grasps = _events(trace, "grasp")
+    assert grasps and grasps[0][1]["subject"] == "greenapple", "the creature's hand closes on the offer"
+    let_go = _events(trace, "let_go")
+    assert let_go and let_go[0][1]["why"] == "pulled away"
+    assert not _events(trace, "taken")
+    after = [line for line in trace if line["t"] > let_go[0][0]]
+    assert all(line["held"] == "greenapple" and "greenapple" not in line["holding"].values() for line in after)
