@@ -119,3 +119,26 @@ def test_a_visitor_who_pulls_the_offered_apple_back_hard_keeps_it() -> None:
     assert not _events(trace, "taken")
     after = [line for line in trace if line["t"] > let_go[0][0]]
     assert all(line["held"] == "greenapple" and "greenapple" not in line["holding"].values() for line in after)
+
+
+def test_a_session_logs_grasps_and_returns_and_replays_them_identically(tmp_path) -> None:  # noqa: ANN001
+    import sqlite3
+
+    from app.study.replay import check
+    from app.study.session import run_headless
+
+    (tmp_path / "p.toml").write_text('name = "hands"\ndescription = "grasp and return"\nprofile = "default"\n'
+                                     'duration = 3.0\nseed = 3\n', encoding="utf-8")
+    (tmp_path / "in.toml").write_text(
+        'name = "in"\nduration = 3.0\n[[events]]\nt = 0.0\npointer = [0.55, -0.45, -0.20]\n'
+        '[[events]]\nt = 0.1\nset = { "restock.after" = 1.0 }\n[[events]]\nt = 0.2\nremove = "greenapple"\n',
+        encoding="utf-8")
+    session = run_headless("P02", tmp_path / "p.toml", tmp_path / "sessions", tmp_path / "in.toml")
+    conn = sqlite3.connect(session / "session.sqlite")
+    try:
+        kinds = [k for (k,) in conn.execute("SELECT kind FROM events ORDER BY tick")]
+    finally:
+        conn.close()
+    assert "grasp" in kinds and "return" in kinds, "the creature's grasp and the apple's return are logged"
+    ticks, mismatch = check(session)
+    assert ticks == 150 and mismatch is None, "and a replay re-creates them tick for tick"
