@@ -325,7 +325,8 @@ class Overlay:
         error = snapshot.thought.gaze_error_deg
         focus = item_label(*att.key(att.focus)) if att.focus >= 0 else "nothing"
         where = f"   (gaze {error:.1f} deg off)" if error is not None else ""
-        imgui.text(f"Focus: {focus}{where}")
+        mood = snapshot.thought.mood
+        imgui.text(f"Focus: {focus}{where}   Mood: {mood.name}")
         bottom = imgui.get_window_pos().y + imgui.get_window_size().y
         imgui.end()
         return float(bottom)
