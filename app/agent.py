@@ -6,15 +6,18 @@ decided, for traces, logs and visual aids) and motor commands out.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
+from app.appetite import Appetite
 from app.attention import AttentionState, attend
 from app.config import Config
+from app.feelings import CALM, Feelings, Mood
 from app.mind import Decision, Mind
 from app.motion.controller import BodyController, MotionReport
 from app.motion.gaze import GazeCommand
+from app.motion.grasp import HandAction, Hands
 from app.rotations import angle_between
 from app.senses.touch import TouchPercept, feel
 from app.senses.vision import VisualPercept, see
@@ -34,6 +37,7 @@ class Thought:
     gaze: GazeCommand
     motion: MotionReport
     gaze_error_deg: float | None  # angle from the eyes' gaze to the focus
+    mood: Mood = CALM             # how it feels: the face (lids, blink) and breathing read this
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,7 @@ class MotorCommand:
     torques: list[list[float]]
     eye_angles: np.ndarray  # (4,)
     eye_rates: np.ndarray   # (4,)
+    hand_actions: tuple[HandAction, ...] = ()  # grasps, grips, releases, bites for the world
 
 
 class Agent:
@@ -53,6 +58,9 @@ class Agent:
         self.config = config
         self.mind = Mind(config.mind, config.attention)
         self.body = BodyController(creature, config)
+        self.hands = Hands(creature, config)
+        self.appetite = Appetite(config)
+        self.feelings = Feelings(config.feelings)
         self._previous: tuple[str, str, str] | None = None
 
     def reconfigure(self, config: Config) -> None:
@@ -63,17 +71,37 @@ class Agent:
         self.body.config = config
         self.body.gaze.config = config.gaze
         self.body.reach.config = config.reach
+        self.hands.config = config
+        self.appetite.config = config
+        self.feelings.config = config.feelings
 
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
         visual = see(state, self.creature, self.config.vision)
         touch = feel(state, self.creature, self.config.touch)
-        attention = attend(visual, touch, self.config.attention, self.mind.interests, self._previous)
+        self.appetite.notice(state)
+        interests = self.appetite.interests(self.mind.interests, state.t)
+        attention = attend(visual, touch, self.config.attention, interests, self._previous)
         self._previous = attention.focus_key
         decision = self.mind.decide(attention)
-        torques, gaze, report = self.body.update(state.t, state, decision)
+        mood = self.feelings.update(state, visual, touch, attention)
+        if mood.pusher is not None and mood.pusher in visual.names:
+            # Frightened: its attention stays on whoever pushed it, and it does not reach for them.
+            k = visual.names.index(mood.pusher)
+            decision = replace(decision, look=True, reach=False, focus=mood.pusher, focus_kind="visual",
+                               focus_part=None, target=visual.pos[k].copy(), target_size=float(visual.radius[k]))
+        self.body.set_lean(mood.lean_deg)
+        self.body.reach.speed = self.hands.speed = mood.reach_speed
+        if self.config.hands.grasp:
+            decision = self.appetite.offered(decision, visual, self.hands.mouth(state)[0], state.t)
+        palms = self.body.reach.palms(state)
+        handling = self.hands.update(state.t, state, decision, palms)
+        moving = decision
+        if handling.item is not None and handling.item == decision.focus:
+            moving = replace(decision, reach=False)  # the handling carries it; the free hand stays out
+        torques, gaze, report = self.body.update(state.t, state, moving, handling)
         error = None
         if decision.target is not None:
             error = float(np.degrees(angle_between(visual.eyes.gaze, decision.target - visual.eyes.position)))
-        thought = Thought(state.t, visual, touch, attention, decision, gaze, report, error)
-        return thought, MotorCommand(torques, gaze.angles, gaze.rates)
+        thought = Thought(state.t, visual, touch, attention, decision, gaze, report, error, mood)
+        return thought, MotorCommand(torques, gaze.angles, gaze.rates, handling.actions)

@@ -19,10 +19,11 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from app.agent import Agent, Thought
+from app.agent import Agent, MotorCommand, Thought
 from app.config import Config, ObjectSpec
 from app.physics import Physics
 from app.world.body import BodySpec, load_body_spec
+from app.world.restock import Restock
 from app.world.scene import World
 from app.world.state import WorldState
 
@@ -83,6 +84,7 @@ class Runtime:
         self.physics = Physics(config.physics.dt, config.physics.solver_iterations)
         self.world = World(self.physics, config, body or load_body_spec(), objects)
         self.agent = Agent(self.world.creature, config)
+        self.restock = Restock(self.world)
         self.world.set_joint_damping(self.agent.body.joint_damping())
         self.driver: Driver = driver or NoInput()
         self.on_tick: list[Callable[[Snapshot], None]] = []
@@ -97,13 +99,31 @@ class Runtime:
             self.halted = reason
 
     def _think(self) -> Snapshot:
+        self.restock.update(self.clock.t, self.world)
+        self.world.settle_tug(self.clock.control_dt)
         state = self.world.read_state(self.clock.t, self.clock.step)
         if self.world.remove_strays(state):  # objects that left the world are not sensed or logged
             state = self.world.read_state(self.clock.t, self.clock.step)
         thought, command = self.agent.tick(state)
         self.world.set_torques(command.torques)
         self.world.set_eye_targets(command.eye_angles, command.eye_rates)
+        self._act(command)
         return Snapshot(state, thought)
+
+    def _act(self, command: MotorCommand) -> None:
+        """Carry out the hands' actions (grasps, grips, releases, bites) in the world."""
+        world = self.world
+        for action in command.hand_actions:
+            if action.kind == "grasp" and action.hand and action.name:
+                world.hand_grasp(action.hand, action.name, action.value)
+            elif action.kind == "grip" and action.hand:
+                world.hand_grip(action.hand, action.value)
+            elif action.kind == "release" and action.hand:
+                world.hand_release(action.hand)
+            elif action.kind == "bite" and action.name in world.object_names:
+                world.bite(action.name, action.value)
+            elif action.kind == "eat" and action.name in world.object_names:
+                world.eat(action.name)
 
     def tick(self) -> Snapshot:
         """One control period: input, `control_steps` physics steps, then senses to motion

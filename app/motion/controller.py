@@ -17,6 +17,7 @@ import numpy as np
 from app.config import Config
 from app.mind import Decision
 from app.motion.gaze import Gaze, GazeCommand
+from app.motion.grasp import Handling
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
@@ -43,8 +44,8 @@ class MotionReport:
     gaze_target: np.ndarray | None
     reach_targets: dict[str, np.ndarray]
     palms: dict[str, np.ndarray]
-    eyelid: float = 0.0
-    grip: tuple[float, float] = (0.0, 0.0)
+    eyelid: float = 0.0  # both eyes' lids: 0 open .. 1 closed
+    grip: tuple[float, float] = (0.0, 0.0)  # (left, right) hand closing: 0 open .. 1 closed
 
 
 def _group(name: str) -> str:
@@ -87,6 +88,14 @@ class BodyController:
             if j.kind == "eye":
                 self.eye_dofs[j.dof] = True
         self.arm_weight = {h: self._weights(h) for h in ("left", "right")}
+        #: A palm carrying something moves by its arm alone: the trunk bending back to bring an
+        #: apple to the mouth would carry the mouth away with it.
+        self.arm_only = {h: self._mask(lambda n, h=h: _group(n) in ARM_PARTS and n.endswith(h))
+                         for h in ("left", "right")}
+        #: Extra reference rotation (B, 3) rotation vectors per ball joint, held over the IK's
+        #: reference (the feelings' drawing back); not integrated, so it goes when set to zero.
+        self.lean = np.zeros((len(self.ball), 3))
+        self.lean_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in (*TRUNK_PARTS, "neck")]
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
 
@@ -127,14 +136,19 @@ class BodyController:
         return kp, kd
 
     # ------------------------------------------------------------------------------------
-    def update(self, t: float, state: WorldState,
-               decision: Decision) -> tuple[list[list[float]], GazeCommand, MotionReport]:
-        """One control tick: torques per pybullet joint, the eye command, and a report."""
+    def update(self, t: float, state: WorldState, decision: Decision,
+               handling: Handling | None = None) -> tuple[list[list[float]], GazeCommand, MotionReport]:
+        """One control tick: torques per pybullet joint, the eye command, and a report.
+        `handling` (the grasp controller's) overrides the gaze target and the holding palms' paths."""
         axes, origins = dof_axes(state, self.table)
         look_at = decision.target if decision.look else None
+        if handling is not None and handling.look is not None:
+            look_at = handling.look
         gaze = self.gaze.update(t, state, look_at)
         reaching = self.reach.update(t, state, decision.target if decision.reach else None,
                                      decision.target_size)
+        if handling is not None and handling.goals:
+            reaching = {**reaching, **handling.goals}
         palms = self.reach.palms(state)
 
         rows: list[np.ndarray] = []
@@ -145,7 +159,8 @@ class BodyController:
             lin, _ = jacobian(state, self.table, hand_rows, points, axes, origins)
             for k, hand in enumerate(reaching):
                 want, velocity, _ = reaching[hand]
-                rows.append(lin[k] * self.arm_weight[hand])
+                carried = handling is not None and hand in handling.goals
+                rows.append(lin[k] * (self.arm_only[hand] if carried else self.arm_weight[hand]))
                 errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
         if gaze.head_omega is not None:
             _, rot = jacobian(state, self.table, np.asarray([self.head_row]),
@@ -169,8 +184,14 @@ class BodyController:
             step *= limit / biggest
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
-        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms)
+        grip = handling.grip if handling is not None else (0.0, 0.0)
+        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms, grip)
         return torques, gaze, report
+
+    def set_lean(self, degrees: float) -> None:
+        """Draw trunk and neck back (towards -x) by `degrees` each; 0 stands straight again."""
+        self.lean[:] = 0.0
+        self.lean[self.lean_rows, 1] = -np.radians(degrees)
 
     def joint_damping(self) -> dict[int, float]:
         """Per pybullet joint, the PD's damping (N m s/rad), which pybullet applies inside
@@ -204,7 +225,8 @@ class BodyController:
         feed = self.kd * qdot_ref
         feed += act.gravity_compensation * gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
         b, h = self.ball_dofs, self.hinge_dofs
-        ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), self.ball_ref))
+        ref = quat_multiply(self.ball_ref, rotvec_to_quat(self.lean)) if self.lean.any() else self.ball_ref
+        ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), ref))
         ball = np.clip(self.kp[b] * ball_error + feed[b], -act.max_torque, act.max_torque).tolist()
         hinge = np.clip(self.kp[h] * (self.hinge_ref - state.hinge_q) + feed[h],
                         -act.max_torque, act.max_torque).tolist()
