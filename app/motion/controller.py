@@ -185,7 +185,7 @@ class BodyController:
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
         grip = handling.grip if handling is not None else (0.0, 0.0)
-        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms, grip)
+        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms, grip=grip)
         return torques, gaze, report
 
     def set_lean(self, degrees: float) -> None:

@@ -67,10 +67,10 @@ class CreatureLook:
 
 
 def mood_of(thought: Any) -> tuple[float, float]:
-    """(arousal, valence) in [-1, 1] for the face.  MOOD HOOK: the creature has no mood state
-    yet, so this is neutral (0, 0); wire it to the mood here and every face follows."""
-    del thought
-    return 0.0, 0.0
+    """(arousal, valence) for the face, from the tick's mood (`app/feelings.py`): arousal 0 calm ..
+    1 alarmed (raised brows, an open mouth), valence -1 unpleasant .. 1 pleasant (the mouth's curve)."""
+    mood = thought.mood
+    return float(mood.arousal), float(mood.valence)
 
 
 def look_of(thought: Any) -> CreatureLook:
