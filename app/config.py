@@ -132,6 +132,10 @@ class ActuationConfig:
     damping_ratio: float = field(metadata=rule(0.0, 5.0))
     max_torque: float = field(metadata=rule(0.0, 10000.0, low_open=True))
     gravity_compensation: float = field(metadata=rule(0.0, 1.5))
+    limit_soft_deg: float = field(metadata=rule(0.0, 45.0, low_open=True))
+    limit_stiffness: float = field(metadata=rule(0.0, 1e5))
+    limit_damping_ratio: float = field(metadata=rule(0.0, 5.0))
+    limit_every_steps: int = field(metadata=rule(1, 100))
 
 
 @dataclass(frozen=True)

@@ -82,6 +82,7 @@ class Runtime:
         self.world = World(self.physics, config, body or load_body_spec(), objects)
         self.agent = Agent(self.world.creature, config)
         self.world.set_joint_damping(self.agent.body.joint_damping())
+        self.world.set_joint_limits(self.agent.body.joint_limits(config.physics.dt))
         self.driver: Driver = driver or NoInput()
         self.on_tick: list[Callable[[Snapshot], None]] = []
         self._wall_debt = 0.0

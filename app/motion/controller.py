@@ -22,6 +22,7 @@ from app.motion.reach import Reach
 from app.physics import GRAVITY
 from app.rotations import clamp_swing_twist, quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
 from app.world.body import Creature
+from app.world.limits import LimitSpec
 from app.world.state import WorldState
 
 #: IK weight of the trunk joints relative to the arm's: the trunk helps only a little.
@@ -68,6 +69,7 @@ class BodyController:
         self.output_order = [(j.kind == "ball", ball_index.get(j.name, hinge_index.get(j.name, 0)))
                              for j in self.body_joints]
         self.masses = np.concatenate([[0.0], creature.link_mass])
+        self.inertia = np.zeros(creature.ndof)  # (D,) each DOF's rest inertia about its axis
         self.kp, self.kd = self._gains()
         by_name = {p.name: p for p in creature.parts}
         self.ball_swing = np.radians([by_name[j.name].swing_deg for j in self.ball])
@@ -116,6 +118,7 @@ class BodyController:
                 lever = com[moved] - at[j.name]
                 off_axis = np.sum(lever**2, axis=1) - (lever @ axis) ** 2
                 about = float(np.sum(self.masses[moved] * off_axis + inertia[moved] @ (axis**2)))
+                self.inertia[d] = about
                 kp[d] = about * omega**2
                 kd[d] = 2.0 * act.damping_ratio * about * omega
         return kp, kd
@@ -170,6 +173,23 @@ class BodyController:
         """Per pybullet joint, the PD's damping (N m s/rad), which pybullet applies inside
         every physics step: damping held over a 20 ms control tick would be unstable."""
         return {j.links[0]: float(np.min(self.kd[j.dof])) for j in self.body_joints}
+
+    def joint_limits(self, physics_dt: float) -> LimitSpec:
+        """The limit springs of every body joint: `actuation.limit_stiffness`, capped per joint
+        at the stiffness its smallest inertia holds stably with the torque held for
+        `limit_every_steps` steps (natural frequency times that time below 0.3), damped at
+        `limit_damping_ratio`."""
+        act = self.config.actuation
+        held = physics_dt * act.limit_every_steps
+        def spring(dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            inertia = self.inertia[dofs].reshape(len(dofs), -1).min(axis=1)
+            stiffness = np.minimum(act.limit_stiffness, inertia * (0.3 / held) ** 2)
+            return stiffness, 2.0 * act.limit_damping_ratio * np.sqrt(stiffness * inertia)
+        ball_k, ball_c = spring(self.ball_dofs)
+        hinge_k, hinge_c = spring(self.hinge_dofs)
+        return LimitSpec(self.twist_axes, self.ball_swing, self.ball_twist, ball_k, ball_c,
+                         self.hinge_range[:, 0].copy(), self.hinge_range[:, 1].copy(), hinge_k, hinge_c,
+                         float(np.radians(act.limit_soft_deg)))
 
     def _rest_error(self) -> np.ndarray:
         """Per-DOF displacement of the reference from rest (rotation vectors, angles)."""

@@ -19,6 +19,7 @@ from app.config import Config, ObjectSpec
 from app.physics import Physics
 from app.rotations import quat_to_matrix
 from app.world.body import BodySpec, Creature, Shape, build_creature
+from app.world.limits import JointLimits, LimitSpec
 from app.world.state import ContactReading, WorldState
 
 POINTER = "pointer"
@@ -100,6 +101,16 @@ class World:
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
         self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
         self._torque_links = [j.links[0] for j in body_joints]
+        balls, hinges = iter(range(len(body_joints))), iter(range(len(body_joints)))
+        #: per body joint: its index among the ball joints, or -1 - its index among the hinges
+        self._limit_kind = [next(balls) if j.kind == "ball" else -1 - next(hinges) for j in body_joints]
+        self._limits: JointLimits | None = None
+        self._limit_every = 1
+        self._limit_count = 0
+        self._limit_forces: list[list[float]] = self._torques
+        self._limit_gate: list[float] = []  # per body joint: |w| (ball) or |angle| margin (hinge)
+        self._limit_low: list[float] = []
+        self._limit_high: list[float] = []
         # Joint state rows, read in one call per tick: all joints' links in DOF order.
         self._joint_links = list(self.creature.motor_links)
         row_of = {link: i for i, link in enumerate(self._joint_links)}
@@ -240,11 +251,65 @@ class World:
     def set_torques(self, torques: list[list[float]]) -> None:
         """Joint torques held until the next call: one list per body joint (eyes are servoed)."""
         self._torques = torques
+        self._limit_count = 0  # the limit springs are added to the new torques at the next step
 
     def set_joint_damping(self, damping: dict[int, float]) -> None:
         """Joint damping (N m s/rad) per pybullet joint, applied by pybullet every step."""
         for link, value in damping.items():
             self.physics.changeDynamics(self.creature.body_id, link, jointDamping=value)
+
+    def set_joint_limits(self, spec: LimitSpec) -> None:
+        """Hold every body joint within its limits from now on: the hinges get pybullet's own
+        limit constraint as the hard stop, and `before_step` adds the limit springs of
+        `app.world.limits` in every physics step where some joint is in its soft zone."""
+        self._limits = JointLimits(spec)
+        self._limit_every = self.config.actuation.limit_every_steps
+        hinges = [j for j in self.creature.joints if j.kind == "hinge"]
+        for joint, low, high in zip(hinges, spec.hinge_low, spec.hinge_high, strict=True):
+            self.physics.changeDynamics(self.creature.body_id, joint.links[0], jointLowerLimit=float(low),
+                                        jointUpperLimit=float(high), jointLimitForce=1e4)
+        # A ball joint's whole rotation angle bounds both its swing and its twist, so while
+        # cos(angle / 2) = |w| stays above cos((smaller limit - soft) / 2) no limit acts.
+        ball = iter(np.cos(np.maximum(np.minimum(spec.ball_swing, spec.ball_twist) - spec.soft, 0.0) / 2.0))
+        low = iter(spec.hinge_low + spec.soft)
+        high = iter(spec.hinge_high - spec.soft)
+        self._limit_gate, self._limit_low, self._limit_high = [], [], []
+        for kind in self._limit_kind:
+            if kind >= 0:
+                self._limit_gate.append(float(next(ball)))
+                self._limit_low.append(0.0)
+                self._limit_high.append(0.0)
+            else:
+                self._limit_gate.append(0.0)
+                self._limit_low.append(float(next(low)))
+                self._limit_high.append(float(next(high)))
+
+    def _limit_torques(self) -> list[list[float]]:
+        """The held torques plus the limit springs, from the joints' state now: a cheap test per
+        joint, the springs only for joints in a soft zone."""
+        limits = self._limits
+        assert limits is not None
+        states = self.physics.getJointStatesMultiDof(self.creature.body_id, self._torque_links)
+        out = self._torques
+        for k, (state, kind) in enumerate(zip(states, self._limit_kind, strict=True)):
+            pos = state[0]
+            if kind >= 0:
+                if abs(pos[3]) >= self._limit_gate[k]:
+                    continue
+                tx, ty, tz = limits.ball_torque(kind, pos, state[1])
+                if tx == 0.0 and ty == 0.0 and tz == 0.0:
+                    continue
+                if out is self._torques:
+                    out = list(out)
+                held = out[k]
+                out[k] = [held[0] + tx, held[1] + ty, held[2] + tz]
+            else:
+                if self._limit_low[k] < pos[0] < self._limit_high[k]:
+                    continue
+                if out is self._torques:
+                    out = list(out)
+                out[k] = [out[k][0] + limits.hinge_torque(-1 - kind, pos[0], state[1][0])]
+        return out
 
     def set_eye_targets(self, angles: Sequence[float], rates: Sequence[float]) -> None:
         """Servo the four eye hinges (yaw_l, pitch_l, yaw_r, pitch_r) to angles (rad)."""
@@ -280,8 +345,14 @@ class World:
             fx, fy, fz = fx * s, fy * s, fz * s
         self._force = (fx, fy, fz)
         ph.applyExternalForce(pid, -1, (fx, fy, fz + self._lift), (px, py, pz), self._world_frame)
+        forces = self._torques
+        if self._limits is not None:
+            if self._limit_count % self._limit_every == 0:
+                self._limit_forces = self._limit_torques()
+            self._limit_count += 1
+            forces = self._limit_forces
         ph.setJointMotorControlMultiDofArray(self.creature.body_id, self._torque_links,
-                                             self._torque_mode, forces=self._torques)
+                                             self._torque_mode, forces=forces)
 
     # -- per control tick ------------------------------------------------------------------
     def read_state(self, t: float, step: int) -> WorldState:
