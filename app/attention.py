@@ -74,9 +74,12 @@ def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
     kinds = (VISUAL,) * len(visual.names) + (TOUCH,) * len(touch.others)
     parts = ("",) * len(visual.names) + touch.parts
     labels = visual.labels + touch.labels
-    a_bot = np.concatenate([visual_salience(visual, config), config.k_P * touch.pressure])
     a_top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
-    target = np.concatenate([visual.pos.reshape(-1, 3), touch.other_pos.reshape(-1, 3)])
+    # A resting touch by a known thing (top-down interest below zero: the table under its arms)
+    # is expected, so it is no news however sharp the edge (Eq. 6 applies to the rest).
+    expected = touch.resting & (a_top[len(visual.names):] < 0.0)
+    a_bot = np.concatenate([visual_salience(visual, config), np.where(expected, 0.0, config.k_P * touch.pressure)])
+    target = np.concatenate([visual.pos.reshape(-1, 3), touch.at.reshape(-1, 3)])
     size = np.concatenate([visual.radius, np.zeros(len(touch.others))])
     focus = -1
     if len(names):

@@ -49,6 +49,8 @@ class TouchConfig:
 
     min_force: float = field(metadata=rule(0.0, 100.0))
     object_modulus: float = field(metadata=rule(1e3, 1e12))
+    every_steps: int = field(metadata=rule(1, 1000))
+    resting_speed: float = field(metadata=rule(0.0, 100.0))
 
 
 @dataclass(frozen=True)
@@ -106,6 +108,7 @@ class ReachConfig:
     """Reaching movement controller: minimum-jerk hand trajectories."""
 
     max_distance: float = field(metadata=rule(0.0, 10.0))
+    lean_distance: float = field(metadata=rule(0.0, 10.0))
     duration_min: float = field(metadata=rule(0.05, 10.0))
     duration_per_m: float = field(metadata=rule(0.0, 100.0))
     replan_distance: float = field(metadata=rule(0.0, 1.0))

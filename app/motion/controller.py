@@ -69,7 +69,7 @@ class BodyController:
         self.output_order = [(j.kind == "ball", ball_index.get(j.name, hinge_index.get(j.name, 0)))
                              for j in self.body_joints]
         self.masses = np.concatenate([[0.0], creature.link_mass])
-        self.inertia = np.zeros(creature.ndof)  # (D,) each DOF's rest inertia about its axis
+        self.inertia = np.zeros(creature.ndof)  # (D,) each DOF's child link's own inertia about its axis
         self.kp, self.kd = self._gains()
         by_name = {p.name: p for p in creature.parts}
         self.ball_swing = np.radians([by_name[j.name].swing_deg for j in self.ball])
@@ -118,7 +118,9 @@ class BodyController:
                 lever = com[moved] - at[j.name]
                 off_axis = np.sum(lever**2, axis=1) - (lever @ axis) ** 2
                 about = float(np.sum(self.masses[moved] * off_axis + inertia[moved] @ (axis**2)))
-                self.inertia[d] = about
+                own = self.table.row[d]  # the child link alone: what a limit spring may meet when
+                self.inertia[d] = float(  # the joints beyond it are free (articulated inertia)
+                    self.masses[own] * off_axis[np.flatnonzero(moved) == own][0] + inertia[own] @ (axis**2))
                 kp[d] = about * omega**2
                 kd[d] = 2.0 * act.damping_ratio * about * omega
         return kp, kd

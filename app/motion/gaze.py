@@ -47,6 +47,11 @@ class Gaze:
         self.limits = np.radians([[p.yaw_deg, p.pitch_deg] for p in limits]).reshape(4)
         self.command = np.zeros(4)
         self.mode = "rest"
+        #: The world point the eyes hold (None at rest): while a saccade waits its latency the eyes
+        #: stay on it as the head and trunk move (the vestibulo-ocular reflex), so the body's own
+        #: motion neither drags the gaze off nor counts as the target moving away.
+        self.fixation: np.ndarray | None = None
+        self.saccade_from_point = np.zeros(3)
         self.saccade_from = np.zeros(4)
         self.saccade_start = 0.0
         self.saccade_duration = 0.0
@@ -79,12 +84,18 @@ class Gaze:
         if target is None:
             self.head_engaged = False
             if t - self.unseen_since > cfg.rest_after:
+                self.fixation = None
                 self.command += (np.zeros(4) - self.command) * min(1.0, 3.0 * self.dt)
                 self.mode = "rest"
             return GazeCommand(self.command.copy(), (self.command - previous) / self.dt, None, self.mode)
         self.unseen_since = t
         desired = self.angles_for(state, target)
-        shift = float(np.max(np.abs(desired - self.command)))
+        eyes = state.frame_pos[self.eye_rows].mean(axis=0)
+        if self.fixation is None:  # from rest: where the eyes point now, a metre out
+            self.fixation = eyes + unit(state.frame_rot[self.eye_rows][:, :, 0].sum(axis=0))
+        # The saccade's size is the angle, seen from the eyes, between what they hold and the
+        # target: the body's own motion moves both alike and starts no saccade.
+        shift = float(angle_between(self.fixation - eyes, target - eyes))
         if self.mode in ("rest", "pursuit") and shift > np.radians(cfg.saccade_above_deg):
             self.mode, self.wait_until = "waiting", t + cfg.saccade_latency
         elif self.mode == "rest":
@@ -93,16 +104,19 @@ class Gaze:
             amplitude = np.degrees(shift)
             duration = cfg.saccade_base + cfg.saccade_per_deg * amplitude
             duration = max(duration, 1.875 * amplitude / cfg.peak_speed_deg)
-            self.mode, self.saccade_from = "saccade", self.command.copy()
+            self.mode, self.saccade_from_point = "saccade", self.fixation.copy()
             self.saccade_start, self.saccade_duration = t, duration
-        if self.mode == "saccade":
+        if self.mode == "waiting":
+            self.command = self.angles_for(state, self.fixation)
+        elif self.mode == "saccade":
             s = (t + self.dt - self.saccade_start) / self.saccade_duration
             fraction, _ = min_jerk(s)
-            self.command = self.saccade_from + (desired - self.saccade_from) * fraction
+            start = self.angles_for(state, self.saccade_from_point)
+            self.command = start + (desired - start) * fraction
             if s >= 1.0:
-                self.mode = "pursuit"
+                self.mode, self.fixation = "pursuit", target.copy()
         elif self.mode == "pursuit":
-            self.command = desired
+            self.command, self.fixation = desired, target.copy()
         return GazeCommand(self.command.copy(), (self.command - previous) / self.dt,
                            self._head(state, target), self.mode)
 

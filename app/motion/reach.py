@@ -2,7 +2,8 @@
 
 The nearer hand reaches (both when the target is near the midline).  A path is planned
 from the palm's current position to a point `grasp_offset` short of the target, clamped to
-the arm's length; it is re-planned from the current state when the target moves by more
+the arm's length; a target farther than the arm's length plus `lean_distance` is not reached
+for at all; it is re-planned from the current state when the target moves by more
 than `replan_distance`, and not while the target moves faster than `wait_speed`.
 """
 
@@ -75,6 +76,11 @@ class Reach:
             hands = HANDS
         else:
             hands = ("left",) if target[1] > 0 else ("right",)
+        # Only what the arm can reach, with the little a lean adds: beyond that a hand would only
+        # flail (the eyes and head still follow the target).
+        limit = self.config.max_distance + self.config.lean_distance
+        hands = tuple(h for h in hands
+                      if np.linalg.norm(target - shoulders[h]) - size - self.config.grasp_offset <= limit)
         for hand in [h for h in self.plans if h not in hands]:
             del self.plans[hand]
         palms = self.palms(state)

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import TouchConfig
-from app.rotations import quat_to_matrix
+from app.rotations import cross, quat_to_matrix
 from app.world.body import Creature, Shape
 from app.world.state import WorldState
 
@@ -29,11 +29,16 @@ ON_FACE = 2e-3
 
 @dataclass(frozen=True)
 class TouchPercept:
-    """T of Eq. 2: one row per touching pair (creature part, other body).
+    """T of Eq. 2: one row per touching pair (creature part, other body), at the pair's peak
+    over the control tick (the world keeps each pair's hardest step, so a 5 ms hit is felt).
 
     pressure, force (M,); position (M, 3) contact centre on the skin (world frame);
     other_pos (M, 3) the toucher's position r(s_other) (world frame); local (M, 3)
-    q(s_vc)^-1 (r(s_other) - r(s_vc)), the toucher in the touched part's coordinates.
+    q(s_vc)^-1 (r(s_other) - r(s_vc)), the toucher in the touched part's coordinates;
+    at (M, 3) where the touch is, what the eyes turn to: the force-weighted contact point on the
+    toucher's surface moved towards its centre by at most its bounding radius; resting (M,) bool: the toucher
+    moves slower than `touch.resting_speed` there, so the creature made the touch itself (an arm
+    lying on or brushing the table), nothing came at it.
     """
 
     parts: tuple[str, ...]
@@ -44,6 +49,8 @@ class TouchPercept:
     position: np.ndarray
     other_pos: np.ndarray
     local: np.ndarray
+    at: np.ndarray
+    resting: np.ndarray
 
 
 def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> float:
@@ -87,7 +94,7 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
     edge = creature.spec.edge_radius
     skin = creature.spec.skin_modulus
     parts, others, labels = [], [], []
-    pressure, force, position, other_pos, local = [], [], [], [], []
+    pressure, force, position, other_pos, local, at, resting = [], [], [], [], [], [], []
     for (part, other), contacts in groups.items():
         row = creature.part_link[part] + 1
         rot, origin = state.frame_rot[row], state.frame_pos[row]
@@ -113,8 +120,18 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
         position.append(centre)
         other_pos.append(state.obj_pos[oi])
         local.append(rot.T @ (state.obj_pos[oi] - origin))
+        # Where the touch is, as the eyes should see it: the toucher itself when it is small
+        # (its centre lies within its radius of the contact: a hand, an apple), else the contact
+        # point (a table's centre would be in the lap), so it does not jump between contacts.
+        point = weights @ np.asarray([c.other_position for c in contacts])
+        toward = state.obj_pos[oi] - point
+        span = float(np.linalg.norm(toward))
+        at.append(point + toward * min(1.0, float(state.obj_radius[oi]) / max(span, 1e-9)))
+        toucher = state.obj_vel[oi] + cross(state.obj_angvel[oi], centre - state.obj_pos[oi])
+        resting.append(float(np.linalg.norm(toucher)) < config.resting_speed)
     def rows(values: list) -> np.ndarray:
         return np.asarray(values, dtype=float).reshape(len(values), 3)
 
     return TouchPercept(tuple(parts), tuple(others), tuple(labels), np.asarray(pressure, float),
-                        np.asarray(force, float), rows(position), rows(other_pos), rows(local))
+                        np.asarray(force, float), rows(position), rows(other_pos), rows(local), rows(at),
+                        np.asarray(resting, dtype=bool))

@@ -105,6 +105,12 @@ class World:
         #: per body joint: its index among the ball joints, or -1 - its index among the hinges
         self._limit_kind = [next(balls) if j.kind == "ball" else -1 - next(hinges) for j in body_joints]
         self._limits: JointLimits | None = None
+        #: Touch over the whole tick: contacts are read every `touch.every_steps` steps (offset by
+        #: one from the limit springs' reads) and each pair's peak is kept until `read_state`.
+        self._peaks: dict[tuple[int, int], tuple[float, list]] = {}
+        self._touch_every = config.touch.every_steps
+        self._touch_count = 0
+        self._min_force = config.touch.min_force
         self._limit_every = 1
         self._limit_count = 0
         self._limit_forces: list[list[float]] = self._torques
@@ -322,6 +328,31 @@ class World:
             forces=[gaze.eye_motor_force] * 4)
 
     # -- per physics step ------------------------------------------------------------------
+    def _gather_contacts(self) -> None:
+        """Keep, for each (creature link, other body) pair, the contact points of the step in
+        which the pair pressed hardest since the last `read_state` (the peak of the tick)."""
+        points = self.physics.getContactPoints(bodyA=self.creature.body_id)
+        if not points:
+            return
+        min_force = self._min_force
+        step: dict[tuple[int, int], list] = {}
+        for c in points:
+            force = c[9]
+            if force < min_force:
+                continue
+            key = (c[3], c[2])
+            group = step.get(key)
+            if group is None:
+                step[key] = [force, [c]]
+            else:
+                group[0] += force
+                group[1].append(c)
+        peaks = self._peaks
+        for key, (total, group_points) in step.items():
+            old = peaks.get(key)
+            if old is None or total > old[0]:
+                peaks[key] = (total, group_points)
+
     def before_step(self) -> None:
         """Apply the hand's coupling force and the held joint torques for the coming step.
 
@@ -345,6 +376,10 @@ class World:
             fx, fy, fz = fx * s, fy * s, fz * s
         self._force = (fx, fy, fz)
         ph.applyExternalForce(pid, -1, (fx, fy, fz + self._lift), (px, py, pz), self._world_frame)
+        self._touch_count += 1
+        if self._touch_count >= self._touch_every:
+            self._touch_count = 0
+            self._gather_contacts()
         forces = self._torques
         if self._limits is not None:
             if self._limit_count % self._limit_every == 0:
@@ -385,18 +420,20 @@ class World:
         ball = [joint_states[i] for i in self._ball_rows]
         hinge = [joint_states[i] for i in self._hinge_rows]
         eyes = [joint_states[i] for i in self._eye_rows]
+        self._gather_contacts()
         contacts = []
-        min_force = self.config.touch.min_force
-        for c in ph.getContactPoints(bodyA=cr.body_id):
-            other = self._by_id.get(c[2])
-            if other is None or c[9] < min_force:
+        for (link, body), (_, points) in self._peaks.items():
+            other = self._by_id.get(body)
+            if other is None:
                 continue
-            link = c[3]
-            contacts.append(ContactReading(
-                part=cr.link_part.get(link, "waist"), link=link, other=other.name,
-                label=other.label, position=np.asarray(c[5]),
-                normal=np.asarray(c[7]), force=float(c[9]),
-                other_position=np.asarray(c[6])))
+            for c in points:
+                contacts.append(ContactReading(
+                    part=cr.link_part.get(link, "waist"), link=link, other=other.name,
+                    label=other.label, position=np.asarray(c[5]),
+                    normal=np.asarray(c[7]), force=float(c[9]),
+                    other_position=np.asarray(c[6])))
+        self._peaks = {}
+        self._touch_count = 0
         return WorldState(
             t=t, step=step,
             names=tuple(th.name for th in things), labels=tuple(th.label for th in things),

@@ -1,0 +1,83 @@
+"""Moves like a living thing: touch felt over the whole tick, gaze without glitches, reaching
+only for what it can reach.  Each figure on a scenario of its own (config/scenarios/)."""
+
+from __future__ import annotations
+
+import numpy as np
+from conftest import SCENARIOS, trace_of
+
+from app.headless import configure, play
+from app.rotations import quat_to_rotvec
+from app.scenario import load_scenario
+
+
+def window(trace: tuple[dict, ...], t0: float, t1: float) -> list[dict]:
+    return [line for line in trace if t0 <= line["t"] <= t1]
+
+
+def test_a_hit_of_a_few_milliseconds_is_felt_though_it_is_over_by_the_tick() -> None:
+    scenario = load_scenario(SCENARIOS / "fast_hit_on_head.toml")
+    felt = []
+    for runtime, snapshot in play(scenario, configure(scenario)):
+        touch, state = snapshot.thought.touch, snapshot.state
+        hits = [f for part, other, f in zip(touch.parts, touch.others, touch.force, strict=True)
+                if other == "bullet" and part in ("head", "neck")]
+        if hits:
+            bullet = runtime.world.thing("bullet").body_id
+            still = runtime.physics.getContactPoints(bodyA=runtime.world.creature.body_id, bodyB=bullet)
+            felt.append((state.t, max(hits), len(still), snapshot.thought.attention.focus_key))
+    assert felt, "the 27 m/s apple on the head is felt"
+    t, force, touching_at_tick, focus = felt[0]
+    assert 1.0 < t <= 1.04 and force > 100.0
+    assert touching_at_tick == 0            # the contact was over before the tick read the world
+    assert focus == ("touch", "bullet", "head")
+
+
+def test_resting_contacts_with_the_table_never_take_the_focus() -> None:
+    trace = trace_of("fast_hit_on_head")
+    on_table = [line for line in trace if any(c["other"] == "table" for c in line["contacts"])]
+    assert len(on_table) > 0.3 * len(trace)  # its arms lie on the table much of the time
+    assert not [line["t"] for line in trace if line["focus"] == "table"]
+
+
+def test_eyes_follow_a_slowly_drifting_hand_without_flicks() -> None:
+    lines = window(trace_of("track_slow_hand"), 1.0, 7.0)
+    assert {line["focus"] for line in lines} == {"pointer"}
+    errors = np.array([line["gaze_error_deg"] for line in lines])
+    assert np.mean(errors > 10.0) <= 0.01
+    assert errors.max() <= 15.0
+
+
+def test_gaze_stays_on_the_players_hand_while_its_hands_touch_it() -> None:
+    trace = trace_of("approach_by_hand")
+    touching = [line for line in trace
+                if any(c["other"] == "pointer" and c["part"].startswith("hand") for c in line["contacts"])]
+    assert len(touching) > 50
+    assert max(line["gaze_error_deg"] for line in touching) <= 20.0
+
+
+def test_a_hand_out_of_reach_behind_it_is_watched_not_flailed_for() -> None:
+    scenario = load_scenario(SCENARIOS / "hand_behind.toml")
+    palms, trunk, foci = [], [], set()
+    for runtime, snapshot in play(scenario, configure(scenario)):
+        if snapshot.state.t < 4.5:  # 3 s after the hand came to rest behind it
+            continue
+        motion, state = snapshot.thought.motion, snapshot.state
+        palms.append([motion.palms["left"], motion.palms["right"]])
+        chest = runtime.world.creature.part_link["chest"] + 1
+        trunk.append(float(np.degrees(np.linalg.norm(quat_to_rotvec(
+            _quat_of(state.frame_rot[chest]))))))
+        foci.add(snapshot.thought.decision.focus)
+    palms_arr = np.asarray(palms)
+    assert foci == {"pointer"}                             # it keeps the hand in view
+    assert palms_arr[:, :, 0].min() > -0.10                 # no hand behind its back (the back is at x -0.14)
+    speed = np.linalg.norm(np.diff(palms_arr, axis=0), axis=2) / 0.02
+    assert speed.mean() <= 0.15
+    assert max(trunk) <= 12.0
+
+
+def _quat_of(rot: np.ndarray) -> np.ndarray:
+    """Quaternion (1, 4) of a rotation matrix (3, 3) (the chest's tilt from upright)."""
+    w = np.sqrt(max(1.0 + np.trace(rot), 1e-12)) / 2.0
+    return np.array([[(rot[2, 1] - rot[1, 2]) / (4 * w), (rot[0, 2] - rot[2, 0]) / (4 * w),
+                      (rot[1, 0] - rot[0, 1]) / (4 * w), w]])
