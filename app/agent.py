@@ -48,11 +48,11 @@ class MotorCommand:
 class Agent:
     """Runs the creature's senses, attention, character AI and controllers."""
 
-    def __init__(self, creature: Creature, config: Config) -> None:
+    def __init__(self, creature: Creature, config: Config, rng: np.random.Generator | None = None) -> None:
         self.creature = creature
         self.config = config
         self.mind = Mind(config.mind, config.attention)
-        self.body = BodyController(creature, config)
+        self.body = BodyController(creature, config, rng)
         self._previous: tuple[str, str, str] | None = None
 
     def reconfigure(self, config: Config) -> None:
@@ -63,6 +63,7 @@ class Agent:
         self.body.config = config
         self.body.gaze.config = config.gaze
         self.body.reach.config = config.reach
+        self.body.idle.config = config.idle
 
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""

@@ -104,6 +104,25 @@ class GazeConfig:
 
 
 @dataclass(frozen=True)
+class IdleConfig:
+    """Idle life (app/motion/idle.py): breathing, blinks, fixational eye movements, weight shifts."""
+
+    enabled: bool
+    breath_rate: float = field(metadata=rule(1.0, 120.0))
+    breath_deg: float = field(metadata=rule(0.0, 10.0))
+    blink_rate: float = field(metadata=rule(0.1, 120.0))
+    blink_duration: tuple[float, ...] = field(metadata=rule(0.02, 2.0, length=2))
+    lid_rest: float = field(metadata=rule(0.0, 0.9))
+    gaze_blink_above_deg: float = field(metadata=rule(0.0, 180.0))
+    gaze_blink_chance: float = field(metadata=rule(0.0, 1.0))
+    drift_deg_per_s: float = field(metadata=rule(0.0, 10.0))
+    micro_saccade_deg: float = field(metadata=rule(0.0, 5.0))
+    micro_saccade_every: float = field(metadata=rule(0.05, 100.0))
+    weight_shift_deg: float = field(metadata=rule(0.0, 10.0))
+    weight_shift_every: float = field(metadata=rule(0.5, 1000.0))
+
+
+@dataclass(frozen=True)
 class ReachConfig:
     """Reaching movement controller: minimum-jerk hand trajectories."""
 
@@ -201,6 +220,7 @@ class Config:
     attention: AttentionConfig
     mind: MindConfig
     gaze: GazeConfig
+    idle: IdleConfig
     reach: ReachConfig
     ik: IKConfig
     actuation: ActuationConfig

@@ -80,7 +80,9 @@ class Runtime:
         self.rng = np.random.default_rng(config.seed)
         self.physics = Physics(config.physics.dt, config.physics.solver_iterations)
         self.world = World(self.physics, config, body or load_body_spec(), objects)
-        self.agent = Agent(self.world.creature, config)
+        # Idle life draws from a child of the one generator: seeded by it, without taking
+        # numbers from the stream the input drivers draw from.
+        self.agent = Agent(self.world.creature, config, self.rng.spawn(1)[0])
         self.world.set_joint_damping(self.agent.body.joint_damping())
         self.world.set_joint_limits(self.agent.body.joint_limits(config.physics.dt))
         self.driver: Driver = driver or NoInput()

@@ -50,6 +50,7 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
         "gaze": _vec(thought.visual.eyes.gaze),
         "gaze_error_deg": None if thought.gaze_error_deg is None else round(thought.gaze_error_deg, 3),
         "gaze_mode": thought.gaze.mode,
+        "eyelid": _num(thought.motion.eyelid),
         "hands": {h: _vec(p) for h, p in thought.motion.palms.items()},
         "reach_targets": {h: _vec(p) for h, p in thought.motion.reach_targets.items()},
         "pointer": _vec(state.position("pointer")),

@@ -10,13 +10,14 @@ separate from the measured pose, a push bends the body and the PD spring brings 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from app.config import Config
 from app.mind import Decision
 from app.motion.gaze import Gaze, GazeCommand
+from app.motion.idle import Idle
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
@@ -40,6 +41,7 @@ class MotionReport:
     gaze_target: np.ndarray | None
     reach_targets: dict[str, np.ndarray]
     palms: dict[str, np.ndarray]
+    eyelid: float = 0.0   # 0 open .. 1 closed, mean of both eyes
 
 
 def _group(name: str) -> str:
@@ -50,12 +52,15 @@ def _group(name: str) -> str:
 class BodyController:
     """Holds the joint reference and the controllers' state; outputs torques and eye targets."""
 
-    def __init__(self, creature: Creature, config: Config) -> None:
+    def __init__(self, creature: Creature, config: Config, rng: np.random.Generator | None = None) -> None:
         self.creature = creature
         self.config = config
         self.dt = config.physics.control_dt
         self.table = dof_table(creature)
         self.gaze = Gaze(creature, config.gaze, self.dt)
+        #: Breathing, blinks, drift and weight shifts; `idle.blink(now)`, `idle.wide_open` and
+        #: `idle.breath_rate` are for other code (a startle) to use.
+        self.idle = Idle(config.idle, self.dt, rng if rng is not None else np.random.default_rng(config.seed))
         self.reach = Reach(creature, config.reach)
         self.body_joints = [j for j in creature.joints if j.kind != "eye"]
         self.ball = [j for j in self.body_joints if j.kind == "ball"]
@@ -65,6 +70,8 @@ class BodyController:
         self.ball_ref = np.tile([0.0, 0.0, 0.0, 1.0], (len(self.ball), 1))                    # (B, 4)
         self.hinge_ref = np.zeros(len(self.hinge))                                            # (H,)
         ball_index = {j.name: i for i, j in enumerate(self.ball)}
+        self.chest_index, self.abdomen_index = ball_index["chest"], ball_index["abdomen"]
+        self._posture = (0.0, 0.0)
         hinge_index = {j.name: i for i, j in enumerate(self.hinge)}
         self.output_order = [(j.kind == "ball", ball_index.get(j.name, hinge_index.get(j.name, 0)))
                              for j in self.body_joints]
@@ -132,6 +139,10 @@ class BodyController:
         axes, origins = dof_axes(state, self.table)
         look_at = decision.target if decision.look else None
         gaze = self.gaze.update(t, state, look_at)
+        still = float(np.max(np.abs(gaze.rates))) * self.dt < np.radians(0.3)
+        idle = self.idle.update(t, self.gaze.started_deg, gaze.mode == "pursuit" and still)
+        gaze = replace(gaze, angles=gaze.angles + idle.eye_offset)
+        self._posture = (idle.breath, idle.sway)
         reaching = self.reach.update(t, state, decision.target if decision.reach else None,
                                      decision.target_size)
         palms = self.reach.palms(state)
@@ -168,7 +179,7 @@ class BodyController:
             step *= limit / biggest
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
-        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms)
+        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms, idle.eyelid)
         return torques, gaze, report
 
     def joint_damping(self) -> dict[int, float]:
@@ -221,6 +232,10 @@ class BodyController:
         feed += act.gravity_compensation * gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
         b, h = self.ball_dofs, self.hinge_dofs
         ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), self.ball_ref))
+        breath, sway = self._posture  # idle life: the chest lifts with a breath, the weight shifts
+        ball_error[self.chest_index, 1] -= breath
+        ball_error[self.abdomen_index, 1] += 0.5 * breath
+        ball_error[self.abdomen_index, 0] += sway
         ball = np.clip(self.kp[b] * ball_error + feed[b], -act.max_torque, act.max_torque).tolist()
         hinge = np.clip(self.kp[h] * (self.hinge_ref - state.hinge_q) + feed[h],
                         -act.max_torque, act.max_torque).tolist()

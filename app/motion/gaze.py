@@ -58,6 +58,7 @@ class Gaze:
         self.wait_until = 0.0
         self.unseen_since = 0.0
         self.head_engaged = False
+        self.started_deg = 0.0  # size of a saccade that started this tick (0: none), for blinks
 
     def angles_for(self, state: WorldState, target: np.ndarray) -> np.ndarray:
         """Eye angles (4,) that point both eyes at the target, within their range.  The head
@@ -81,6 +82,7 @@ class Gaze:
         """Advance the eyes one control tick towards `target` (None: nothing to look at)."""
         cfg = self.config
         previous = self.command.copy()
+        self.started_deg = 0.0
         if target is None:
             self.head_engaged = False
             if t - self.unseen_since > cfg.rest_after:
@@ -105,6 +107,7 @@ class Gaze:
             duration = cfg.saccade_base + cfg.saccade_per_deg * amplitude
             duration = max(duration, 1.875 * amplitude / cfg.peak_speed_deg)
             self.mode, self.saccade_from_point = "saccade", self.fixation.copy()
+            self.started_deg = float(amplitude)
             self.saccade_start, self.saccade_duration = t, duration
         if self.mode == "waiting":
             self.command = self.angles_for(state, self.fixation)
