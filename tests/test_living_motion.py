@@ -3,11 +3,13 @@ only for what it can reach.  Each figure on a scenario of its own (config/scenar
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from conftest import SCENARIOS, trace_of
 
 from app.headless import configure, play
-from app.rotations import quat_to_rotvec
+from app.rotations import quat_conjugate, quat_multiply, quat_to_rotvec
 from app.scenario import load_scenario
 
 
@@ -81,3 +83,26 @@ def _quat_of(rot: np.ndarray) -> np.ndarray:
     w = np.sqrt(max(1.0 + np.trace(rot), 1e-12)) / 2.0
     return np.array([[(rot[2, 1] - rot[1, 2]) / (4 * w), (rot[0, 2] - rot[2, 0]) / (4 * w),
                       (rot[1, 0] - rot[0, 1]) / (4 * w), w]])
+
+
+def test_posture_is_back_within_5_degrees_of_an_undisturbed_run_3_s_after_a_shake() -> None:
+    shaken = load_scenario(SCENARIOS / "shake_then_rest.toml")
+    calm = replace(shaken, events=tuple(e for e in shaken.events if e.t == 0.0))  # the hand stays away
+
+    def poses(scenario: object) -> dict[float, tuple[np.ndarray, np.ndarray]]:
+        return {round(s.state.t, 2): (s.state.ball_q.copy(), s.state.hinge_q.copy())
+                for _, s in play(scenario, configure(scenario))}  # type: ignore[arg-type]
+
+    a, b = poses(shaken), poses(calm)
+    shake_end = max(e.t + e.shake.duration for e in shaken.events if e.shake is not None)
+    worst_during = worst_after = 0.0
+    for t in a:
+        (qa, ha), (qb, hb) = a[t], b[t]
+        ball = np.degrees(np.linalg.norm(quat_to_rotvec(quat_multiply(quat_conjugate(qb), qa)), axis=1))
+        off = max(float(ball.max()), float(np.degrees(np.abs(ha - hb)).max()))
+        if t <= shake_end:
+            worst_during = max(worst_during, off)
+        elif t >= shake_end + 3.0:
+            worst_after = max(worst_after, off)
+    assert worst_during > 15.0      # the shake did bend it
+    assert worst_after <= 5.0
