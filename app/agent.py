@@ -53,11 +53,11 @@ class MotorCommand:
 class Agent:
     """Runs the creature's senses, attention, character AI and controllers."""
 
-    def __init__(self, creature: Creature, config: Config) -> None:
+    def __init__(self, creature: Creature, config: Config, rng: np.random.Generator | None = None) -> None:
         self.creature = creature
         self.config = config
         self.mind = Mind(config.mind, config.attention)
-        self.body = BodyController(creature, config)
+        self.body = BodyController(creature, config, rng)
         self.hands = Hands(creature, config)
         self.appetite = Appetite(config)
         self.feelings = Feelings(config.feelings)
@@ -74,6 +74,16 @@ class Agent:
         self.hands.config = config
         self.appetite.config = config
         self.feelings.config = config.feelings
+        self.body.idle.config = config.idle
+
+    def _feel_in_the_face(self, t: float, mood: Mood) -> None:
+        """The mood's asks of idle life: a defensive blink now, lids raised by fright (a narrowing
+        is not drawn), breathing quickened."""
+        idle = self.body.idle
+        if mood.defensive_blink:
+            idle.blink(t, defensive=True)
+        idle.wide_open = max(mood.lid_bias, 0.0)
+        idle.breath_rate = self.config.idle.breath_rate * mood.breath_rate_scale
 
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
@@ -92,6 +102,7 @@ class Agent:
                                focus_part=None, target=visual.pos[k].copy(), target_size=float(visual.radius[k]))
         self.body.set_lean(mood.lean_deg)
         self.body.reach.speed = self.hands.speed = mood.reach_speed
+        self._feel_in_the_face(state.t, mood)
         if self.config.hands.grasp:
             decision = self.appetite.offered(decision, visual, self.hands.mouth(state)[0], state.t)
         palms = self.body.reach.palms(state)

@@ -51,6 +51,8 @@ class TouchConfig:
 
     min_force: float = field(metadata=rule(0.0, 100.0))
     object_modulus: float = field(metadata=rule(1e3, 1e12))
+    every_steps: int = field(metadata=rule(1, 1000))
+    resting_speed: float = field(metadata=rule(0.0, 100.0))
 
 
 @dataclass(frozen=True)
@@ -104,10 +106,30 @@ class GazeConfig:
 
 
 @dataclass(frozen=True)
+class IdleConfig:
+    """Idle life (app/motion/idle.py): breathing, blinks, fixational eye movements, weight shifts."""
+
+    enabled: bool
+    breath_rate: float = field(metadata=rule(1.0, 120.0))
+    breath_deg: float = field(metadata=rule(0.0, 10.0))
+    blink_rate: float = field(metadata=rule(0.1, 120.0))
+    blink_duration: tuple[float, ...] = field(metadata=rule(0.02, 2.0, length=2))
+    lid_rest: float = field(metadata=rule(0.0, 0.9))
+    gaze_blink_above_deg: float = field(metadata=rule(0.0, 180.0))
+    gaze_blink_chance: float = field(metadata=rule(0.0, 1.0))
+    drift_deg_per_s: float = field(metadata=rule(0.0, 10.0))
+    micro_saccade_deg: float = field(metadata=rule(0.0, 5.0))
+    micro_saccade_every: float = field(metadata=rule(0.05, 100.0))
+    weight_shift_deg: float = field(metadata=rule(0.0, 10.0))
+    weight_shift_every: float = field(metadata=rule(0.5, 1000.0))
+
+
+@dataclass(frozen=True)
 class ReachConfig:
     """Reaching movement controller: minimum-jerk hand trajectories."""
 
     max_distance: float = field(metadata=rule(0.0, 10.0))
+    lean_distance: float = field(metadata=rule(0.0, 10.0))
     duration_min: float = field(metadata=rule(0.05, 10.0))
     duration_per_m: float = field(metadata=rule(0.0, 100.0))
     replan_distance: float = field(metadata=rule(0.0, 1.0))
@@ -134,6 +156,10 @@ class ActuationConfig:
     damping_ratio: float = field(metadata=rule(0.0, 5.0))
     max_torque: float = field(metadata=rule(0.0, 10000.0, low_open=True))
     gravity_compensation: float = field(metadata=rule(0.0, 1.5))
+    limit_soft_deg: float = field(metadata=rule(0.0, 45.0, low_open=True))
+    limit_stiffness: float = field(metadata=rule(0.0, 1e5))
+    limit_damping_ratio: float = field(metadata=rule(0.0, 5.0))
+    limit_every_steps: int = field(metadata=rule(1, 100))
 
 
 @dataclass(frozen=True)
@@ -262,6 +288,7 @@ class Config:
     attention: AttentionConfig
     mind: MindConfig
     gaze: GazeConfig
+    idle: IdleConfig
     reach: ReachConfig
     ik: IKConfig
     actuation: ActuationConfig

@@ -81,9 +81,11 @@ class Feelings:
             blink = True
             self._feel(fc.startle_arousal, -fc.startle_arousal * 0.5)
         # The table it sits at is known: its own hand knocking on it is no fright; nor is a
-        # visitor's hand leading it by a part (that grip is felt, not a blow).
+        # visitor's hand leading it by a part (that grip is felt, not a blow); nor its own hand
+        # striking an object it reaches for (a blow it dealt itself; the visitor's hand still counts).
         hard = [k for k in range(len(touch.force)) if touch.force[k] > fc.fright_force
-                and touch.labels[k] != "table" and touch.parts[k] != state.held]
+                and touch.labels[k] != "table" and touch.parts[k] != state.held
+                and not (touch.parts[k].startswith("hand") and touch.labels[k] != "pointer")]
         if hard:
             k = max(hard, key=lambda j: touch.force[j])
             if t - self.fright_at > fc.fright_hold * 0.5:

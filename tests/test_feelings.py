@@ -13,6 +13,7 @@ def test_a_hand_darting_at_the_face_brings_a_blink_and_draws_the_head_back() -> 
     blinks = [line["t"] for line in trace if line["mood"]["blink"]]
     assert blinks and 2.0 <= blinks[0] <= 2.1, "a defensive blink within 0.1 s of the hand starting to dart"
     assert not any(line["mood"]["blink"] for line in trace if line["t"] < 2.0)
+    assert max(line["eyelid"] for line in trace if 2.0 <= line["t"] <= 2.1) >= 0.8, "lids closed within 0.1 s"
     nearest = min(line["head_pos"][0] for line in trace if 2.0 <= line["t"] <= 3.0)
     assert nearest <= before - 0.03, "the head is drawn back at least 3 cm"
     assert any(line["mood"]["name"] == "startled" for line in trace if 2.0 <= line["t"] <= 2.5)

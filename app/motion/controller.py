@@ -10,7 +10,7 @@ separate from the measured pose, a push bends the body and the PD spring brings 
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -18,11 +18,13 @@ from app.config import Config
 from app.mind import Decision
 from app.motion.gaze import Gaze, GazeCommand
 from app.motion.grasp import Handling
+from app.motion.idle import Idle
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
 from app.rotations import clamp_swing_twist, quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
 from app.world.body import Creature
+from app.world.limits import LimitSpec
 from app.world.state import WorldState
 
 #: IK weight of the trunk joints relative to the arm's: the trunk helps only a little.
@@ -56,12 +58,15 @@ def _group(name: str) -> str:
 class BodyController:
     """Holds the joint reference and the controllers' state; outputs torques and eye targets."""
 
-    def __init__(self, creature: Creature, config: Config) -> None:
+    def __init__(self, creature: Creature, config: Config, rng: np.random.Generator | None = None) -> None:
         self.creature = creature
         self.config = config
         self.dt = config.physics.control_dt
         self.table = dof_table(creature)
         self.gaze = Gaze(creature, config.gaze, self.dt)
+        #: Breathing, blinks, drift and weight shifts; `idle.blink(now)`, `idle.wide_open` and
+        #: `idle.breath_rate` are for other code (a startle) to use.
+        self.idle = Idle(config.idle, self.dt, rng if rng is not None else np.random.default_rng(config.seed))
         self.reach = Reach(creature, config.reach)
         self.body_joints = [j for j in creature.joints if j.kind != "eye"]
         self.ball = [j for j in self.body_joints if j.kind == "ball"]
@@ -71,10 +76,13 @@ class BodyController:
         self.ball_ref = np.tile([0.0, 0.0, 0.0, 1.0], (len(self.ball), 1))                    # (B, 4)
         self.hinge_ref = np.zeros(len(self.hinge))                                            # (H,)
         ball_index = {j.name: i for i, j in enumerate(self.ball)}
+        self.chest_index, self.abdomen_index = ball_index["chest"], ball_index["abdomen"]
+        self._posture = (0.0, 0.0)
         hinge_index = {j.name: i for i, j in enumerate(self.hinge)}
         self.output_order = [(j.kind == "ball", ball_index.get(j.name, hinge_index.get(j.name, 0)))
                              for j in self.body_joints]
         self.masses = np.concatenate([[0.0], creature.link_mass])
+        self.inertia = np.zeros(creature.ndof)  # (D,) each DOF's child link's own inertia about its axis
         self.kp, self.kd = self._gains()
         by_name = {p.name: p for p in creature.parts}
         self.ball_swing = np.radians([by_name[j.name].swing_deg for j in self.ball])
@@ -131,6 +139,9 @@ class BodyController:
                 lever = com[moved] - at[j.name]
                 off_axis = np.sum(lever**2, axis=1) - (lever @ axis) ** 2
                 about = float(np.sum(self.masses[moved] * off_axis + inertia[moved] @ (axis**2)))
+                own = self.table.row[d]  # the child link alone: what a limit spring may meet when
+                self.inertia[d] = float(  # the joints beyond it are free (articulated inertia)
+                    self.masses[own] * off_axis[np.flatnonzero(moved) == own][0] + inertia[own] @ (axis**2))
                 kp[d] = about * omega**2
                 kd[d] = 2.0 * act.damping_ratio * about * omega
         return kp, kd
@@ -145,6 +156,10 @@ class BodyController:
         if handling is not None and handling.look is not None:
             look_at = handling.look
         gaze = self.gaze.update(t, state, look_at)
+        still = float(np.max(np.abs(gaze.rates))) * self.dt < np.radians(0.3)
+        idle = self.idle.update(t, self.gaze.started_deg, gaze.mode == "pursuit" and still)
+        gaze = replace(gaze, angles=gaze.angles + idle.eye_offset)
+        self._posture = (idle.breath, idle.sway)
         reaching = self.reach.update(t, state, decision.target if decision.reach else None,
                                      decision.target_size)
         if handling is not None and handling.goals:
@@ -185,7 +200,8 @@ class BodyController:
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
         grip = handling.grip if handling is not None else (0.0, 0.0)
-        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms, grip=grip)
+        report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms,
+                              eyelid=idle.eyelid, grip=grip)
         return torques, gaze, report
 
     def set_lean(self, degrees: float) -> None:
@@ -197,6 +213,23 @@ class BodyController:
         """Per pybullet joint, the PD's damping (N m s/rad), which pybullet applies inside
         every physics step: damping held over a 20 ms control tick would be unstable."""
         return {j.links[0]: float(np.min(self.kd[j.dof])) for j in self.body_joints}
+
+    def joint_limits(self, physics_dt: float) -> LimitSpec:
+        """The limit springs of every body joint: `actuation.limit_stiffness`, capped per joint
+        at the stiffness its smallest inertia holds stably with the torque held for
+        `limit_every_steps` steps (natural frequency times that time below 0.3), damped at
+        `limit_damping_ratio`."""
+        act = self.config.actuation
+        held = physics_dt * act.limit_every_steps
+        def spring(dofs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            inertia = self.inertia[dofs].reshape(len(dofs), -1).min(axis=1)
+            stiffness = np.minimum(act.limit_stiffness, inertia * (0.3 / held) ** 2)
+            return stiffness, 2.0 * act.limit_damping_ratio * np.sqrt(stiffness * inertia)
+        ball_k, ball_c = spring(self.ball_dofs)
+        hinge_k, hinge_c = spring(self.hinge_dofs)
+        return LimitSpec(self.twist_axes, self.ball_swing, self.ball_twist, ball_k, ball_c,
+                         self.hinge_range[:, 0].copy(), self.hinge_range[:, 1].copy(), hinge_k, hinge_c,
+                         float(np.radians(act.limit_soft_deg)))
 
     def _rest_error(self) -> np.ndarray:
         """Per-DOF displacement of the reference from rest (rotation vectors, angles)."""
@@ -227,6 +260,10 @@ class BodyController:
         b, h = self.ball_dofs, self.hinge_dofs
         ref = quat_multiply(self.ball_ref, rotvec_to_quat(self.lean)) if self.lean.any() else self.ball_ref
         ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), ref))
+        breath, sway = self._posture  # idle life: the chest lifts with a breath, the weight shifts
+        ball_error[self.chest_index, 1] -= breath
+        ball_error[self.abdomen_index, 1] += 0.5 * breath
+        ball_error[self.abdomen_index, 0] += sway
         ball = np.clip(self.kp[b] * ball_error + feed[b], -act.max_torque, act.max_torque).tolist()
         hinge = np.clip(self.kp[h] * (self.hinge_ref - state.hinge_q) + feed[h],
                         -act.max_torque, act.max_torque).tolist()

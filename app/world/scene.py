@@ -20,6 +20,7 @@ from app.config import Config, ObjectSpec, unique_name
 from app.physics import Physics
 from app.rotations import quat_to_matrix
 from app.world.body import BodySpec, Creature, Shape, build_creature
+from app.world.limits import JointLimits, LimitSpec
 from app.world.state import ContactReading, WorldState
 
 POINTER = "pointer"
@@ -149,6 +150,22 @@ class World:
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
         self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
         self._torque_links = [j.links[0] for j in body_joints]
+        balls, hinges = iter(range(len(body_joints))), iter(range(len(body_joints)))
+        #: per body joint: its index among the ball joints, or -1 - its index among the hinges
+        self._limit_kind = [next(balls) if j.kind == "ball" else -1 - next(hinges) for j in body_joints]
+        self._limits: JointLimits | None = None
+        #: Touch over the whole tick: contacts are read every `touch.every_steps` steps (offset by
+        #: one from the limit springs' reads) and each pair's peak is kept until `read_state`.
+        self._peaks: dict[tuple[int, int], tuple[float, list]] = {}
+        self._touch_every = config.touch.every_steps
+        self._touch_count = 0
+        self._min_force = config.touch.min_force
+        self._limit_every = 1
+        self._limit_count = 0
+        self._limit_forces: list[list[float]] = self._torques
+        self._limit_gate: list[float] = []  # per body joint: |w| (ball) or |angle| margin (hinge)
+        self._limit_low: list[float] = []
+        self._limit_high: list[float] = []
         # Joint state rows, read in one call per tick: all joints' links in DOF order.
         self._joint_links = list(self.creature.motor_links)
         row_of = {link: i for i, link in enumerate(self._joint_links)}
@@ -549,11 +566,65 @@ class World:
     def set_torques(self, torques: list[list[float]]) -> None:
         """Joint torques held until the next call: one list per body joint (eyes are servoed)."""
         self._torques = torques
+        self._limit_count = 0  # the limit springs are added to the new torques at the next step
 
     def set_joint_damping(self, damping: dict[int, float]) -> None:
         """Joint damping (N m s/rad) per pybullet joint, applied by pybullet every step."""
         for link, value in damping.items():
             self.physics.changeDynamics(self.creature.body_id, link, jointDamping=value)
+
+    def set_joint_limits(self, spec: LimitSpec) -> None:
+        """Hold every body joint within its limits from now on: the hinges get pybullet's own
+        limit constraint as the hard stop, and `before_step` adds the limit springs of
+        `app.world.limits` in every physics step where some joint is in its soft zone."""
+        self._limits = JointLimits(spec)
+        self._limit_every = self.config.actuation.limit_every_steps
+        hinges = [j for j in self.creature.joints if j.kind == "hinge"]
+        for joint, low, high in zip(hinges, spec.hinge_low, spec.hinge_high, strict=True):
+            self.physics.changeDynamics(self.creature.body_id, joint.links[0], jointLowerLimit=float(low),
+                                        jointUpperLimit=float(high), jointLimitForce=1e4)
+        # A ball joint's whole rotation angle bounds both its swing and its twist, so while
+        # cos(angle / 2) = |w| stays above cos((smaller limit - soft) / 2) no limit acts.
+        ball = iter(np.cos(np.maximum(np.minimum(spec.ball_swing, spec.ball_twist) - spec.soft, 0.0) / 2.0))
+        low = iter(spec.hinge_low + spec.soft)
+        high = iter(spec.hinge_high - spec.soft)
+        self._limit_gate, self._limit_low, self._limit_high = [], [], []
+        for kind in self._limit_kind:
+            if kind >= 0:
+                self._limit_gate.append(float(next(ball)))
+                self._limit_low.append(0.0)
+                self._limit_high.append(0.0)
+            else:
+                self._limit_gate.append(0.0)
+                self._limit_low.append(float(next(low)))
+                self._limit_high.append(float(next(high)))
+
+    def _limit_torques(self) -> list[list[float]]:
+        """The held torques plus the limit springs, from the joints' state now: a cheap test per
+        joint, the springs only for joints in a soft zone."""
+        limits = self._limits
+        assert limits is not None
+        states = self.physics.getJointStatesMultiDof(self.creature.body_id, self._torque_links)
+        out = self._torques
+        for k, (state, kind) in enumerate(zip(states, self._limit_kind, strict=True)):
+            pos = state[0]
+            if kind >= 0:
+                if abs(pos[3]) >= self._limit_gate[k]:
+                    continue
+                tx, ty, tz = limits.ball_torque(kind, pos, state[1])
+                if tx == 0.0 and ty == 0.0 and tz == 0.0:
+                    continue
+                if out is self._torques:
+                    out = list(out)
+                held = out[k]
+                out[k] = [held[0] + tx, held[1] + ty, held[2] + tz]
+            else:
+                if self._limit_low[k] < pos[0] < self._limit_high[k]:
+                    continue
+                if out is self._torques:
+                    out = list(out)
+                out[k] = [out[k][0] + limits.hinge_torque(-1 - kind, pos[0], state[1][0])]
+        return out
 
     def set_eye_targets(self, angles: Sequence[float], rates: Sequence[float]) -> None:
         """Servo the four eye hinges (yaw_l, pitch_l, yaw_r, pitch_r) to angles (rad)."""
@@ -566,6 +637,31 @@ class World:
             forces=[gaze.eye_motor_force] * 4)
 
     # -- per physics step ------------------------------------------------------------------
+    def _gather_contacts(self) -> None:
+        """Keep, for each (creature link, other body) pair, the contact points of the step in
+        which the pair pressed hardest since the last `read_state` (the peak of the tick)."""
+        points = self.physics.getContactPoints(bodyA=self.creature.body_id)
+        if not points:
+            return
+        min_force = self._min_force
+        step: dict[tuple[int, int], list] = {}
+        for c in points:
+            force = c[9]
+            if force < min_force:
+                continue
+            key = (c[3], c[2])
+            group = step.get(key)
+            if group is None:
+                step[key] = [force, [c]]
+            else:
+                group[0] += force
+                group[1].append(c)
+        peaks = self._peaks
+        for key, (total, group_points) in step.items():
+            old = peaks.get(key)
+            if old is None or total > old[0]:
+                peaks[key] = (total, group_points)
+
     def before_step(self) -> None:
         """Apply the hand's coupling force and the held joint torques for the coming step.
 
@@ -592,8 +688,18 @@ class World:
         self._force = (fx, fy, fz)
         gx, gy, gz = self._tug
         ph.applyExternalForce(pid, -1, (fx + gx, fy + gy, fz + gz + self._lift), (px, py, pz), self._world_frame)
+        self._touch_count += 1
+        if self._touch_count >= self._touch_every:
+            self._touch_count = 0
+            self._gather_contacts()
+        forces = self._torques
+        if self._limits is not None:
+            if self._limit_count % self._limit_every == 0:
+                self._limit_forces = self._limit_torques()
+            self._limit_count += 1
+            forces = self._limit_forces
         ph.setJointMotorControlMultiDofArray(self.creature.body_id, self._torque_links,
-                                             self._torque_mode, forces=self._torques)
+                                             self._torque_mode, forces=forces)
 
     # -- per control tick ------------------------------------------------------------------
     def read_state(self, t: float, step: int) -> WorldState:
@@ -626,18 +732,20 @@ class World:
         ball = [joint_states[i] for i in self._ball_rows]
         hinge = [joint_states[i] for i in self._hinge_rows]
         eyes = [joint_states[i] for i in self._eye_rows]
+        self._gather_contacts()
         contacts = []
-        min_force = self.config.touch.min_force
-        for c in ph.getContactPoints(bodyA=cr.body_id):
-            other = self._by_id.get(c[2])
-            if other is None or c[9] < min_force:
+        for (link, body), (_, points) in self._peaks.items():
+            other = self._by_id.get(body)
+            if other is None:
                 continue
-            link = c[3]
-            contacts.append(ContactReading(
-                part=cr.link_part.get(link, "waist"), link=link, other=other.name,
-                label=other.label, position=np.asarray(c[5]),
-                normal=np.asarray(c[7]), force=float(c[9]),
-                other_position=np.asarray(c[6])))
+            for c in points:
+                contacts.append(ContactReading(
+                    part=cr.link_part.get(link, "waist"), link=link, other=other.name,
+                    label=other.label, position=np.asarray(c[5]),
+                    normal=np.asarray(c[7]), force=float(c[9]),
+                    other_position=np.asarray(c[6])))
+        self._peaks = {}
+        self._touch_count = 0
         if self._held_part is not None:
             contacts.append(self._held_part_touch())
         events, self._events = tuple(self._events), []
