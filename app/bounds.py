@@ -11,8 +11,9 @@ from __future__ import annotations
 #: m: half the side of the room around the exhibit (the eyes' range is 3 m); every position
 #: given in a file lies within this of the eyes, and an object found beyond it has left the world.
 WORLD_RADIUS = 5.0
-#: m/s: the fastest an object or the hand may be sent; a hard throw is about 10 m/s.
-MAX_SPEED = 20.0
+#: m/s: the fastest an object or the hand may be sent; a hard throw is about 10 m/s, and tests
+#: hit the creature with up to 27 m/s to check that its joints hold.
+MAX_SPEED = 30.0
 #: s: the longest scenario, protocol, shake or kiosk run (24 hours).
 MAX_DURATION = 86400.0
 #: The largest seed numpy's generator and the manifests take (a non-negative 63-bit integer).

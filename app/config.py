@@ -241,6 +241,7 @@ class FeelingsConfig:
     fright_force: float = field(metadata=rule(0.0, 1e4))
     fright_hold: float = field(metadata=rule(0.0, 600.0))
     fright_lean_deg: float = field(metadata=rule(0.0, 45.0))
+    fright_lean_time: float = field(metadata=rule(0.0, 600.0))
     gentle_force: float = field(metadata=rule(0.0, 1e4))
     gentle_valence: float = field(metadata=rule(0.0, 10.0))
     calm_time: float = field(metadata=rule(0.01, 1e4))

@@ -107,7 +107,10 @@ class Feelings:
         if not frightened:
             self.pusher = None
         name = self._name(startled, frightened)
-        lean = fc.fright_lean_deg if frightened else (fc.startle_lean_deg if startled else 0.0)
+        # The pull-away is a flinch: held for `fright_lean_time` after the last blow, gone a second
+        # later, while the watching, wide eyes and quick breath last the whole fright.
+        flinch = float(np.clip(1.0 - (t - self.fright_at - fc.fright_lean_time), 0.0, 1.0))
+        lean = fc.fright_lean_deg * flinch if frightened else (fc.startle_lean_deg if startled else 0.0)
         self.mood = Mood(
             name=name, arousal=round(self.arousal, 6), valence=round(self.valence, 6),
             defensive_blink=blink or (startled and t - self.startled_at < fc.blink_time),

@@ -47,7 +47,7 @@ SCENARIOS = [
      ["objects[0].position", "inside the creature"]),
     (SCENE + '[[events]]\nt = 0.1\npointer = [1e308, 1e308, 1e308]\n', ["events[0].pointer[0]", "[-5.0, 5.0]"]),
     (SCENE + '[[events]]\nt = 0.1\nspawn = { label = "redapple", position = [0.4, 0, 0], velocity = [1e308, 0, 0] }\n',
-     ["events[0].spawn.velocity[0]", "[-20.0, 20.0]"]),
+     ["events[0].spawn.velocity[0]", "[-30.0, 30.0]"]),
     (SCENE + '[[events]]\nt = 0.1\nspawn = { label = "redapple", position = [0.45, 0, -0.3] }\n',
      ["events[0].spawn.position", "inside the table"]),
     (SCENE + '[[events]]\nt = 0.1\nspawn = { label = "redapple", position = [0.4, 0, 0], name = "table" }\n',
