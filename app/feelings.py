@@ -28,6 +28,8 @@ from app.senses.vision import VisualPercept
 from app.world.state import WorldState
 
 MOODS = ("calm", "curious", "startled", "scared", "content")
+#: Parts whose knocks on objects are the creature's own doing while it reaches.
+ARM_PARTS = ("hand", "lower_arm", "upper_arm")
 
 
 @dataclass(frozen=True)
@@ -82,10 +84,10 @@ class Feelings:
             self._feel(fc.startle_arousal, -fc.startle_arousal * 0.5)
         # The table it sits at is known: its own hand knocking on it is no fright; nor is a
         # visitor's hand leading it by a part (that grip is felt, not a blow); nor its own hand
-        # striking an object it reaches for (a blow it dealt itself; the visitor's hand still counts).
+        # or arm striking an object as it reaches (a blow it dealt itself; the visitor's hand still counts).
         hard = [k for k in range(len(touch.force)) if touch.force[k] > fc.fright_force
                 and touch.labels[k] != "table" and touch.parts[k] != state.held
-                and not (touch.parts[k].startswith("hand") and touch.labels[k] != "pointer")]
+                and not (touch.parts[k].startswith(ARM_PARTS) and touch.labels[k] != "pointer")]
         if hard:
             k = max(hard, key=lambda j: touch.force[j])
             if t - self.fright_at > fc.fright_hold * 0.5:
