@@ -17,7 +17,7 @@ from app.motion.controller import BodyController, MotionReport
 from app.motion.gaze import GazeCommand
 from app.rotations import angle_between
 from app.senses.touch import TouchPercept, feel
-from app.senses.vision import VisualPercept, see
+from app.senses.vision import LineOfSight, Vision, VisualPercept
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -48,9 +48,10 @@ class MotorCommand:
 class Agent:
     """Runs the creature's senses, attention, character AI and controllers."""
 
-    def __init__(self, creature: Creature, config: Config) -> None:
+    def __init__(self, creature: Creature, config: Config, sight: LineOfSight | None = None) -> None:
         self.creature = creature
         self.config = config
+        self.vision = Vision(creature, config.vision, sight)
         self.mind = Mind(config.mind, config.attention)
         self.body = BodyController(creature, config)
         self._previous: tuple[str, str, str] | None = None
@@ -59,6 +60,7 @@ class Agent:
         """Take new tuning values; controller state (saccades, reach plans) carries on.
         PD gains stay those of the start (they follow from the body, not from tuning)."""
         self.config = config
+        self.vision.config = config.vision
         self.mind = Mind(config.mind, config.attention)
         self.body.config = config
         self.body.gaze.config = config.gaze
@@ -66,7 +68,7 @@ class Agent:
 
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
-        visual = see(state, self.creature, self.config.vision)
+        visual = self.vision.see(state)
         touch = feel(state, self.creature, self.config.touch)
         attention = attend(visual, touch, self.config.attention, self.mind.interests, self._previous)
         self._previous = attention.focus_key

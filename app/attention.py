@@ -27,7 +27,10 @@ class AttentionState:
 
     names, kinds, parts ("" for visual items), labels: (K,) tuples;
     a_bot, a_top (K,); target (K, 3) where the item is (the seen body, or the toucher);
-    size (K,) the item's bounding radius as seen (0 for touches).
+    size (K,) the item's bounding radius as seen (0 for touches);
+    visible (K,) the visible fraction of a visual item (1 for other kinds);
+    familiarity (K,) 0 new ... 1 fully habituated; surprise (K,) the part of a_bot that
+    prediction error and novelty add (both all zeros where memory is off).
     """
 
     names: tuple[str, ...]
@@ -39,6 +42,16 @@ class AttentionState:
     target: np.ndarray
     size: np.ndarray
     focus: int
+    visible: np.ndarray | None = None
+    familiarity: np.ndarray | None = None
+    surprise: np.ndarray | None = None
+
+    def column(self, name: str) -> np.ndarray:
+        """visible, familiarity or surprise per item, (K,), with its default where unset."""
+        value = getattr(self, name)
+        if value is not None:
+            return value
+        return np.ones(len(self.names)) if name == "visible" else np.zeros(len(self.names))
 
     @property
     def total(self) -> np.ndarray:
@@ -56,13 +69,14 @@ class AttentionState:
 
 
 def visual_salience(percept: VisualPercept, config: AttentionConfig) -> np.ndarray:
-    """Eq. 5 for every visible body, (K,)."""
+    """Eq. 5 for every visible body, (K,), weighted by how much of it is visible (a body half
+    hidden behind another shows half its flow)."""
     d = percept.pos - percept.eyes.position
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
     along = np.sum(d * percept.vel, axis=1)
     across = np.linalg.norm(percept.vel - d * along[:, None], axis=1)
     spin = np.abs(np.sum(d * percept.angvel, axis=1))
-    return config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin
+    return (config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin) * percept.fraction
 
 
 def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
@@ -88,4 +102,5 @@ def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
                     score[i] += config.focus_hysteresis
                     break
         focus = int(np.argmax(score))
-    return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus)
+    visible = np.concatenate([visual.fraction, np.ones(len(touch.others))])
+    return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, visible)

@@ -41,6 +41,9 @@ class VisionConfig:
 
     fov_deg: float = field(metadata=rule(0.0, 360.0, low_open=True))
     max_range: float = field(metadata=rule(0.0, 100.0, low_open=True))
+    line_of_sight: bool = False
+    ray_points: int = field(default=5, metadata=rule(1, 16))
+    max_rays: int = field(default=64, metadata=rule(1, 100000))
 
 
 @dataclass(frozen=True)

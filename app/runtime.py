@@ -22,6 +22,7 @@ from app.config import Config, ObjectSpec
 from app.physics import Physics
 from app.world.body import BodySpec, load_body_spec
 from app.world.scene import World
+from app.world.sight import RayCaster
 from app.world.state import WorldState
 
 
@@ -80,7 +81,7 @@ class Runtime:
         self.rng = np.random.default_rng(config.seed)
         self.physics = Physics(config.physics.dt, config.physics.solver_iterations)
         self.world = World(self.physics, config, body or load_body_spec(), objects)
-        self.agent = Agent(self.world.creature, config)
+        self.agent = Agent(self.world.creature, config, RayCaster(self.physics, self.world))
         self.world.set_joint_damping(self.agent.body.joint_damping())
         self.driver: Driver = driver or NoInput()
         self.on_tick: list[Callable[[Snapshot], None]] = []

@@ -7,6 +7,7 @@ from typing import IO, Any
 
 import numpy as np
 
+from app.attention import VISUAL, AttentionState
 from app.rotations import quat_to_rotvec
 from app.runtime import Snapshot
 from app.world.body import Creature
@@ -39,6 +40,7 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
     state, thought = snapshot.state, snapshot.thought
     att, decision = thought.attention, thought.decision
     focus = att.focus
+    visible, familiarity, surprise = att.column("visible"), att.column("familiarity"), att.column("surprise")
     return {
         "t": _num(state.t),
         "focus": decision.focus if focus >= 0 else None,
@@ -56,11 +58,7 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
         "held": state.held,
         "objects": {n: _vec(p) for n, p, label in zip(state.names, state.obj_pos, state.labels, strict=True)
                     if label not in ("pointer", "table")},
-        "items": [
-            {"name": att.names[i], "kind": att.kinds[i], "part": att.parts[i] or None,
-             "a_bot": _num(att.a_bot[i]), "a_top": _num(att.a_top[i])}
-            for i in range(len(att.names))
-        ],
+        "items": [_item(att, i, visible, familiarity, surprise) for i in range(len(att.names))],
         "contacts": [
             {"part": p, "other": o, "force": _num(f), "pressure": round(float(pr), 1)}
             for p, o, f, pr in zip(thought.touch.parts, thought.touch.others, thought.touch.force,
@@ -69,6 +67,17 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
         "bend": bend_degrees(snapshot, creature),
         "markers": list(markers),
     }
+
+
+def _item(att: AttentionState, i: int, visible: np.ndarray, familiarity: np.ndarray,
+          surprise: np.ndarray) -> dict[str, Any]:
+    """One attention item: a_bot includes `surprise`; `visible` only for what is seen."""
+    item = {"name": att.names[i], "kind": att.kinds[i], "part": att.parts[i] or None,
+            "a_bot": _num(att.a_bot[i]), "a_top": _num(att.a_top[i]),
+            "familiarity": _num(familiarity[i]), "surprise": _num(surprise[i])}
+    if att.kinds[i] == VISUAL:
+        item["visible"] = _num(visible[i])
+    return item
 
 
 def write_line(handle: IO[str], line: dict[str, Any]) -> None:

@@ -1,13 +1,20 @@
-"""Vision, Eq. 1 and 3: the environment bodies inside the eyes' field of view.
+"""Vision, Eq. 1 and 3: the environment bodies inside the eyes' field of view that a line of
+sight reaches.
 
 Only environment bodies are seen (never the creature's own), only inside the cone of half
 angle fov/2 around the mean gaze and within `max_range`; nothing behind the creature or out
-of view reaches attention.
+of view reaches attention.  With `line_of_sight` on, rays from both eyes to a few points of
+each body in the cone (its centre and points around it at `POINT_SPREAD` of its radius,
+across the line of sight) decide how much of it is visible: the table, other objects, the
+player's hand and the creature's own body block them.  A body no ray reaches is not seen;
+the percept carries each seen body's visible fraction.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -15,6 +22,18 @@ from app.config import VisionConfig
 from app.rotations import unit
 from app.world.body import Creature
 from app.world.state import WorldState
+
+#: The off-centre sample points lie this share of the radius from the centre: well inside
+#: the silhouette, so a ray to them grazes no edge of the body it aims at.
+POINT_SPREAD = 0.7
+
+
+class LineOfSight(Protocol):
+    """Ray tests in the world (`app.world.sight.RayCaster`)."""
+
+    def reaches(self, starts: np.ndarray, ends: np.ndarray, targets: Sequence[str]) -> np.ndarray:
+        """(R,) bool: does the ray from starts[r] to ends[r] first meet the body targets[r]?"""
+        ...
 
 
 @dataclass(frozen=True)
@@ -30,7 +49,8 @@ class Eyes:
 @dataclass(frozen=True)
 class VisualPercept:
     """V of Eq. 1: one row per visible body.  pos, vel, angvel (K, 3); orn (K, 4); radius (K,)
-    its apparent size (the creature sees how big a thing is)."""
+    its apparent size (the creature sees how big a thing is); visible (K,) the share of its
+    lines of sight that reach it, in (0, 1]."""
 
     eyes: Eyes
     names: tuple[str, ...]
@@ -40,6 +60,12 @@ class VisualPercept:
     vel: np.ndarray
     angvel: np.ndarray
     radius: np.ndarray
+    visible: np.ndarray | None = None
+
+    @property
+    def fraction(self) -> np.ndarray:
+        """The visible fraction per body, (K,) (all ones where nothing was ray tested)."""
+        return self.visible if self.visible is not None else np.ones(len(self.names))
 
 
 def eyes_of(state: WorldState, creature: Creature) -> Eyes:
@@ -50,18 +76,89 @@ def eyes_of(state: WorldState, creature: Creature) -> Eyes:
     return Eyes(each_pos.mean(axis=0), unit(each_gaze.sum(axis=0)), each_pos, each_gaze)
 
 
-def see(state: WorldState, creature: Creature, config: VisionConfig) -> VisualPercept:
-    """Eq. 3: keep the bodies whose direction from the eyes is within fov/2 of the gaze."""
-    eyes = eyes_of(state, creature)
+def in_view(state: WorldState, eyes: Eyes, config: VisionConfig) -> np.ndarray:
+    """Eq. 3: rows of the bodies whose direction from the eyes is within fov/2 of the gaze."""
     offset = state.obj_pos - eyes.position
     distance = np.linalg.norm(offset, axis=1)
     cosine = (offset @ eyes.gaze) / np.maximum(distance, 1e-9)
-    visible = (cosine >= np.cos(np.radians(config.fov_deg) / 2.0)) & (distance <= config.max_range)
-    rows = np.flatnonzero(visible)
+    return np.flatnonzero((cosine >= np.cos(np.radians(config.fov_deg) / 2.0)) & (distance <= config.max_range))
+
+
+def _percept(state: WorldState, eyes: Eyes, rows: np.ndarray, visible: np.ndarray | None) -> VisualPercept:
     return VisualPercept(
         eyes=eyes,
         names=tuple(state.names[i] for i in rows),
         labels=tuple(state.labels[i] for i in rows),
         pos=state.obj_pos[rows], orn=state.obj_orn[rows],
         vel=state.obj_vel[rows], angvel=state.obj_angvel[rows], radius=state.obj_radius[rows],
+        visible=visible,
     )
+
+
+def see(state: WorldState, creature: Creature, config: VisionConfig) -> VisualPercept:
+    """Eq. 3 alone: every body in the cone is seen whole (the paper's vision)."""
+    eyes = eyes_of(state, creature)
+    rows = in_view(state, eyes, config)
+    return _percept(state, eyes, rows, None)
+
+
+def sample_points(centre: np.ndarray, radius: np.ndarray, eye: np.ndarray, count: int) -> np.ndarray:
+    """`count` points per body, (K, count, 3): the centre, then count - 1 points evenly around
+    it at POINT_SPREAD of its radius, on the disc facing `eye` (3,) (first to its side)."""
+    points = [centre]
+    if count > 1:
+        d = centre - eye
+        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+        side = np.cross(d, [0.0, 0.0, 1.0])
+        small = np.linalg.norm(side, axis=1) < 1e-6
+        side[small] = np.cross(d[small], [1.0, 0.0, 0.0])
+        side /= np.linalg.norm(side, axis=1, keepdims=True)
+        up = np.cross(side, d)
+        r = (POINT_SPREAD * radius)[:, None]
+        for k in range(count - 1):
+            angle = 2.0 * np.pi * k / (count - 1)
+            points.append(centre + r * (np.cos(angle) * side + np.sin(angle) * up))
+    return np.stack(points, axis=1)
+
+
+class Vision:
+    """Eq. 1 and 3 with lines of sight.  Casts at most `config.max_rays` rays a tick: when the
+    bodies in view need more, it tests them in turn and keeps each sample's latest answer, so a
+    crowded scene costs the same and each sample is at most a few ticks old."""
+
+    def __init__(self, creature: Creature, config: VisionConfig, sight: LineOfSight | None) -> None:
+        self.creature = creature
+        self.config = config
+        self.sight = sight
+        self._answers: dict[str, np.ndarray] = {}  # name -> (2 * ray_points,) latest answers
+        self._cursor = 0
+
+    def see(self, state: WorldState) -> VisualPercept:
+        """The bodies in view that some line of sight from either eye reaches."""
+        config = self.config
+        if self.sight is None or not config.line_of_sight:
+            return see(state, self.creature, config)
+        eyes = eyes_of(state, self.creature)
+        rows = in_view(state, eyes, config)
+        count = config.ray_points
+        per_body = 2 * count
+        centre, radius = state.obj_pos[rows], state.obj_radius[rows]
+        ends = np.concatenate([sample_points(centre, radius, eye, count) for eye in eyes.each_position], axis=1)
+        starts = np.repeat(eyes.each_position, count, axis=0)                    # (2*count, 3)
+        names = [state.names[i] for i in rows]
+        total = len(rows) * per_body
+        if total <= config.max_rays:
+            chosen = np.arange(total)
+        else:
+            chosen = (self._cursor + np.arange(config.max_rays)) % total
+            self._cursor = int((self._cursor + config.max_rays) % total)
+        answers = np.stack([self._answers.get(n, np.ones(per_body, dtype=bool)) for n in names]) \
+            if names else np.ones((0, per_body), dtype=bool)
+        body, sample = np.divmod(chosen, per_body)
+        if len(chosen):
+            answers[body, sample] = self.sight.reaches(
+                starts[sample], ends[body, sample], [names[b] for b in body])
+        self._answers = {n: answers[k] for k, n in enumerate(names)}
+        fraction = answers.mean(axis=1) if names else np.zeros(0)
+        seen = fraction > 0.0
+        return _percept(state, eyes, rows[seen], fraction[seen])
