@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.attention import AttentionState, attend
+from app.attention import Attention, AttentionState
 from app.config import Config
 from app.mind import Decision, Mind
 from app.motion.controller import BodyController, MotionReport
@@ -52,15 +52,16 @@ class Agent:
         self.creature = creature
         self.config = config
         self.vision = Vision(creature, config.vision, sight)
+        self.attention = Attention(config.attention, config.memory, config.scene)
         self.mind = Mind(config.mind, config.attention)
         self.body = BodyController(creature, config)
-        self._previous: tuple[str, str, str] | None = None
 
     def reconfigure(self, config: Config) -> None:
         """Take new tuning values; controller state (saccades, reach plans) carries on.
         PD gains stay those of the start (they follow from the body, not from tuning)."""
         self.config = config
         self.vision.config = config.vision
+        self.attention.reconfigure(config.attention, config.memory)
         self.mind = Mind(config.mind, config.attention)
         self.body.config = config
         self.body.gaze.config = config.gaze
@@ -70,8 +71,7 @@ class Agent:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
         visual = self.vision.see(state)
         touch = feel(state, self.creature, self.config.touch)
-        attention = attend(visual, touch, self.config.attention, self.mind.interests, self._previous)
-        self._previous = attention.focus_key
+        attention = self.attention.update(state.t, visual, touch, self.mind.interests)
         decision = self.mind.decide(attention)
         torques, gaze, report = self.body.update(state.t, state, decision)
         error = None

@@ -1,5 +1,6 @@
 """Attention, Eq. 4 to 7: bottom-up salience of every sensed item plus the character's
-top-down interest; the focus is the argmax.
+top-down interest; the focus is the argmax.  With `memory.enabled`, `Attention` adds what the
+paper leaves for later: remembered items, surprise, habituation, fixations and curiosity.
 
 Visual items (Eq. 5) draw attention by their optical flow: translational k_T |v - d(d.v)|,
 scaling k_S |d.v| and rotational k_R |d.omega|, with d the unit direction from the eyes.
@@ -14,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.config import AttentionConfig
+from app.config import AttentionConfig, MemoryConfig, SceneConfig
+from app.memory import WorkingMemory
 from app.senses.touch import TouchPercept
 from app.senses.vision import VisualPercept
 
-VISUAL, TOUCH = "visual", "touch"
+VISUAL, TOUCH, MEMORY = "visual", "touch", "memory"
 
 
 @dataclass(frozen=True)
@@ -69,14 +71,13 @@ class AttentionState:
 
 
 def visual_salience(percept: VisualPercept, config: AttentionConfig) -> np.ndarray:
-    """Eq. 5 for every visible body, (K,), weighted by how much of it is visible (a body half
-    hidden behind another shows half its flow)."""
+    """Eq. 5 for every visible body, (K,): a body partly hidden still shows its whole motion."""
     d = percept.pos - percept.eyes.position
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
     along = np.sum(d * percept.vel, axis=1)
     across = np.linalg.norm(percept.vel - d * along[:, None], axis=1)
     spin = np.abs(np.sum(d * percept.angvel, axis=1))
-    return (config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin) * percept.fraction
+    return config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin
 
 
 def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
@@ -104,3 +105,121 @@ def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
         focus = int(np.argmax(score))
     visible = np.concatenate([visual.fraction, np.ones(len(touch.others))])
     return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, visible)
+
+
+class Attention:
+    """Eq. 4 to 7 over the sensed and the remembered items, tick after tick.
+
+    With memory off this is `attend` with the previous focus carried over (the paper's model).
+    With it on:
+    - remembered objects no longer sensed are items of kind "memory" at their predicted
+      position, keeping a fading share of their interest (`memory.weight`, `memory.give_up`);
+    - a_bot gains k_U x surprise (the forward model's error beyond the usual, m/s) and a
+      novelty bonus for things first sensed lately;
+    - familiarity h (0 new ... 1 habituated) grows while an object is the focus (`bore_time`)
+      and fades while it is not (`recover_time`); a surprise above `change_surprise` or a new
+      touch resets it; an item's pull (a_bot and positive a_top) is scaled by
+      1 - habituation_depth * h^2 (a glance of a few seconds hardly tires, 20 s does);
+    - a seen or remembered focus is kept for `min_dwell` against other seen or remembered
+      items unless a surprise above `interrupt_surprise` interrupts (touches come and go at
+      once); the item just left for another seen or
+      remembered one is damped by `ior`, fading over `ior_time` (inhibition of return);
+    - once one object has held the focus for `patience`, the other things in view gain a
+      curiosity bonus growing to `curiosity` x (1 - h) over `curiosity_ramp`.
+    """
+
+    def __init__(self, config: AttentionConfig, memory: MemoryConfig, scene: SceneConfig) -> None:
+        self.config, self.memory_config = config, memory
+        self.memory = WorkingMemory(memory, scene)
+        self.previous: tuple[str, str, str] | None = None
+        self.familiar: dict[str, float] = {}
+        self.left_at: dict[str, float] = {}
+        self._touched: set[str] = set()
+        self._keys: set[tuple[str, str, str]] = set()
+        self._changed_at = 0.0      # when the focus key last changed
+        self._held_since = 0.0      # when the focused object last changed
+        self._t: float | None = None
+
+    def reconfigure(self, config: AttentionConfig, memory: MemoryConfig) -> None:
+        """New tuning; what is remembered and familiar carries on."""
+        self.config, self.memory_config = config, memory
+        self.memory.config = memory
+
+    def update(self, t: float, visual: VisualPercept, touch: TouchPercept,
+               interests: Mapping[str, float]) -> AttentionState:
+        """Score every item at time t and pick the focus."""
+        if not self.memory_config.enabled:
+            state = attend(visual, touch, self.config, interests, self.previous)
+            self.previous = state.focus_key
+            return state
+        config, mc = self.config, self.memory_config
+        dt = 0.0 if self._t is None else t - self._t
+        self._t = t
+        surprise_v, novelty_v = self.memory.observe(t, visual, touch)
+        recall = self.memory.recall(t)
+        names = visual.names + touch.others + recall.names
+        nv, nt, nm = len(visual.names), len(touch.others), len(recall.names)
+        kinds = (VISUAL,) * nv + (TOUCH,) * nt + (MEMORY,) * nm
+        parts = ("",) * (nv + nt + nm) if not nt else ("",) * nv + touch.parts + ("",) * nm
+        labels = visual.labels + touch.labels + recall.labels
+        flow = np.concatenate([visual_salience(visual, config), config.k_P * touch.pressure, np.zeros(nm)])
+        extra = np.concatenate([config.k_U * surprise_v + mc.novelty * novelty_v,
+                                np.zeros(nt + nm)])
+        top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
+        top[nv + nt:] *= recall.weight
+        # a change makes an object new again: a surprise, or a touch that was not there before
+        for k, name in enumerate(visual.names):
+            if surprise_v[k] > mc.change_surprise:
+                self.familiar[name] = 0.0
+        for name in set(touch.others) - self._touched:
+            self.familiar[name] = 0.0
+        self._touched = set(touch.others)
+        h = np.asarray([self.familiar.get(n, 0.0) for n in names])
+        gain = 1.0 - mc.habituation_depth * h * h  # slow onset: a short look hardly tires
+        a_bot = (flow + extra) * gain
+        a_top = np.where(top > 0.0, top * gain, top)
+        score = a_bot + a_top
+        focus_name = self.previous[1] if self.previous is not None else None
+        held = t - self._held_since
+        if mc.curiosity > 0.0 and held > mc.patience:
+            ramp = min(1.0, (held - mc.patience) / mc.curiosity_ramp)
+            idle = np.asarray([kinds[i] == VISUAL and names[i] != focus_name and top[i] >= 0.0
+                               for i in range(len(names))], dtype=bool)
+            score = score + idle * mc.curiosity * ramp * (1.0 - h)
+        if mc.ior > 0.0:
+            damp = np.asarray([max(0.0, 1.0 - (t - self.left_at[n]) / mc.ior_time) if n in self.left_at
+                               and n != focus_name else 0.0 for n in names])
+            score = score - mc.ior * damp
+        keys = [(kinds[i], names[i], parts[i]) for i in range(len(names))]
+        focus = -1
+        if names:
+            previous_row = keys.index(self.previous) if self.previous in keys else -1
+            if previous_row >= 0:
+                score[previous_row] += config.focus_hysteresis
+            focus = int(np.argmax(score))
+            fixating = previous_row >= 0 and TOUCH not in (kinds[previous_row], kinds[focus])
+            if fixating and focus != previous_row and t - self._changed_at < mc.min_dwell:
+                interrupt = (kinds[focus] == TOUCH and keys[focus] not in self._keys) or \
+                    extra[focus] > mc.interrupt_surprise
+                if not interrupt:
+                    focus = previous_row
+        key = keys[focus] if focus >= 0 else None
+        if key != self.previous:
+            self._changed_at = t
+            if key is None or focus_name != key[1]:
+                if focus_name is not None and (key is None or key[0] != TOUCH):  # a touch draws the
+                    self.left_at[focus_name] = t  # eyes without inhibiting the way back
+                self._held_since = t
+        self.previous = key
+        self._keys = set(keys)
+        # familiarity: the focused object grows familiar, the others recover
+        grow, fade = 1.0 - np.exp(-dt / mc.bore_time), np.exp(-dt / mc.recover_time)
+        now = key[1] if key is not None else None
+        for name in set(self.familiar) | set(names):
+            value = self.familiar.get(name, 0.0)
+            self.familiar[name] = value + (1.0 - value) * grow if name == now else value * fade
+        visible = np.concatenate([visual.fraction, np.ones(nt + nm)])
+        target = np.concatenate([visual.pos.reshape(-1, 3), touch.other_pos.reshape(-1, 3), recall.pos.reshape(-1, 3)])
+        size = np.concatenate([visual.radius, np.zeros(nt), recall.radius])
+        return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, visible,
+                              h, extra * gain)

@@ -64,6 +64,35 @@ class AttentionConfig:
     k_P: float = field(metadata=rule(0.0, 1e6))
     top_down: Mapping[str, float] = field(metadata=rule(-1e6, 1e6))
     focus_hysteresis: float = field(metadata=rule(0.0, 10.0))
+    k_U: float = field(default=0.0, metadata=rule(0.0, 1e6))
+
+
+@dataclass(frozen=True)
+class MemoryConfig:
+    """Working memory, prediction, habituation, fixations and curiosity (off: the paper's model)."""
+
+    enabled: bool = False
+    give_up: float = field(default=3.0, metadata=rule(0.0, 60.0, low_open=True))
+    weight: float = field(default=0.8, metadata=rule(0.0, 1.0))
+    still_speed: float = field(default=0.05, metadata=rule(0.0, 10.0))
+    table_deceleration: float = field(default=0.4, metadata=rule(0.0, 100.0))
+    contact_gap: float = field(default=0.02, metadata=rule(0.0, 1.0))
+    hand_coast: float = field(default=0.3, metadata=rule(0.0, 10.0))
+    expect_time: float = field(default=0.5, metadata=rule(0.001, 100.0))
+    surprise_decay: float = field(default=0.3, metadata=rule(0.001, 100.0))
+    novelty: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    novelty_time: float = field(default=2.0, metadata=rule(0.001, 1000.0))
+    bore_time: float = field(default=18.0, metadata=rule(0.001, 1e4))
+    recover_time: float = field(default=10.0, metadata=rule(0.001, 1e4))
+    habituation_depth: float = field(default=0.0, metadata=rule(0.0, 1.0))
+    change_surprise: float = field(default=0.5, metadata=rule(0.0, 100.0))
+    min_dwell: float = field(default=0.0, metadata=rule(0.0, 10.0))
+    interrupt_surprise: float = field(default=1.0, metadata=rule(0.0, 100.0))
+    ior: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    ior_time: float = field(default=1.0, metadata=rule(0.001, 100.0))
+    curiosity: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    patience: float = field(default=6.0, metadata=rule(0.0, 1000.0))
+    curiosity_ramp: float = field(default=1.0, metadata=rule(0.001, 1000.0))
 
 
 @dataclass(frozen=True)
@@ -202,6 +231,7 @@ class Config:
     actuation: ActuationConfig
     pointer: PointerConfig
     scene: SceneConfig
+    memory: MemoryConfig = field(default_factory=MemoryConfig)
     source: str = ""
 
     def with_overrides(self, overrides: Mapping[str, Any], source: str) -> Config:

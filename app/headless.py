@@ -35,6 +35,28 @@ def check_scenario(scenario: Scenario, config: Config) -> None:
     for key, label in placed + spawned:
         if label not in config.scene.kinds:
             raise SettingsError(scenario.source, key, f"unknown label {label!r}; known: {known}")
+    check_impulses(scenario, config)
+
+
+def check_impulses(scenario: Scenario, config: Config) -> None:
+    """An impulse must name an object that exists by then: placed, or spawned earlier."""
+    names: list[str] = ["pointer"]
+
+    def add(label: str, name: str | None) -> None:
+        if name is None:
+            name, n = label, 2
+            while name in names:
+                name, n = f"{label}-{n}", n + 1
+        names.append(name)
+
+    for spec in scenario.objects if scenario.objects is not None else config.scene.objects:
+        add(spec.label, spec.name)
+    for i, event in enumerate(scenario.events):
+        if event.spawn is not None:
+            add(event.spawn.label, event.spawn.name)
+        if event.impulse is not None and event.impulse.name not in names:
+            raise SettingsError(scenario.source, f"events[{i}].impulse.name",
+                                f"no object named {event.impulse.name!r} at t={event.t}; known: {', '.join(names)}")
 
 
 def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot]]:

@@ -20,7 +20,7 @@ from app.config import ObjectSpec
 from app.settings import SettingsError, build, read_toml, rule
 from app.world.scene import GrabError, World
 
-ACTIONS = ("pointer", "shake", "grab", "release", "spawn", "remove", "set", "marker")
+ACTIONS = ("pointer", "shake", "grab", "release", "spawn", "remove", "set", "marker", "impulse")
 
 
 @dataclass(frozen=True)
@@ -31,6 +31,15 @@ class Shake:
     frequency: float = field(metadata=rule(0.0, 50.0))
     duration: float = field(metadata=rule(0.0, 1e6))
     axis: tuple[float, ...] = field(default=(0.0, 1.0, 0.0), metadata=rule(length=3))
+
+
+@dataclass(frozen=True)
+class Impulse:
+    """An object struck: its velocity (m/s) and spin (rad/s) set at once."""
+
+    name: str
+    velocity: tuple[float, ...] = field(metadata=rule(-50.0, 50.0, length=3))
+    angular: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(-200.0, 200.0, length=3))
 
 
 @dataclass(frozen=True)
@@ -46,6 +55,7 @@ class Event:
     remove: str | None = None
     set: Mapping[str, Any] | None = None
     marker: str | None = None
+    impulse: Impulse | None = None
 
     @property
     def action(self) -> str:
@@ -188,5 +198,7 @@ class ScenarioDriver:
                 world.remove(event.remove)
             elif event.marker is not None:
                 self.markers.append((event.t, event.marker))
+            elif event.impulse is not None:
+                world.strike(event.impulse.name, event.impulse.velocity, event.impulse.angular)
         except (GrabError, KeyError) as error:
             raise ScenarioError(f"{where}: {error}") from None

@@ -5,7 +5,8 @@ Panels (Dear ImGui + ImPlot, drawn over the exhibit frame):
   (from zero, so Rule 2 compares its end with the t_touch line) and bottom-up part (so the
   bar's end is the total Rule 1 compares with t_look), the focus marked, the rules firing;
 - History: each item's total attention over the last 10 s, and the focus as a timeline;
-- Tuning: top-down weight per label and the gains and thresholds, applied live through
+- Tuning: top-down weight per label, the gains and thresholds and (under a header) the
+  memory and habituation keys, applied live through
   `Runtime.reconfigure`; save the values as a profile TOML, or reload one;
 - a status line: frame rate, physics real-time factor, control rate, input device;
 - any extra `Panel`s the window adds (a study's experimenter panel, a replay's controls),
@@ -38,6 +39,31 @@ GAINS = (
     ("attention.k_P", 0.0, 1.0e-4, "%.2e"),
     ("mind.t_look", 0.0, 1.0, "%.3f"),
     ("mind.t_touch", 0.0, 2.0, "%.3f"),
+)
+#: The memory, prediction and habituation keys ([memory] and k_U), under their own header.
+MEMORY_GAINS = (
+    ("attention.k_U", 0.0, 2.0, "%.3f"),
+    ("memory.give_up", 0.1, 10.0, "%.2f s"),
+    ("memory.weight", 0.0, 1.0, "%.2f"),
+    ("memory.still_speed", 0.0, 0.5, "%.3f"),
+    ("memory.table_deceleration", 0.0, 5.0, "%.2f"),
+    ("memory.contact_gap", 0.0, 0.1, "%.3f"),
+    ("memory.hand_coast", 0.0, 2.0, "%.2f s"),
+    ("memory.expect_time", 0.01, 5.0, "%.2f s"),
+    ("memory.surprise_decay", 0.01, 3.0, "%.2f s"),
+    ("memory.novelty", 0.0, 1.0, "%.2f"),
+    ("memory.novelty_time", 0.01, 10.0, "%.2f s"),
+    ("memory.bore_time", 0.1, 120.0, "%.1f s"),
+    ("memory.recover_time", 0.1, 120.0, "%.1f s"),
+    ("memory.habituation_depth", 0.0, 1.0, "%.2f"),
+    ("memory.change_surprise", 0.0, 3.0, "%.2f"),
+    ("memory.min_dwell", 0.0, 1.0, "%.2f s"),
+    ("memory.interrupt_surprise", 0.0, 3.0, "%.2f"),
+    ("memory.ior", 0.0, 2.0, "%.2f"),
+    ("memory.ior_time", 0.01, 5.0, "%.2f s"),
+    ("memory.curiosity", 0.0, 2.0, "%.2f"),
+    ("memory.patience", 0.0, 60.0, "%.1f s"),
+    ("memory.curiosity_ramp", 0.01, 10.0, "%.2f s"),
 )
 TOP_DOWN_RANGE = (-10.0, 3.0)
 DEFAULT_SAVE = str(CONFIG_DIR / "profiles" / "tuned.toml")
@@ -105,7 +131,7 @@ def get_dotted(plain: Mapping[str, Any], dotted: str) -> Any:
 def tuning_values(config: Config) -> dict[str, float]:
     """The overlay's keys (gains, thresholds, every top-down label) and their values."""
     plain = config.to_dict()
-    values = {key: float(get_dotted(plain, key)) for key, *_ in GAINS}
+    values = {key: float(get_dotted(plain, key)) for key, *_ in GAINS + MEMORY_GAINS}
     for label, weight in config.attention.top_down.items():
         values[f"attention.top_down.{label}"] = float(weight)
     return values
@@ -398,6 +424,11 @@ class Overlay:
             changed, new = imgui.slider_float(key.split(".")[-1], values[key], low, high, fmt)
             if changed:
                 changes[key] = float(max(new, 0.0) if key.startswith("attention.") else new)
+        if imgui.collapsing_header("Memory and habituation"):
+            for key, low, high, fmt in MEMORY_GAINS:
+                changed, new = imgui.slider_float(key.split(".")[-1], values[key], low, high, fmt)
+                if changed:
+                    changes[key] = float(max(new, low))
         imgui.pop_item_width()
         if changes:
             try:

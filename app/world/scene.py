@@ -173,6 +173,13 @@ class World:
         del self._by_name[name], self._by_id[thing.body_id]
 
     # -- inputs ----------------------------------------------------------------------------
+    def strike(self, name: str, velocity: Sequence[float], angular: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        """Set an object's velocity and spin at once, as if struck (KeyError: no such object)."""
+        thing = self._by_name.get(name)
+        if thing is None or thing.label == "table":
+            raise KeyError(f"no object named {name!r} to strike")
+        self.physics.resetBaseVelocity(thing.body_id, [float(v) for v in velocity], [float(w) for w in angular])
+
     @property
     def object_names(self) -> tuple[str, ...]:
         """Names of the sensed environment bodies, in row order."""
