@@ -124,8 +124,10 @@ class Attention:
       items unless a surprise above `interrupt_surprise` interrupts (touches come and go at
       once); the item just left for another seen or
       remembered one is damped by `ior`, fading over `ior_time` (inhibition of return);
-    - once one object has held the focus for `patience`, the other things in view gain a
-      curiosity bonus growing to `curiosity` x (1 - h) over `curiosity_ramp`.
+    - curiosity: every thing in view gains `curiosity` x (1 - h), so the unfamiliar draws the
+      eyes from the long-watched; and when nothing new moves (habituated a_bot below `quiet`)
+      and one object has held the focus for `patience`, the creature glances at the most
+      attractive other thing in view for `glance` seconds (a new touch or surprise cuts it).
     """
 
     def __init__(self, config: AttentionConfig, memory: MemoryConfig, scene: SceneConfig) -> None:
@@ -138,6 +140,8 @@ class Attention:
         self._keys: set[tuple[str, str, str]] = set()
         self._changed_at = 0.0      # when the focus key last changed
         self._held_since = 0.0      # when the focused object last changed
+        self._glance: str | None = None  # what a curious look goes to, until _glance_until
+        self._glance_until = 0.0
         self._t: float | None = None
 
     def reconfigure(self, config: AttentionConfig, memory: MemoryConfig) -> None:
@@ -171,7 +175,8 @@ class Attention:
         for k, name in enumerate(visual.names):
             if surprise_v[k] > mc.change_surprise:
                 self.familiar[name] = 0.0
-        for name in set(touch.others) - self._touched:
+        new_touch = set(touch.others) - self._touched
+        for name in new_touch:
             self.familiar[name] = 0.0
         self._touched = set(touch.others)
         h = np.asarray([self.familiar.get(n, 0.0) for n in names])
@@ -181,11 +186,20 @@ class Attention:
         score = a_bot + a_top
         focus_name = self.previous[1] if self.previous is not None else None
         held = t - self._held_since
-        if mc.curiosity > 0.0 and held > mc.patience:
-            ramp = min(1.0, (held - mc.patience) / mc.curiosity_ramp)
-            idle = np.asarray([kinds[i] == VISUAL and names[i] != focus_name and top[i] >= 0.0
-                               for i in range(len(names))], dtype=bool)
-            score = score + idle * mc.curiosity * ramp * (1.0 - h)
+        in_view = np.asarray([k == VISUAL for k in kinds], dtype=bool) & (top >= 0.0)
+        score = score + in_view * mc.curiosity * (1.0 - h)  # the unfamiliar things in view draw the eyes
+        interrupted = bool(new_touch) or (len(extra) > 0 and float(np.max(extra)) > mc.interrupt_surprise)
+        if self._glance is not None and (t >= self._glance_until or self._glance not in visual.names
+                                         or interrupted):
+            self._glance = None
+        quiet = not nv or float(np.max(a_bot[:nv] * (1.0 - h[:nv]))) < mc.quiet
+        idle = in_view & np.asarray([n != focus_name for n in names], dtype=bool)
+        if mc.glance > 0.0 and self._glance is None and quiet and held > mc.patience and idle.any():
+            self._glance = names[int(np.argmax(np.where(idle, score, -np.inf)))]
+            self._glance_until = t + mc.glance
+        if self._glance is not None:  # a curious look: the glanced thing leads while nothing interrupts
+            row = visual.names.index(self._glance)
+            score[row] = max(float(np.max(score)), score[row]) + config.focus_hysteresis + 1e-6
         if mc.ior > 0.0:
             damp = np.asarray([max(0.0, 1.0 - (t - self.left_at[n]) / mc.ior_time) if n in self.left_at
                                and n != focus_name else 0.0 for n in names])

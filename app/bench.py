@@ -4,7 +4,9 @@
   the creature, 3 apples and the hand;
 - cost of everything that is not pybullet's stepSimulation, over the bare step of the same
   scene in the same run;
-- senses + attention + AI for 200 sensed objects, as a share of one control period.
+- senses + attention + AI for 200 sensed objects, as a share of one control period: the
+  paper's model (no lines of sight, no memory) and the default profile's (vision rays from both
+  eyes, working memory, prediction and habituation), each alone.
 """
 
 from __future__ import annotations
@@ -14,11 +16,9 @@ import time
 
 import numpy as np
 
-from app.attention import attend
 from app.config import ObjectSpec, load_config
 from app.runtime import Runtime
 from app.senses.touch import feel
-from app.senses.vision import see
 
 
 def _scene() -> tuple[ObjectSpec, ...]:
@@ -52,9 +52,10 @@ def full_loop(seconds: float = 10.0) -> tuple[float, float]:
     return seconds / wall, (wall - step_time) / step_time
 
 
-def senses_share(n_objects: int = 200) -> float:
-    """Senses + attention + AI time for n objects, over one control period."""
-    config = load_config()
+def senses_share(n_objects: int = 200, profile: str | None = None) -> float:
+    """Senses + attention + AI time for n objects, over one control period (the profile's vision
+    and attention: rays and memory with the default, neither with `paper`)."""
+    config = load_config(profile)
     rng = np.random.default_rng(0)
     objects = tuple(ObjectSpec("greenapple", (float(rng.uniform(0.15, 0.75)), float(rng.uniform(-0.45, 0.45)),
                                               float(rng.uniform(-0.25, 0.3)))) for _ in range(n_objects))
@@ -65,9 +66,9 @@ def senses_share(n_objects: int = 200) -> float:
         runtime.tick()
         t0 = time.perf_counter()
         state = runtime.world.read_state(runtime.clock.t, runtime.clock.step)
-        visual = see(state, agent.creature, config.vision)
+        visual = agent.vision.see(state)
         touch = feel(state, agent.creature, config.touch)
-        attention = attend(visual, touch, config.attention, agent.mind.interests, None)
+        attention = agent.attention.update(state.t + 1e-3, visual, touch, agent.mind.interests)
         agent.mind.decide(attention)
         samples.append(time.perf_counter() - t0)
     runtime.close()
@@ -81,11 +82,13 @@ def main() -> None:
     runs = [full_loop(5.0) for _ in range(3)]
     rtf = float(np.median([r for r, _ in runs]))
     overhead = float(np.median([o for _, o in runs]))
+    paper_share = senses_share(profile="paper")
     share = senses_share()
     os.sched_setaffinity(0, cores)
     print(f"full headless loop real-time factor: {rtf:6.2f}x   (target >= 2x)")
     print(f"non-step cost / bare step:           {overhead:6.3f}    (target <= 0.35)")
-    print(f"senses+attention+AI, 200 objects:    {100 * share:6.2f}% of a control period (target <= 10%)")
+    print(f"senses+attention+AI, 200 objects:    {100 * paper_share:6.2f}% of a control period (paper.toml)")
+    print(f"  with vision rays and memory:       {100 * share:6.2f}% of a control period (target <= 10%)")
 
 
 if __name__ == "__main__":

@@ -92,7 +92,8 @@ class MemoryConfig:
     ior_time: float = field(default=1.0, metadata=rule(0.001, 100.0))
     curiosity: float = field(default=0.0, metadata=rule(0.0, 100.0))
     patience: float = field(default=6.0, metadata=rule(0.0, 1000.0))
-    curiosity_ramp: float = field(default=1.0, metadata=rule(0.001, 1000.0))
+    glance: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    quiet: float = field(default=0.1, metadata=rule(0.0, 100.0))
 
 
 @dataclass(frozen=True)

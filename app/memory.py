@@ -4,12 +4,13 @@ and how much what it senses differs from what it expected.
 Every object sensed (seen or felt) is remembered by name: its label, where it was, how it
 moved and when it was last sensed.  A forward model predicts each remembered object's state:
 in flight it falls (ballistic), on the table it rolls or slides to a stop, still it stays,
-near the player's hand it moves with the hand, and the hand itself keeps its velocity.  The
-prediction error of what is seen, beyond the error the object usually shows (a shake is
-always a little off a straight line; a struck apple once), is its surprise.  An object no
-longer sensed is recalled for `give_up` seconds at its predicted position.
+near the player's hand it moves with the hand, and the hand itself keeps its velocity for a
+moment.  The prediction error of what is seen, beyond the error the object usually shows (a
+shake is always a little off; a struck apple once), is its surprise.  An object no longer
+sensed is recalled for `give_up` seconds at its predicted position.
 
-Arrays: one row per record, in the order objects were first sensed.
+Records are rows of arrays (in the order objects were first sensed), so a tick costs a few
+vectorised operations however many objects there are.
 """
 
 from __future__ import annotations
@@ -23,8 +24,9 @@ from app.physics import GRAVITY
 from app.senses.touch import TouchPercept
 from app.senses.vision import VisualPercept
 
-STILL, TABLE, FLIGHT, CARRIED, HAND = "still", "table", "flight", "carried", "hand"
-#: m: an object whose bottom is this close to the table top rests or rolls on it
+#: Modes of the forward model.
+STILL, TABLE, FLIGHT, CARRIED, HAND = 0, 1, 2, 3, 4
+#: m: an object whose bottom is this close to the table top (or the floor) rests or rolls on it
 ON_TABLE_GAP = 0.01
 
 
@@ -40,124 +42,141 @@ class Recall:
     weight: np.ndarray
 
 
-@dataclass
-class _Record:
-    label: str
-    pos: np.ndarray
-    vel: np.ndarray
-    radius: float
-    seen_at: float
-    first_seen: float
-    mode: str
-    error_mean: float = 0.0
-    surprise: float = 0.0
-
-
 class WorkingMemory:
-    """The remembered objects and their forward model (state carried between ticks)."""
+    """The remembered objects and their forward model (state carried between ticks).
+
+    Rows: names, labels (N,); pos, vel (N, 3); radius, seen_at, first_seen, error_mean,
+    surprise (N,); mode (N,) int."""
 
     def __init__(self, config: MemoryConfig, scene: SceneConfig) -> None:
         self.config = config
         self.scene = scene
-        self.records: dict[str, _Record] = {}
-        self._t: float | None = None
+        self.names: list[str] = []
+        self.labels: list[str] = []
+        self.row: dict[str, int] = {}
+        self.pos = np.zeros((0, 3))
+        self.vel = np.zeros((0, 3))
+        self.radius = np.zeros(0)
+        self.seen_at = np.zeros(0)
+        self.first_seen = np.zeros(0)
+        self.error_mean = np.zeros(0)
+        self.surprise = np.zeros(0)
+        self.mode = np.zeros(0, dtype=int)
+        self._hand_vel = np.zeros(3)
 
-    def _mode(self, name: str, label: str, pos: np.ndarray, vel: np.ndarray, radius: float,
-              hand: np.ndarray | None, hand_radius: float) -> str:
-        scene = self.scene
-        if label == "pointer":
-            return HAND
-        if label == "table":  # the creature knows its table: it never moves
-            return STILL
-        if hand is not None and np.linalg.norm(pos - hand) < radius + hand_radius + self.config.contact_gap:
-            return CARRIED
-        on_table = (scene.table_x[0] <= pos[0] <= scene.table_x[1] and scene.table_y[0] <= pos[1] <= scene.table_y[1]
-                    and abs(pos[2] - radius - scene.table_top) < ON_TABLE_GAP)
-        if on_table:
-            return TABLE if np.linalg.norm(vel) >= self.config.still_speed else STILL
-        if np.linalg.norm(vel) < self.config.still_speed and pos[2] - radius <= scene.floor + ON_TABLE_GAP:
-            return STILL
-        return FLIGHT
+    def _rows(self, names: tuple[str, ...], labels: tuple[str, ...], t: float) -> np.ndarray:
+        """Rows of the named objects, adding the ones never sensed before."""
+        new = [(n, lab) for n, lab in zip(names, labels, strict=True) if n not in self.row]
+        if new:
+            k = len(new)
+            for n, lab in new:
+                self.row[n] = len(self.names)
+                self.names.append(n)
+                self.labels.append(lab)
+            self.pos = np.concatenate([self.pos, np.zeros((k, 3))])
+            self.vel = np.concatenate([self.vel, np.zeros((k, 3))])
+            self.radius = np.concatenate([self.radius, np.zeros(k)])
+            self.seen_at = np.concatenate([self.seen_at, np.full(k, t)])
+            self.first_seen = np.concatenate([self.first_seen, np.full(k, t)])
+            self.error_mean = np.concatenate([self.error_mean, np.zeros(k)])
+            self.surprise = np.concatenate([self.surprise, np.zeros(k)])
+            self.mode = np.concatenate([self.mode, np.full(k, -1)])  # -1: no prediction yet
+        return np.fromiter((self.row[n] for n in names), dtype=int, count=len(names))
 
-    def predict(self, record: _Record, tau: float, hand_vel: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-        """The forward model: (position (3,), velocity (3,)) `tau` seconds after the record."""
-        p, v = record.pos, record.vel
-        if record.mode == STILL:
-            return p.copy(), np.zeros(3)
-        if record.mode == HAND:
-            return p + v * min(tau, self.config.hand_coast), v.copy()
-        if record.mode == CARRIED:
-            w = hand_vel if hand_vel is not None else v
-            return p + w * min(tau, self.config.hand_coast), w.copy()
-        if record.mode == TABLE:
-            speed = float(np.linalg.norm(v[:2]))
-            a = self.config.table_deceleration
-            run = min(tau, speed / a) if a > 0 else tau
-            direction = v[:2] / max(speed, 1e-9)
-            moved = speed * run - 0.5 * a * run * run
-            new_speed = max(speed - a * tau, 0.0)
-            return (np.array([p[0] + direction[0] * moved, p[1] + direction[1] * moved, p[2]]),
-                    np.array([direction[0] * new_speed, direction[1] * new_speed, 0.0]))
-        g = np.array([0.0, 0.0, GRAVITY])
-        pos, vel = p + v * tau + 0.5 * g * tau * tau, v + g * tau
+    def _on_table(self, pos: np.ndarray, radius: np.ndarray) -> np.ndarray:
         scene = self.scene
-        over_table = scene.table_x[0] <= pos[0] <= scene.table_x[1] and scene.table_y[0] <= pos[1] <= scene.table_y[1]
-        ground = (scene.table_top if over_table and p[2] - record.radius >= scene.table_top - ON_TABLE_GAP
-                  else scene.floor) + record.radius
-        if pos[2] < ground:  # it lands and stays there
-            pos[2], vel = ground, np.zeros(3)
+        return ((scene.table_x[0] <= pos[:, 0]) & (pos[:, 0] <= scene.table_x[1])
+                & (scene.table_y[0] <= pos[:, 1]) & (pos[:, 1] <= scene.table_y[1])
+                & (np.abs(pos[:, 2] - radius - scene.table_top) < ON_TABLE_GAP))
+
+    def _modes(self, rows: np.ndarray, hand: np.ndarray | None, hand_radius: float) -> np.ndarray:
+        """The forward model's mode for each row from its latest state, (R,)."""
+        pos, vel, radius = self.pos[rows], self.vel[rows], self.radius[rows]
+        speed = np.linalg.norm(vel, axis=1)
+        moving = speed >= self.config.still_speed
+        on_floor = pos[:, 2] - radius <= self.scene.floor + ON_TABLE_GAP
+        mode = np.where(self._on_table(pos, radius), np.where(moving, TABLE, STILL),
+                        np.where(~moving & on_floor, STILL, FLIGHT))
+        if hand is not None:
+            near = np.linalg.norm(pos - hand, axis=1) < radius + hand_radius + self.config.contact_gap
+            mode = np.where(near, CARRIED, mode)
+        labels = [self.labels[r] for r in rows]
+        mode = np.where([lab == "pointer" for lab in labels], HAND, mode)
+        return np.where([lab == "table" for lab in labels], STILL, mode)  # the creature knows its table
+
+    def predict(self, rows: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The forward model: (positions (R, 3), velocities (R, 3)) of rows `tau` (R,) seconds
+        after each was last sensed."""
+        config, scene = self.config, self.scene
+        p, v, mode, radius = self.pos[rows], self.vel[rows], self.mode[rows], self.radius[rows]
+        tau = tau[:, None]
+        pos, vel = p.copy(), np.zeros_like(v)
+        coast = np.minimum(tau, config.hand_coast)
+        hand = mode == HAND
+        pos[hand], vel[hand] = p[hand] + v[hand] * coast[hand], v[hand]
+        carried = mode == CARRIED
+        pos[carried] = p[carried] + self._hand_vel * coast[carried]
+        vel[carried] = self._hand_vel
+        table = mode == TABLE
+        if table.any():
+            speed = np.linalg.norm(v[table, :2], axis=1, keepdims=True)
+            a = config.table_deceleration
+            run = np.minimum(tau[table], speed / a) if a > 0 else tau[table]
+            direction = v[table, :2] / np.maximum(speed, 1e-9)
+            pos[table, :2] = p[table, :2] + direction * (speed * run - 0.5 * a * run * run)
+            vel[table, :2] = direction * np.maximum(speed - a * tau[table], 0.0)
+        flight = mode == FLIGHT
+        if flight.any():
+            g = np.array([0.0, 0.0, GRAVITY])
+            t_f = tau[flight]
+            fp, fv = p[flight] + v[flight] * t_f + 0.5 * g * t_f * t_f, v[flight] + g * t_f
+            over = ((scene.table_x[0] <= fp[:, 0]) & (fp[:, 0] <= scene.table_x[1])
+                    & (scene.table_y[0] <= fp[:, 1]) & (fp[:, 1] <= scene.table_y[1])
+                    & (p[flight, 2] - radius[flight] >= scene.table_top - ON_TABLE_GAP))
+            ground = np.where(over, scene.table_top, scene.floor) + radius[flight]
+            landed = fp[:, 2] < ground  # it lands and stays there
+            fp[landed, 2], fv[landed] = ground[landed], 0.0
+            pos[flight], vel[flight] = fp, fv
         return pos, vel
 
     def observe(self, t: float, visual: VisualPercept, touch: TouchPercept) -> tuple[np.ndarray, np.ndarray]:
         """Take this tick's percepts; returns (surprise (K,), novelty (K,)) for the visual rows:
         the prediction error above the usual error (m/s, decaying over `surprise_decay`) and
-        the novelty of things first sensed lately (0..1, fading over `novelty_time`)."""
+        the novelty of things first sensed lately (1 new, fading over `novelty_time`)."""
         config = self.config
-        dt = 0.0 if self._t is None else t - self._t
-        self._t = t
-        hand_row = visual.names.index("pointer") if "pointer" in visual.names else -1
-        hand = visual.pos[hand_row] if hand_row >= 0 else None
-        hand_radius = float(visual.radius[hand_row]) if hand_row >= 0 else 0.0
-        hand_record = self.records.get("pointer")
-        hand_vel = visual.vel[hand_row] if hand_row >= 0 else (hand_record.vel if hand_record else None)
-        keep = np.exp(-dt / config.surprise_decay) if dt > 0 else 1.0
-        mean_keep = np.exp(-dt / config.expect_time) if dt > 0 else 1.0
-        surprise = np.zeros(len(visual.names))
-        novelty = np.zeros(len(visual.names))
-        for k, name in enumerate(visual.names):
-            pos, vel, radius = visual.pos[k], visual.vel[k], float(visual.radius[k])
-            record = self.records.get(name)
-            if record is None:
-                mode = self._mode(name, visual.labels[k], pos, vel, radius, hand, hand_radius)
-                record = _Record(visual.labels[k], pos.copy(), vel.copy(), radius, t, t, mode)
-                self.records[name] = record
-            else:
-                _, expected = self.predict(record, t - record.seen_at, hand_vel)
-                error = float(np.linalg.norm(vel - expected))
-                record.surprise = max(error - record.error_mean, record.surprise * keep, 0.0)
-                record.error_mean = mean_keep * record.error_mean + (1.0 - mean_keep) * error
-                record.pos, record.vel, record.radius, record.seen_at = pos.copy(), vel.copy(), radius, t
-                record.mode = self._mode(name, record.label, pos, vel, radius, hand, hand_radius)
-            surprise[k] = record.surprise
-            novelty[k] = np.exp(-(t - record.first_seen) / config.novelty_time)
-        for name, label, pos in zip(touch.others, touch.labels, touch.other_pos, strict=True):
-            record = self.records.get(name)
-            if record is None:
-                self.records[name] = _Record(label, pos.copy(), np.zeros(3), 0.0, t, t, STILL)
-            elif record.seen_at < t:  # felt, not seen: it is where it touches, and stays there
-                record.pos, record.vel, record.seen_at, record.mode = pos.copy(), np.zeros(3), t, STILL
+        rows = self._rows(visual.names, visual.labels, t)
+        known = self.mode[rows] >= 0
+        hand_k = visual.names.index("pointer") if "pointer" in visual.names else -1
+        if hand_k >= 0:
+            self._hand_vel = visual.vel[hand_k].copy()
+        dt = np.maximum(t - self.seen_at[rows], 0.0)
+        if known.any():
+            old = rows[known]
+            expected = self.predict(old, dt[known])[1]
+            error = np.linalg.norm(visual.vel[known] - expected, axis=1)
+            keep = np.exp(-dt[known] / config.surprise_decay)
+            self.surprise[old] = np.maximum(np.maximum(error - self.error_mean[old], self.surprise[old] * keep), 0.0)
+            mean_keep = np.exp(-dt[known] / config.expect_time)
+            self.error_mean[old] = mean_keep * self.error_mean[old] + (1.0 - mean_keep) * error
+        self.pos[rows], self.vel[rows], self.radius[rows], self.seen_at[rows] = \
+            visual.pos, visual.vel, visual.radius, t
+        hand = visual.pos[hand_k] if hand_k >= 0 else None
+        self.mode[rows] = self._modes(rows, hand, float(visual.radius[hand_k]) if hand_k >= 0 else 0.0)
+        novelty = np.exp(-(t - self.first_seen[rows]) / config.novelty_time)
+        surprise = self.surprise[rows].copy()
+        felt = [(n, lab, p) for n, lab, p in zip(touch.others, touch.labels, touch.other_pos, strict=True)
+                if n not in visual.names]
+        if felt:  # felt, not seen: it is where it touches, and stays there
+            frows = self._rows(tuple(n for n, _, _ in felt), tuple(lab for _, lab, _ in felt), t)
+            self.pos[frows] = [p for _, _, p in felt]
+            self.vel[frows], self.seen_at[frows], self.mode[frows] = 0.0, t, STILL
         return surprise, novelty
 
     def recall(self, t: float) -> Recall:
         """The remembered objects not sensed at t and sensed less than `give_up` ago."""
         config = self.config
-        hand = self.records.get("pointer")
-        hand_vel = hand.vel if hand is not None else None
-        rows = [(n, r) for n, r in self.records.items() if r.seen_at < t and t - r.seen_at < config.give_up]
-        pos = np.empty((len(rows), 3))
-        for i, (_, record) in enumerate(rows):
-            pos[i] = self.predict(record, t - record.seen_at, hand_vel)[0]
-        age = np.asarray([t - r.seen_at for _, r in rows])
-        return Recall(tuple(n for n, _ in rows), tuple(r.label for _, r in rows), pos,
-                      np.asarray([r.radius for _, r in rows]),
-                      config.weight * (1.0 - age / config.give_up) if rows else np.zeros(0))
+        age = t - self.seen_at
+        rows = np.flatnonzero((age > 0.0) & (age < config.give_up) & (self.mode >= 0))
+        pos = self.predict(rows, age[rows])[0]
+        return Recall(tuple(self.names[r] for r in rows), tuple(self.labels[r] for r in rows), pos,
+                      self.radius[rows].copy(), config.weight * (1.0 - age[rows] / config.give_up))

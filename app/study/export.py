@@ -29,7 +29,8 @@ TABLES: tuple[tuple[str, str], ...] = (
 )
 FORMATS = ("csv", "parquet")
 #: Columns that hold numbers even where a session has none (typed so in Parquet, not as null).
-FLOAT_COLUMNS = frozenset({"a_bot", "a_top", "gaze_error_deg", "target_x", "target_y", "target_z", "force",
+FLOAT_COLUMNS = frozenset({"a_bot", "a_top", "familiarity", "surprise", "visible",
+                           "gaze_error_deg", "target_x", "target_y", "target_z", "force",
                            "pressure", "x", "y", "z", "degrees"})
 PARQUET_HINT = "parquet export needs the pyarrow package (pip install pyarrow); --format csv needs nothing"
 

@@ -40,7 +40,9 @@ CREATE INDEX IF NOT EXISTS events_kind ON events (kind);
 CREATE VIEW IF NOT EXISTS tick_items AS
     SELECT ticks.tick AS tick, ticks.t AS t, json_extract(j.value, '$.name') AS name,
            json_extract(j.value, '$.kind') AS kind, json_extract(j.value, '$.part') AS part,
-           json_extract(j.value, '$.a_bot') AS a_bot, json_extract(j.value, '$.a_top') AS a_top
+           json_extract(j.value, '$.a_bot') AS a_bot, json_extract(j.value, '$.a_top') AS a_top,
+           json_extract(j.value, '$.familiarity') AS familiarity,
+           json_extract(j.value, '$.surprise') AS surprise, json_extract(j.value, '$.visible') AS visible
     FROM ticks, json_each(ticks.trace, '$.items') AS j;
 CREATE VIEW IF NOT EXISTS tick_contacts AS
     SELECT ticks.tick AS tick, ticks.t AS t, json_extract(j.value, '$.part') AS part,

@@ -63,7 +63,8 @@ MEMORY_GAINS = (
     ("memory.ior_time", 0.01, 5.0, "%.2f s"),
     ("memory.curiosity", 0.0, 2.0, "%.2f"),
     ("memory.patience", 0.0, 60.0, "%.1f s"),
-    ("memory.curiosity_ramp", 0.01, 10.0, "%.2f s"),
+    ("memory.glance", 0.0, 5.0, "%.2f s"),
+    ("memory.quiet", 0.0, 1.0, "%.3f"),
 )
 TOP_DOWN_RANGE = (-10.0, 3.0)
 DEFAULT_SAVE = str(CONFIG_DIR / "profiles" / "tuned.toml")
