@@ -120,10 +120,10 @@ class Attention:
       and fades while it is not (`recover_time`); a surprise above `change_surprise` or a new
       touch resets it; an item's pull (a_bot and positive a_top) is scaled by
       1 - habituation_depth * h^2 (a glance of a few seconds hardly tires, 20 s does);
-    - a seen or remembered focus is kept for `min_dwell` against other seen or remembered
-      items unless a surprise above `interrupt_surprise` interrupts (touches come and go at
-      once); the item just left for another seen or
-      remembered one is damped by `ior`, fading over `ior_time` (inhibition of return);
+    - a focus (the same thing, however sensed) is kept for `min_dwell` unless a new touch (not
+      a re-contact within `min_dwell`) or a surprise above `interrupt_surprise` interrupts;
+      the item just left for another seen or remembered one is damped by `ior`, fading over
+      `ior_time` (inhibition of return);
     - curiosity: every thing in view gains `curiosity` x (1 - h), so the unfamiliar draws the
       eyes from the long-watched; and when nothing new moves (habituated a_bot below `quiet`)
       and one object has held the focus for `patience`, the creature glances at the most
@@ -137,7 +137,7 @@ class Attention:
         self.familiar: dict[str, float] = {}
         self.left_at: dict[str, float] = {}
         self._touched: set[str] = set()
-        self._keys: set[tuple[str, str, str]] = set()
+        self._touch_seen: dict[tuple[str, str, str], float] = {}  # touch item -> last felt
         self._changed_at = 0.0      # when the focus key last changed
         self._held_since = 0.0      # when the focused object last changed
         self._glance: str | None = None  # what a curious look goes to, until _glance_until
@@ -208,13 +208,14 @@ class Attention:
         focus = -1
         if names:
             previous_row = keys.index(self.previous) if self.previous in keys else -1
+            if previous_row < 0 and focus_name in names:  # the same thing sensed another way now
+                previous_row = names.index(focus_name)
             if previous_row >= 0:
                 score[previous_row] += config.focus_hysteresis
             focus = int(np.argmax(score))
-            fixating = previous_row >= 0 and TOUCH not in (kinds[previous_row], kinds[focus])
-            if fixating and focus != previous_row and t - self._changed_at < mc.min_dwell:
-                interrupt = (kinds[focus] == TOUCH and keys[focus] not in self._keys) or \
-                    extra[focus] > mc.interrupt_surprise
+            if previous_row >= 0 and focus != previous_row and t - self._changed_at < mc.min_dwell:
+                fresh = t - self._touch_seen.get(keys[focus], -np.inf) > mc.min_dwell  # not a re-contact
+                interrupt = (kinds[focus] == TOUCH and fresh) or extra[focus] > mc.interrupt_surprise
                 if not interrupt:
                     focus = previous_row
         key = keys[focus] if focus >= 0 else None
@@ -225,7 +226,7 @@ class Attention:
                     self.left_at[focus_name] = t  # eyes without inhibiting the way back
                 self._held_since = t
         self.previous = key
-        self._keys = set(keys)
+        self._touch_seen.update({k: t for k in keys if k[0] == TOUCH})
         # familiarity: the focused object grows familiar, the others recover
         grow, fade = 1.0 - np.exp(-dt / mc.bore_time), np.exp(-dt / mc.recover_time)
         now = key[1] if key is not None else None

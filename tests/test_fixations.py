@@ -1,0 +1,29 @@
+"""Fixations, not flicker, and curiosity: the focus over seconds, on scenario traces."""
+
+from __future__ import annotations
+
+from collections import Counter
+
+from conftest import trace_of
+
+
+def changes(trace: tuple[dict, ...], t0: float, t1: float) -> list[float]:
+    """Times at which the attended thing (by name) changes within [t0, t1]."""
+    return [b["t"] for a, b in zip(trace, trace[1:], strict=False) if t0 <= b["t"] <= t1 and a["focus"] != b["focus"]]
+
+
+def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() -> None:
+    trace = trace_of("shake_hard_beside_red")
+    shifts = changes(trace, 1.0, 5.0)
+    assert {line["focus"] for line in trace if line["t"] >= 1.0} == {"redapple", "pointer"}  # both are looked at
+    for t in shifts:  # at most 3 focus changes in any second
+        assert sum(1 for u in shifts if t <= u < t + 1.0) <= 3
+    assert min(b - a for a, b in zip(shifts, shifts[1:], strict=False)) >= 0.3  # each fixation lasts
+
+
+def test_alone_for_a_minute_it_looks_round() -> None:
+    trace = trace_of("alone_a_minute")
+    seen = Counter(line["focus"] for line in trace)
+    assert len([name for name, n in seen.items() if n > 0.05 * len(trace)]) >= 2  # more than one thing
+    shifts = [0.0, *changes(trace, 0.0, 60.0), 60.0]
+    assert max(b - a for a, b in zip(shifts, shifts[1:], strict=False)) <= 8.0  # a gaze shift at least every 8 s
