@@ -80,6 +80,7 @@ class MemoryConfig:
     hand_coast: float = field(default=0.3, metadata=rule(0.0, 10.0))
     expect_time: float = field(default=0.5, metadata=rule(0.001, 100.0))
     surprise_decay: float = field(default=0.3, metadata=rule(0.001, 100.0))
+    surprise_cap: float = field(default=0.6, metadata=rule(0.0, 100.0))
     novelty: float = field(default=0.0, metadata=rule(0.0, 100.0))
     novelty_time: float = field(default=2.0, metadata=rule(0.001, 1000.0))
     bore_time: float = field(default=18.0, metadata=rule(0.001, 1e4))

@@ -155,7 +155,8 @@ class WorkingMemory:
             expected = self.predict(old, dt[known])[1]
             error = np.linalg.norm(visual.vel[known] - expected, axis=1)
             keep = np.exp(-dt[known] / config.surprise_decay)
-            self.surprise[old] = np.maximum(np.maximum(error - self.error_mean[old], self.surprise[old] * keep), 0.0)
+            jump = np.minimum(error - self.error_mean[old], config.surprise_cap)  # surprise saturates
+            self.surprise[old] = np.maximum(np.maximum(jump, self.surprise[old] * keep), 0.0)
             mean_keep = np.exp(-dt[known] / config.expect_time)
             self.error_mean[old] = mean_keep * self.error_mean[old] + (1.0 - mean_keep) * error
         self.pos[rows], self.vel[rows], self.radius[rows], self.seen_at[rows] = \

@@ -51,6 +51,7 @@ MEMORY_GAINS = (
     ("memory.hand_coast", 0.0, 2.0, "%.2f s"),
     ("memory.expect_time", 0.01, 5.0, "%.2f s"),
     ("memory.surprise_decay", 0.01, 3.0, "%.2f s"),
+    ("memory.surprise_cap", 0.0, 3.0, "%.2f"),
     ("memory.novelty", 0.0, 1.0, "%.2f"),
     ("memory.novelty_time", 0.01, 10.0, "%.2f s"),
     ("memory.bore_time", 0.1, 120.0, "%.1f s"),
