@@ -486,8 +486,9 @@ class Overlay:
     def reload(self, runtime: Tunable, profile: str) -> str:
         """Load a profile (name or path) and apply its tuning keys live; returns what happened."""
         try:
-            values = tuning_values(load_config(profile.strip() or "default"))
-            runtime.reconfigure(values, f"profile {profile}")
+            config = load_config(profile.strip() or "default")
+            switches = {"memory.enabled": config.memory.enabled, "vision.line_of_sight": config.vision.line_of_sight}
+            runtime.reconfigure({**tuning_values(config), **switches}, f"profile {profile}")
         except SettingsError as error:
             return str(error)
         return f"reloaded {profile}"
