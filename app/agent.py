@@ -11,7 +11,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from app.appetite import Appetite
-from app.attention import AttentionState, attend
+from app.attention import Attention, AttentionState
 from app.config import Config
 from app.feelings import CALM, Feelings, Mood
 from app.mind import Decision, Mind
@@ -20,7 +20,7 @@ from app.motion.gaze import GazeCommand
 from app.motion.grasp import HandAction, Hands
 from app.rotations import angle_between
 from app.senses.touch import TouchPercept, feel
-from app.senses.vision import VisualPercept, see
+from app.senses.vision import LineOfSight, Vision, VisualPercept
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -53,20 +53,24 @@ class MotorCommand:
 class Agent:
     """Runs the creature's senses, attention, character AI and controllers."""
 
-    def __init__(self, creature: Creature, config: Config, rng: np.random.Generator | None = None) -> None:
+    def __init__(self, creature: Creature, config: Config, rng: np.random.Generator | None = None,
+                 sight: LineOfSight | None = None) -> None:
         self.creature = creature
         self.config = config
+        self.vision = Vision(creature, config.vision, sight)
+        self.attention = Attention(config.attention, config.memory, config.scene)
         self.mind = Mind(config.mind, config.attention)
         self.body = BodyController(creature, config, rng)
         self.hands = Hands(creature, config)
         self.appetite = Appetite(config)
         self.feelings = Feelings(config.feelings)
-        self._previous: tuple[str, str, str] | None = None
 
     def reconfigure(self, config: Config) -> None:
         """Take new tuning values; controller state (saccades, reach plans) carries on.
         PD gains stay those of the start (they follow from the body, not from tuning)."""
         self.config = config
+        self.vision.config = config.vision
+        self.attention.reconfigure(config.attention, config.memory)
         self.mind = Mind(config.mind, config.attention)
         self.body.config = config
         self.body.gaze.config = config.gaze
@@ -87,12 +91,11 @@ class Agent:
 
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
-        visual = see(state, self.creature, self.config.vision)
+        visual = self.vision.see(state)
         touch = feel(state, self.creature, self.config.touch)
         self.appetite.notice(state)
         interests = self.appetite.interests(self.mind.interests, state.t)
-        attention = attend(visual, touch, self.config.attention, interests, self._previous)
-        self._previous = attention.focus_key
+        attention = self.attention.update(state.t, visual, touch, interests)
         decision = self.mind.decide(attention)
         mood = self.feelings.update(state, visual, touch, attention)
         if mood.pusher is not None and mood.pusher in visual.names:

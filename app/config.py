@@ -43,6 +43,9 @@ class VisionConfig:
 
     fov_deg: float = field(metadata=rule(0.0, 360.0, low_open=True))
     max_range: float = field(metadata=rule(0.0, 100.0, low_open=True))
+    line_of_sight: bool = False
+    ray_points: int = field(default=5, metadata=rule(1, 16))
+    max_rays: int = field(default=64, metadata=rule(1, 100000))
 
 
 @dataclass(frozen=True)
@@ -65,6 +68,37 @@ class AttentionConfig:
     k_P: float = field(metadata=rule(0.0, 1e6))
     top_down: Mapping[str, float] = field(metadata=rule(-1e6, 1e6))
     focus_hysteresis: float = field(metadata=rule(0.0, 10.0))
+    k_U: float = field(default=0.0, metadata=rule(0.0, 1e6))
+
+
+@dataclass(frozen=True)
+class MemoryConfig:
+    """Working memory, prediction, habituation, fixations and curiosity (off: the paper's model)."""
+
+    enabled: bool = False
+    give_up: float = field(default=3.0, metadata=rule(0.0, 60.0, low_open=True))
+    weight: float = field(default=0.8, metadata=rule(0.0, 1.0))
+    still_speed: float = field(default=0.05, metadata=rule(0.0, 10.0))
+    table_deceleration: float = field(default=0.4, metadata=rule(0.0, 100.0))
+    contact_gap: float = field(default=0.02, metadata=rule(0.0, 1.0))
+    hand_coast: float = field(default=0.3, metadata=rule(0.0, 10.0))
+    expect_time: float = field(default=0.5, metadata=rule(0.001, 100.0))
+    surprise_decay: float = field(default=0.3, metadata=rule(0.001, 100.0))
+    surprise_cap: float = field(default=0.6, metadata=rule(0.0, 100.0))
+    novelty: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    novelty_time: float = field(default=2.0, metadata=rule(0.001, 1000.0))
+    bore_time: float = field(default=18.0, metadata=rule(0.001, 1e4))
+    recover_time: float = field(default=10.0, metadata=rule(0.001, 1e4))
+    habituation_depth: float = field(default=0.0, metadata=rule(0.0, 1.0))
+    change_surprise: float = field(default=0.5, metadata=rule(0.0, 100.0))
+    min_dwell: float = field(default=0.0, metadata=rule(0.0, 10.0))
+    interrupt_surprise: float = field(default=1.0, metadata=rule(0.0, 100.0))
+    ior: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    ior_time: float = field(default=1.0, metadata=rule(0.001, 100.0))
+    curiosity: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    patience: float = field(default=6.0, metadata=rule(0.0, 1000.0))
+    glance: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    quiet: float = field(default=0.1, metadata=rule(0.0, 100.0))
 
 
 @dataclass(frozen=True)
@@ -298,6 +332,7 @@ class Config:
     hands: HandsConfig
     restock: RestockConfig
     feelings: FeelingsConfig
+    memory: MemoryConfig = field(default_factory=MemoryConfig)
     source: str = ""
 
     def with_overrides(self, overrides: Mapping[str, Any], source: str) -> Config:

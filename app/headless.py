@@ -54,6 +54,29 @@ def check_scenario(scenario: Scenario, config: Config) -> None:
                                     f"there are: {', '.join(sorted(names - {'pointer', 'table'})) or 'none'}")
             names.discard(event.remove)
 
+    check_impulses(scenario, config)
+
+
+def check_impulses(scenario: Scenario, config: Config) -> None:
+    """An impulse must name an object that exists by then: placed, or spawned earlier."""
+    names: list[str] = ["pointer"]
+
+    def add(label: str, name: str | None) -> None:
+        if name is None:
+            name, n = label, 2
+            while name in names:
+                name, n = f"{label}-{n}", n + 1
+        names.append(name)
+
+    for spec in scenario.objects if scenario.objects is not None else config.scene.objects:
+        add(spec.label, spec.name)
+    for i, event in enumerate(scenario.events):
+        if event.spawn is not None:
+            add(event.spawn.label, event.spawn.name)
+        if event.impulse is not None and event.impulse.name not in names:
+            raise SettingsError(scenario.source, f"events[{i}].impulse.name",
+                                f"no object named {event.impulse.name!r} at t={event.t}; known: {', '.join(names)}")
+
 
 def start_runtime(scenario: Scenario | None, config: Config, driver: Driver) -> Runtime:
     """The runtime with the scenario's objects (or the profile's); an object that would start inside

@@ -25,6 +25,7 @@ from app.physics import Physics
 from app.world.body import BodySpec, load_body_spec
 from app.world.restock import Restock
 from app.world.scene import World
+from app.world.sight import RayCaster
 from app.world.state import WorldState
 
 
@@ -85,7 +86,8 @@ class Runtime:
         self.world = World(self.physics, config, body or load_body_spec(), objects)
         # Idle life draws from a child of the one generator: seeded by it, without taking
         # numbers from the stream the input drivers draw from.
-        self.agent = Agent(self.world.creature, config, self.rng.spawn(1)[0])
+        self.agent = Agent(self.world.creature, config, self.rng.spawn(1)[0],
+                           RayCaster(self.physics, self.world))
         self.restock = Restock(self.world)
         self.world.set_joint_damping(self.agent.body.joint_damping())
         self.world.set_joint_limits(self.agent.body.joint_limits(config.physics.dt))
