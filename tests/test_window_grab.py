@@ -58,19 +58,22 @@ def button(action: int, mods: int = 0) -> Event:
 
 
 def test_touch_grabs_the_apple_carries_and_throws_it(app) -> None:
-    """A press with no move before it (a touch) brings the hand under it and grasps the apple there;
-    moving carries the apple; releasing while moving fast throws it."""
+    """A press with no move before it (a touch) on the apple as seen brings the hand to it, at its
+    depth, and grasps it; moving carries the apple; releasing while moving fast throws it."""
     apple, _ = body(app, "redapple")
-    over = apple + np.array([0.0, 0.0, 0.075])  # the hand just above the apple: a 5 mm gap
     right = app.camera().view[0, :3]
-    app.mouse.target = over + 0.25 * right  # on the camera-facing plane through `over`, away from it
+    app.mouse.target = apple + np.array([0.1, 0.0, 0.1]) + 0.25 * right  # nearer the viewer, aside
     ticks(app, 25)
     assert app.sim.runtime.world.held is None
-    app.window._cursor = pixel_of(app, over)  # a touch: the cursor is there, no move event came
+    app.window._cursor = pixel_of(app, apple)  # a touch: the cursor is there, no move event came
     send(app, button(glfw.PRESS))
-    assert np.linalg.norm(app.mouse.target - over) < 0.01
+    _, ray = app.camera().ray(pixel_of(app, apple), SIZE)
+    to_apple = apple - app.mouse.target  # the hand goes just in front of the apple along the ray
+    assert np.linalg.norm(np.cross(to_apple, ray)) < 0.01 and 0.06 < to_apple @ ray < 0.09
     ticks(app, 15)
     assert app.sim.runtime.world.held == "redapple"
+    assert np.linalg.norm(body(app, "redapple")[0] - apple) < 0.01  # caught, not pushed away
+    over = app.mouse.target.copy()
     start, _ = body(app, "redapple")
     for k in range(1, 11):  # carry it up and towards the creature's left (-y)
         send(app, move_to(app, over + np.array([0.0, -0.02 * k, 0.01 * k])))

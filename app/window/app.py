@@ -37,8 +37,9 @@ from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, StudySpec
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
-from app.window.pointer import MouseDriver
+from app.window.pointer import PICK_SLACK, MouseDriver
 from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
+from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
@@ -232,13 +233,23 @@ class ExhibitApp:
         ask for a grasp; release: let go (a throw when moving).  Presses on the overlay are its own."""
         if press and not gui_mouse:
             x, y = self.window.cursor()
-            self.mouse.point(self.camera(), (x, y), self.window.window_size, self._shift)
+            pick = self.pick_at(x, y)
+            if pick is not None:  # what the visitor pressed on: the hand goes to it, at its depth
+                _, direction = self.camera().ray((x, y), self.window.window_size)
+                self.mouse.aim(pick, direction, self.sim.config.pointer.radius)
+            else:
+                self.mouse.point(self.camera(), (x, y), self.window.window_size, self._shift)
             self._moved(x, y)
-            self.sim.grab()
+            self.sim.grab(pick.name if pick is not None else None)
             self._left_down = True
         elif not press and self._left_down:
             self.sim.release()
             self._left_down = False
+
+    def pick_at(self, x: float, y: float) -> Pick | None:
+        """The apple or body part seen at window pixel (x, y), by a ray from the camera."""
+        origin, direction = self.camera().ray((x, y), self.window.window_size)
+        return self.sim.pick(origin, direction, PICK_SLACK)
 
     def _moved(self, x: float, y: float) -> None:
         """Note a visitor's mouse move (the window's first cursor report and jitter do not count)."""

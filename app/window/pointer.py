@@ -7,22 +7,28 @@ direction.  The target is kept in a box around the table so that a wild flick ca
 the hand out of reach of the creature.
 
 The left button grasps: `grab` and `release` are requests that `before_tick` applies where
-the world is (the physics process, or this one with InlineSim).  A grab takes the nearest
-apple within the grasp gap once the hand is at its target (ARRIVED), trying for up to
-GRAB_WINDOW_S, so that a touch that has just moved the target grasps where the hand gets
-to, not what it passes on the way; nothing in reach is no error.  A release lets go, the
-apple keeping the hand's velocity: a throw when moving, a placing when still.
+the world is (the physics process, or this one with InlineSim).  A press on what the visitor
+sees names it: the window picks it with a ray from the camera (`World.pick`), `aim` sends the
+hand to just in front of the point the ray met, so that the hand goes to that depth and carries
+on from it, and the grab takes that apple (or body part) as soon as it is within the grasp gap,
+before the hand can touch and push it.  A press on nothing names nothing: the grab takes the
+nearest apple within the gap once the hand is at its target (ARRIVED).  Either tries for up to
+GRAB_WINDOW_S; nothing in reach, or a grasp the world refuses, is no error.  A release lets go
+with the velocity of the hand's target over the last THROW_WINDOW_S (a throw when it moved, a
+placing when still), not the hand's velocity at the instant the button came up: a visitor's
+flick slows before the button is let go.
 """
 
 from __future__ import annotations
 
+from collections import deque
 from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
 from app.render.camera import Camera
-from app.world.scene import GrabError, World
+from app.world.scene import GrabError, Pick, World
 
 #: Reach box of the hand (world frame, metres): over the table, in front of the creature.
 BOX_LOW = np.array([0.05, -0.6, -0.28])
@@ -33,6 +39,21 @@ WHEEL_STEP = 0.02
 GRAB_WINDOW_S = 0.5
 #: Metres from its target within which the hand counts as there (it trails a fast input by ~1 cm).
 ARRIVED = 0.03
+#: Seconds of the target's motion a release's throw velocity is measured over: long enough to
+#: span three frames of a 30 fps window, short enough that the flick, not the carry, counts.
+THROW_WINDOW_S = 0.1
+#: Fastest throw (m/s): a wild flick still lands the apple near the table, not across the room.
+THROW_MAX_SPEED = 3.0
+#: Metres between the hand's surface and the point a press picked: the hand stops short of it,
+#: inside the grasp gap, so it grasps without touching (and pushing away) what it came for.
+APPROACH_GAP = 0.01
+#: Surface gap (m) at which a hand still on its way to a picked apple grasps it at once: just
+#: before it would touch and push it (the hand trails its target by ~1 cm), so the apple is
+#: held where it lies, not dragged by the rest of the approach.
+CATCH_GAP = 0.015
+#: Metres a press may miss an apple's outline by and still pick it (World.pick's slack): about
+#: 12 px at 1280x720 across the table, a fingertip's imprecision on a touch screen.
+PICK_SLACK = 0.02
 
 
 class MouseDriver:
@@ -43,7 +64,9 @@ class MouseDriver:
         self._sent: np.ndarray | None = None
         self.device = "mouse"
         self._grab_left: float | None = None  # seconds a pending grab still tries; None: no grab asked
+        self._grab_name: str | None = None  # what a pending grab is for (picked on screen); None: nearest
         self._release = False
+        self._path: deque[tuple[float, np.ndarray]] = deque()  # (t, target) of recent ticks
 
     def hold(self, position: Sequence[float]) -> None:
         """Take over the hand where it is (after a device let go of it): no jump, no fling, and no
@@ -69,20 +92,40 @@ class MouseDriver:
         hit = origin + direction * (depth / denom)
         self.target = np.clip(hit, BOX_LOW, BOX_HIGH)
 
+    def aim(self, pick: Pick, direction: Sequence[float], hand_radius: float) -> None:
+        """Send the hand along the viewer's ray (unit `direction` (3,)) to just short of the point
+        `pick` met: its surface APPROACH_GAP in front of it, at the depth the visitor saw."""
+        d = np.asarray(direction, dtype=float)
+        self.target = np.clip(pick.point - d * (hand_radius + APPROACH_GAP), BOX_LOW, BOX_HIGH)
+
     def push(self, camera: Camera, notches: float) -> None:
         """Move the hand along the view direction: wheel up (positive) moves it away from the viewer."""
         forward = -camera.view[2, :3].astype(float)
         self.target = np.clip(self.target + forward * WHEEL_STEP * notches, BOX_LOW, BOX_HIGH)
 
-    def grab(self) -> None:
-        """Ask to grasp the nearest apple in reach (the left button went down)."""
+    def grab(self, name: str | None = None) -> None:
+        """Ask to grasp `name` (an apple or body part picked on screen) or, with None, the nearest
+        apple in reach (the left button went down)."""
         self._grab_left = GRAB_WINDOW_S
+        self._grab_name = name
         self._release = False
 
     def release(self) -> None:
         """Ask to let go (the left button came up); a grab still pending is dropped."""
         self._grab_left = None
+        self._grab_name = None
         self._release = True
+
+    def throw_velocity(self) -> np.ndarray:
+        """Velocity (3,) m/s of the target over the last THROW_WINDOW_S of ticks, capped at
+        THROW_MAX_SPEED; zeros before two ticks have passed."""
+        if len(self._path) < 2:
+            return np.zeros(3)
+        t1, p1 = self._path[-1]
+        t0, p0 = self._path[0]
+        velocity = (p1 - p0) / max(t1 - t0, 1e-9)
+        speed = float(np.linalg.norm(velocity))
+        return velocity * (THROW_MAX_SPEED / speed) if speed > THROW_MAX_SPEED else velocity
 
     def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
         """Send the target and how fast it moved since the last tick, then apply a pending grab or
@@ -91,20 +134,30 @@ class MouseDriver:
         velocity = np.zeros(3) if self._sent is None else (self.target - self._sent) / dt
         world.set_pointer_target(self.target, velocity)
         self._sent = self.target.copy()
+        self._path.append((t, self.target.copy()))
+        while len(self._path) > 2 and self._path[1][0] <= t - THROW_WINDOW_S + 1e-9:
+            self._path.popleft()
         if self._release:
             self._release = False
-            world.release()
+            world.release(self.throw_velocity() if world.held is not None else None)
         if self._grab_left is not None:
-            hand = np.asarray(world.physics.getBasePositionAndOrientation(world.pointer.body_id)[0])
-            there = float(np.linalg.norm(hand - self.target)) <= ARRIVED
-            if there and world.held is None and (name := nearest_apple(world)) is not None:
-                try:
-                    world.grab(name)
-                except GrabError:  # out of reach after all: try again next tick
-                    pass
+            if world.held is None:
+                hand = np.asarray(world.physics.getBasePositionAndOrientation(world.pointer.body_id)[0])
+                there = float(np.linalg.norm(hand - self.target)) <= ARRIVED
+                name = self._grab_name
+                if name is None:
+                    name = nearest_apple(world) if there else None
+                elif not there and name in world.object_names and world.gap(name) > CATCH_GAP:
+                    name = None  # on its way to a picked apple: grasp it where it will hold it
+                if name is not None:
+                    try:
+                        world.grab(name)
+                    except GrabError:  # not in reach yet (or a grasp the world refuses): try again next tick
+                        pass
             self._grab_left -= dt
             if world.held is not None or self._grab_left <= 0.0:
                 self._grab_left = None
+                self._grab_name = None
         return {}
 
 

@@ -36,6 +36,7 @@ from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, NoStudy, StudySpec, StudyStatus, worth_sending
 from app.window.pointer import MouseDriver
 from app.world.body import Creature
+from app.world.scene import Pick
 
 #: Longest wait for the physics process's first snapshot (imports, building the world).
 START_TIMEOUT_S = 60.0
@@ -86,7 +87,7 @@ def hand_message(message: tuple[Any, ...], mouse: MouseDriver) -> bool:
     if kind == "pointer":
         mouse.target = np.asarray(message[1], dtype=float)
     elif kind == "grab":
-        mouse.grab()
+        mouse.grab(message[1] if len(message) > 1 else None)
     elif kind == "release":
         mouse.release()
     else:
@@ -173,9 +174,13 @@ class InlineSim:
     def send_pointer(self) -> None:
         """The mouse driver is the runtime's own driver: nothing to send."""
 
-    def grab(self) -> None:
-        """Ask the mouse driver to grasp the nearest apple in reach at its next tick."""
-        self.mouse.grab()
+    def grab(self, name: str | None = None) -> None:
+        """Ask the mouse driver to grasp `name` (or the nearest apple in reach) from its next tick."""
+        self.mouse.grab(name)
+
+    def pick(self, origin: np.ndarray, direction: np.ndarray, slack: float = 0.0) -> Pick | None:
+        """The apple or body part a viewer's ray meets first in the world as it is now."""
+        return self.runtime.world.pick(origin, direction, slack)
 
     def release(self) -> None:
         """Ask the mouse driver to let go at its next tick."""
@@ -335,6 +340,7 @@ class PhysicsProcess:
         child.close()
         self._physics = Physics(self.config.physics.dt, self.config.physics.solver_iterations)
         self._world = World(self._physics, self.config, load_body_spec())
+        self._posed: Any = None  # the state the mirror was last posed like
         self.paused = False
         self._sent: tuple[float, ...] | None = None
         self._pending: list[Snapshot] = []
@@ -400,10 +406,20 @@ class PhysicsProcess:
             self._send(("pointer", target))
             self._sent = target
 
-    def grab(self) -> None:
-        """Ask the physics process's mouse driver to grasp (after the hand's latest target)."""
+    def grab(self, name: str | None = None) -> None:
+        """Ask the physics process's mouse driver to grasp `name` or the nearest apple in reach
+        (after the hand's latest target)."""
         self.send_pointer()
-        self._send(("grab",))
+        self._send(("grab", name))
+
+    def pick(self, origin: np.ndarray, direction: np.ndarray, slack: float = 0.0) -> Pick | None:
+        """The apple or body part a viewer's ray meets first in the latest snapshot (this side's
+        world mirror, posed like it; at most once per snapshot)."""
+        state = self.snapshot.state
+        if self._posed is not state:
+            self._world.pose_like(state)
+            self._posed = state
+        return self._world.pick(origin, direction, slack)
 
     def release(self) -> None:
         """Ask the physics process's mouse driver to let go (after the hand's latest target)."""

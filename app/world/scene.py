@@ -37,6 +37,16 @@ class GrabError(Exception):
 
 
 @dataclass(frozen=True)
+class Pick:
+    """What a ray from the viewer meets first: an object's or a body part's name, where (3,), how far (m)."""
+
+    name: str
+    point: np.ndarray
+    distance: float
+    part: bool  # a part of the creature's body (else an environment object)
+
+
+@dataclass(frozen=True)
 class Thing:
     """An environment body the creature may sense."""
 
@@ -223,11 +233,15 @@ class World:
         self._held = thing
         self._lift = -ph.gravity * (self.config.pointer.mass + self.config.scene.kinds[thing.label].mass)
 
-    def release(self) -> None:
-        """Let go of whatever the hand holds; it keeps its velocity (a throw)."""
+    def release(self, velocity: Sequence[float] | None = None) -> None:
+        """Let go of whatever the hand holds; it keeps its velocity (a throw), or leaves with
+        `velocity` (3,) m/s where the input says how it was moving."""
         if self._grasp is not None and self._held is not None:
             self.physics.removeConstraint(self._grasp)
             self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, 1)
+            if velocity is not None:
+                _, spin = self.physics.getBaseVelocity(self._held.body_id)
+                self.physics.resetBaseVelocity(self._held.body_id, [float(v) for v in velocity], spin)
         self._grasp, self._held = None, None
         self._lift = -self.physics.gravity * self.config.pointer.mass
 
@@ -235,6 +249,81 @@ class World:
     def held(self) -> str | None:
         """Name of the object in the hand, if any."""
         return self._held.name if self._held else None
+
+    def pick(self, origin: Sequence[float], direction: Sequence[float], slack: float = 0.0,
+             length: float = 5.0) -> Pick | None:
+        """The apple (any spawned object) or body part a viewer's ray (origin (3,), unit direction
+        (3,)) meets first, by pybullet's ray test; None when it meets the table, the room or nothing.
+        The hand itself is looked through: it is what does the picking.  An apple the ray passes
+        within `slack` metres of, in front of what it meets, counts as met (a finger's imprecision)."""
+        o = np.asarray(origin, dtype=float)
+        d = np.asarray(direction, dtype=float)
+        d = d / max(float(np.linalg.norm(d)), 1e-12)
+        hit = self._ray_hit(o, d, length)
+        if slack <= 0.0 or (hit is not None and not hit.part):
+            return hit
+        best = hit
+        for thing in self._things:
+            if thing.label not in self.config.scene.kinds:
+                continue
+            centre = np.asarray(self.physics.getBasePositionAndOrientation(thing.body_id)[0])
+            along = float((centre - o) @ d)
+            nearest = o + d * along
+            off = float(np.linalg.norm(centre - nearest))
+            if along <= 0.0 or off > thing.radius + slack or (best is not None and along >= best.distance):
+                continue
+            toward = (nearest - centre) / off if off > 1e-9 else -d
+            best = Pick(thing.name, centre + toward * min(off, thing.radius), along, False)
+        return best
+
+    def _ray_hit(self, o: np.ndarray, d: np.ndarray, length: float) -> Pick | None:
+        """What pybullet's ray test meets first along o + s d (s in [0, length]), the hand looked through."""
+        travelled = 0.0
+        for _ in range(4):  # at most a few hands' worth of looking through
+            start = o + d * travelled
+            body, link, fraction, point, _ = self.physics.rayTest(list(start), list(start + d * length))[0]
+            if body < 0:
+                return None
+            at = travelled + fraction * length
+            if body == self.pointer.body_id:
+                travelled = at + 1e-4
+                continue
+            if body == self.creature.body_id:
+                return Pick(self.creature.link_part.get(link, "waist"), np.asarray(point), at, True)
+            thing = self._by_id.get(body)
+            if thing is None or thing.label not in self.config.scene.kinds:
+                return None
+            return Pick(thing.name, np.asarray(point), at, False)
+        return None
+
+    def pose_like(self, state: WorldState) -> None:
+        """Put this world's objects and creature where `state` (N objects) has them, without
+        stepping: a window's mirror of the simulation, for picking.  Objects the state does not
+        name are left out of reach (far below the floor); ones it names that are unknown here
+        are spawned."""
+        ph = self.physics
+        present = set(state.names)
+        for i, name in enumerate(state.names):
+            thing = self._by_name.get(name)
+            if thing is None:
+                if state.labels[i] not in self.config.scene.kinds:
+                    continue
+                self.spawn(state.labels[i], state.obj_pos[i], name=name)
+                thing = self._by_name[name]
+            ph.resetBasePositionAndOrientation(thing.body_id, list(state.obj_pos[i]), list(state.obj_orn[i]))
+        for thing in self._things:
+            if thing.name not in present:
+                ph.resetBasePositionAndOrientation(thing.body_id, [0.0, 0.0, -50.0], [0.0, 0.0, 0.0, 1.0])
+        body = self.creature.body_id
+        balls = [j for j in self.creature.joints if j.kind == "ball"]
+        hinges = [j for j in self.creature.joints if j.kind == "hinge"]
+        for joint, q in zip(balls, state.ball_q, strict=False):
+            ph.resetJointStateMultiDof(body, joint.links[0], [float(v) for v in q])
+        for joint, q in zip(hinges, state.hinge_q, strict=False):
+            ph.resetJointState(body, joint.links[0], float(q))
+        eye_links = [link for j in self.creature.joints if j.kind == "eye" for link in j.links]
+        for link, q in zip(eye_links, state.eye_q, strict=False):
+            ph.resetJointState(body, link, float(q))
 
     # -- motion outputs --------------------------------------------------------------------
     def set_torques(self, torques: list[list[float]]) -> None:
