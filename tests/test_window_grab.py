@@ -174,3 +174,26 @@ def test_physics_process_grabs_and_releases() -> None:
         assert held_becomes(None)
     finally:
         sim.close()
+
+
+def test_r_puts_the_scene_back(app) -> None:
+    """R glides a knocked-away apple and one fallen off the table home (the kiosk's reset), gives
+    the creature back its config, and leaves the hand to the mouse where it starts."""
+    world = app.sim.runtime.world
+    ticks(app, 2)
+    homes = {n: body(app, n)[0] for n in ("redapple", "greenapple")}
+    t_look = app.sim.config.mind.t_look
+    world.physics.resetBasePositionAndOrientation(world.thing("redapple").body_id, [0.3, 0.45, -0.26], [0, 0, 0, 1])
+    world.physics.resetBasePositionAndOrientation(world.thing("greenapple").body_id, [0.5, -0.4, -0.9], [0, 0, 0, 1])
+    app.mouse.target = np.array([0.3, 0.2, -0.1])
+    send(app, Event("key", key=glfw.KEY_R, action=glfw.PRESS))
+    ticks(app, 20)
+    assert app.sim.config.mind.t_look > 1e3  # the creature keeps still while the scene glides home
+    ticks(app, 120)
+    for name, home in homes.items():
+        assert np.linalg.norm(body(app, name)[0] - home) < 0.01, name
+    assert app.sim.config.mind.t_look == t_look
+    assert np.allclose(app.mouse.target, app.sim.config.pointer.start)
+    send(app, move_to(app, np.array([0.5, 0.0, -0.15])))  # the mouse has the hand again
+    ticks(app, 25)
+    assert np.linalg.norm(body(app, "pointer")[0] - app.mouse.target) < 0.03

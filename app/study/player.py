@@ -119,8 +119,12 @@ class PlaybackSim:
     def send_pointer(self) -> None:
         """No hand to move."""
 
-    def grab(self) -> None:
+    def grab(self, name: str | None = None) -> None:
         """No hand to grasp with."""
+
+    def pick(self, origin: Any, direction: Any, slack: float = 0.0) -> None:
+        """A recording's apples are not for taking: nothing is picked."""
+        return None
 
     def release(self) -> None:
         """No hand to let go."""

@@ -9,9 +9,10 @@ while a software rasteriser's threads draw the flushed scene).
 
 Keys: F1/Tab overlay, F2 extra panels (a study's experimenter panel), O exhibit/orbit camera
 (orbit: right-drag or arrow keys), Space pause, period one control tick while paused, V visual
-aids, F12 screenshot, Esc quit.  Mouse: moving moves the hand (with Shift held, level), left-drag
-grasps the nearest apple in reach and releasing lets it go (thrown when moving); a touch
-screen's single touches arrive the same way.
+aids, R reset the scene (not in a study), F12 screenshot, Esc quit.  Mouse: moving moves the
+hand (with Shift held, level); a left press on an apple or the creature, as seen, sends the hand
+to it at its depth and grasps it (a press on nothing grasps the nearest apple in reach), and
+releasing lets it go (thrown when moving); a touch screen's single touches arrive the same way.
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from app.study.live import LiveStudy, StudySpec
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
 from app.window.pointer import PICK_SLACK, MouseDriver
+from app.window.scene_reset import ResettableDriver
 from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
 from app.world.scene import Pick
 
@@ -273,10 +275,21 @@ class ExhibitApp:
             self.aids_shown = not self.aids_shown
         elif key == glfw.KEY_F12 and press:
             self.screenshot()
+        elif key == glfw.KEY_R and press:
+            self.reset_scene()
         elif self.orbit_view and key in (glfw.KEY_LEFT, glfw.KEY_RIGHT, glfw.KEY_UP, glfw.KEY_DOWN):
             d = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
                  glfw.KEY_DOWN: (0.0, -3.0)}[key]
             self.orbit.orbit(*d)
+
+    def reset_scene(self) -> None:
+        """R: the apples and the hand glide home and the body relaxes (the kiosk's reset); the
+        mouse's hand starts again where the scene's hand starts.  Not in a study."""
+        if not getattr(self.sim, "resettable", False):
+            return
+        self.mouse.hold(self.sim.config.pointer.start)
+        self._left_down = False
+        self.sim.reset()
 
     def set_paused(self, paused: bool) -> None:
         """Stop or restart simulated time (Space, or a panel's Pause button)."""
@@ -435,7 +448,7 @@ def inline_sim(config: Any, device: DeviceLoop | None = None, study: StudySpec |
         config = live.config
     mouse = MouseDriver(config.pointer.start)
     driver = DeviceDriver(device, mouse, device.choice.spec) if device is not None else mouse
-    runtime = live.build_runtime(driver) if live is not None else Runtime(config, None, driver)
+    runtime = live.build_runtime(driver) if live is not None else Runtime(config, None, ResettableDriver(driver, mouse))
     runtime.world.set_pointer_target(mouse.target)
     return InlineSim(runtime, mouse, device, live)
 

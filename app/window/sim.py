@@ -35,6 +35,7 @@ from app.devices.loop import DeviceLink, DeviceLoop, raise_priority
 from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, NoStudy, StudySpec, StudyStatus, worth_sending
 from app.window.pointer import MouseDriver
+from app.window.scene_reset import ResettableDriver
 from app.world.body import Creature
 from app.world.scene import Pick
 
@@ -120,7 +121,10 @@ class InlineSim:
         self.mouse = mouse
         self.device = device
         self.study = study or NoStudy()
-        self.driver = runtime.driver if isinstance(runtime.driver, DeviceDriver) else None
+        outer = runtime.driver
+        self.resetter = outer if isinstance(outer, ResettableDriver) else None
+        inner = outer.inner if isinstance(outer, ResettableDriver) else outer
+        self.driver = inner if isinstance(inner, DeviceDriver) else None
         if self.driver is not None:
             self.driver.attach(runtime.world, runtime.clock)
         self.paused = False
@@ -186,6 +190,16 @@ class InlineSim:
         """Ask the mouse driver to let go at its next tick."""
         self.mouse.release()
 
+    @property
+    def resettable(self) -> bool:
+        """Whether R may put the scene back (not in a study: a reset is no logged input)."""
+        return self.resetter is not None
+
+    def reset(self) -> None:
+        """Ask for the scene to be put back as it started (R; not in a study)."""
+        if self.resetter is not None:
+            self.resetter.ask()
+
     def drain(self) -> list[Snapshot]:
         """The snapshot, once per new simulated time."""
         snap = self.runtime.snapshot
@@ -216,7 +230,7 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
         mouse = MouseDriver(config.pointer.start)
         driver = DeviceDriver(link, mouse, spec) if link is not None and spec is not None else None
         runtime = study.build_runtime(driver or mouse) if isinstance(study, LiveStudy) \
-            else Runtime(config, None, driver or mouse)
+            else Runtime(config, None, ResettableDriver(driver or mouse, mouse))
     except Exception as error:  # reported to the window, which raises it there
         study.close(f"stopped by an error ({error})")
         conn.send(("error", f"{type(error).__name__}: {error}"))
@@ -250,6 +264,8 @@ def _serve(conn: Any, profile: str | None, link: DeviceLink | None = None, spec:
                         driver.set_paused(paused)
                 elif kind == "step" and paused and not study.finished:
                     conn.send(("snap", runtime.tick(), 1))
+                elif kind == "reset" and isinstance(runtime.driver, ResettableDriver):
+                    runtime.driver.ask()
                 elif kind == "mark":
                     study.mark(message[1])
                 elif kind == "stop":
@@ -318,6 +334,7 @@ class PhysicsProcess:
         # Real time for the physics only where the device loop asks for it too (0: neither does).
         priority = PHYSICS_REALTIME_PRIORITY if device is not None and device.settings.realtime_priority else 0
         config = study_config(study) if study is not None else load_config(profile)
+        self.resettable = study is None  # R puts the scene back (a study logs no reset)
         self._spawn(_serve, (profile, link, spec, priority, study), config, mouse)
 
     def _spawn(self, target: Any, args: tuple[Any, ...], config: Config, mouse: MouseDriver,
@@ -425,6 +442,10 @@ class PhysicsProcess:
         """Ask the physics process's mouse driver to let go (after the hand's latest target)."""
         self.send_pointer()
         self._send(("release",))
+
+    def reset(self) -> None:
+        """Ask the physics process to put the scene back as it started (R; not in a study)."""
+        self._send(("reset",))
 
     def drain(self) -> list[Snapshot]:
         """Every snapshot received since the last drain."""
