@@ -179,6 +179,7 @@ class SceneConfig:
     table_y: tuple[float, ...] = field(metadata=rule(length=2))
     table_thickness: float = field(metadata=rule(0.001, 1.0))
     floor: float = field(metadata=rule(-100.0, 0.0))
+    rim_height: float = field(default=0.0, metadata=rule(0.0, 0.2))
     kinds: Mapping[str, ObjectKind] = field(default_factory=dict)
     objects: tuple[ObjectSpec, ...] = ()
 

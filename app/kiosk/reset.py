@@ -118,7 +118,8 @@ def _set_collisions(world: World, body: int, enable: bool, scenery: bool = True,
     """Turn collisions of `body` with the other bodies (`scenery`) and/or the creature off or back on."""
     ph = world.physics
     if scenery:
-        others = [world.thing(n).body_id for n in world.object_names] + [world.floor_id, world.stand_id]
+        others = [world.thing(n).body_id for n in world.object_names] + [world.floor_id, world.stand_id,
+                                                                         *world.rim_ids]
         for other in others:
             if other != body:
                 ph.setCollisionFilterPair(body, other, -1, -1, int(enable))

@@ -25,6 +25,7 @@ from app.render.common import PALETTE, Aids, Palette, Point, RenderUnavailable, 
 from app.render.shaders import BACKDROP_FS, BACKDROP_VS, DEPTH_FS, DEPTH_VS, SCENE_FS, SCENE_VS
 from app.rotations import quat_to_matrix
 from app.world.body import Creature, Shape
+from app.world.scene import rim_boxes
 from app.world.state import WorldState
 
 __all__ = ["PALETTE", "Aids", "Palette", "RenderUnavailable", "Renderer", "contact_marks"]
@@ -182,6 +183,9 @@ class Renderer:
         items.append(_Item(self._mesh("stand", lambda: meshes.rounded_box(half, 0.02)),
                            _pose((float(waist.com()[0]), 0.0, scene.floor + half[2])), pal.stand,
                            size=0.3, spec=0.15, name="stand"))
+        for k, (centre, half) in enumerate(rim_boxes(scene)):  # the table's low rim, wood like its legs
+            items.append(_Item(self._mesh(f"rim:{half}", lambda h=half: meshes.rounded_box(h, 0.006)),
+                               _pose(centre), pal.table_legs, size=max(half), spec=0.2, name=f"rim{k}"))
         return items
 
     def _table_items(self, pos: np.ndarray, rot: np.ndarray, shape: Shape) -> list[_Item]:

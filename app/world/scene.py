@@ -15,13 +15,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.config import Config, ObjectSpec
+from app.config import Config, ObjectSpec, SceneConfig
 from app.physics import Physics
 from app.rotations import quat_to_matrix
 from app.world.body import BodySpec, Creature, Shape, build_creature
 from app.world.state import ContactReading, WorldState
 
 POINTER = "pointer"
+#: Width of the table's rim (m): a lip a visitor reads as a tray's edge, narrow enough to keep the top free.
+RIM_WIDTH = 0.015
+
+
+def rim_boxes(scene: SceneConfig) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+    """(centre (3,), half extents (3,)) of the rim's boxes on the table top's edges: the player's
+    (+x) and both ends (+-y), none on the creature's side; [] when `scene.rim_height` is 0."""
+    h = scene.rim_height
+    if h <= 0.0:
+        return []
+    (x0, x1), (y0, y1), w = scene.table_x, scene.table_y, RIM_WIDTH
+    z = scene.table_top + h / 2.0
+    xm, hx = (x0 + x1) / 2.0, (x1 - x0) / 2.0
+    return [((x1 - w / 2.0, (y0 + y1) / 2.0, z), (w / 2.0, (y1 - y0) / 2.0, h / 2.0)),
+            ((xm, y0 + w / 2.0, z), (hx - w, w / 2.0, h / 2.0)),
+            ((xm, y1 - w / 2.0, z), (hx - w, w / 2.0, h / 2.0))]
 
 
 StepObserver = Callable[[tuple[float, float, float], tuple[float, float, float]], None]
@@ -85,6 +101,7 @@ class World:
         half = ((x1 - x0) / 2.0, (y1 - y0) / 2.0, scene.table_thickness / 2.0)
         center = ((x0 + x1) / 2.0, (y0 + y1) / 2.0, scene.table_top - half[2])
         self.table = self._add_thing("table", "table", self._static_box(center, half), 0.0, half)
+        self.rim_ids = [self._static_box(c, h) for c, h in rim_boxes(scene)]  # scenery, like the stand
         pc = config.pointer
         shape = physics.createCollisionShape(physics.GEOM_SPHERE, radius=pc.radius)
         pointer_id = physics.createMultiBody(pc.mass, shape, -1, list(pc.start))
