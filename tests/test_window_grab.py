@@ -197,3 +197,16 @@ def test_r_puts_the_scene_back(app) -> None:
     send(app, move_to(app, np.array([0.5, 0.0, -0.15])))  # the mouse has the hand again
     ticks(app, 25)
     assert np.linalg.norm(body(app, "pointer")[0] - app.mouse.target) < 0.03
+
+
+def test_a_press_then_a_lift_before_the_next_tick_still_takes_the_apple(app) -> None:
+    """On a loaded machine the press and the moves after it reach the world in one batch: the hand
+    still goes to where the press was, grasps the apple there, then carries it up."""
+    apple, _ = body(app, "greenapple")
+    app.mouse.target = apple + np.array([0.1, -0.2, 0.1])
+    ticks(app, 25)
+    x, y = pixel_of(app, apple)
+    send(app, Event("move", x=x, y=y), button(glfw.PRESS), *[Event("move", x=x, y=y - 10.0 * k) for k in range(1, 7)])
+    ticks(app, 25)
+    assert app.sim.runtime.world.held == "greenapple"
+    assert body(app, "greenapple")[0][2] > apple[2] + 0.05

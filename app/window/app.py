@@ -155,6 +155,7 @@ class ExhibitApp:
         self._shots = 0
         self._last_move = -1e9  # the visitors' hint shows until the mouse first moves
         self._cursor_seen: tuple[float, float] | None = None
+        self._event_xy: tuple[float, float] | None = None  # the last move event's cursor in this batch
         self.frame_times: list[float] = []
         self.panels: list[Panel] = []    # extra overlay panels (F2 shows or hides them)
         self.panels_shown = True
@@ -188,6 +189,7 @@ class ExhibitApp:
         from app.ui.platform import feed
 
         io = imgui.get_io()
+        self._event_xy = None
         for event in events:
             gui = self.overlay_shown or bool(self.panels and self.panels_shown)
             if gui:
@@ -234,7 +236,9 @@ class ExhibitApp:
         """Left press: put the hand under the cursor (a touch arrives with no move before it), then
         ask for a grasp; release: let go (a throw when moving).  Presses on the overlay are its own."""
         if press and not gui_mouse:
-            x, y = self.window.cursor()
+            # Where the last move of this batch left the cursor: moves after the press may have
+            # arrived with it; with none before it (a touch), where the cursor is.
+            x, y = self._event_xy if self._event_xy is not None else self.window.cursor()
             pick = self.pick_at(x, y)
             if pick is not None:  # what the visitor pressed on: the hand goes to it, at its depth
                 _, direction = self.camera().ray((x, y), self.window.window_size)
@@ -255,6 +259,7 @@ class ExhibitApp:
 
     def _moved(self, x: float, y: float) -> None:
         """Note a visitor's mouse move (the window's first cursor report and jitter do not count)."""
+        self._event_xy = (x, y)
         if self._cursor_seen is not None and abs(x - self._cursor_seen[0]) + abs(y - self._cursor_seen[1]) > 4:
             self._last_move = time.perf_counter()
         if self._cursor_seen is None or time.perf_counter() - self._last_move < 1.0:

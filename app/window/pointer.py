@@ -8,12 +8,14 @@ the hand out of reach of the creature.
 
 The left button grasps: `grab` and `release` are requests that `before_tick` applies where
 the world is (the physics process, or this one with InlineSim).  A press on what the visitor
-sees names it: the window picks it with a ray from the camera (`World.pick`), `aim` sends the
-hand to just in front of the point the ray met, so that the hand goes to that depth and carries
-on from it, and the grab takes that apple (or body part) as soon as it is within the grasp gap,
-before the hand can touch and push it.  A press on nothing names nothing: the grab takes the
-nearest apple within the gap once the hand is at its target (ARRIVED).  Either tries for up to
-GRAB_WINDOW_S; nothing in reach, or a grasp the world refuses, is no error.  A release lets go
+sees names it: the window picks it with a ray from the camera (`World.pick`) and `aim` sets the
+target just in front of the point the ray met; at its next tick the hand is put there at once
+(on screen it stays under the cursor, only its depth changes; it never sweeps into the apple
+and pushes it away) and grasps what was picked, and carries on from that depth.  However late
+the tick (a loaded machine), the grasp comes before any move the visitor made after the press.
+A press on nothing names nothing: the grab takes the nearest apple within the gap once the hand
+is at its target (ARRIVED).  Either tries for up to GRAB_WINDOW_S; nothing in reach, or a grasp
+the world refuses (a body part the world cannot hold), is no error.  A release lets go
 with the velocity of the hand's target over the last THROW_WINDOW_S (a throw when it moved, a
 placing when still), not the hand's velocity at the instant the button came up: a visitor's
 flick slows before the button is let go.
@@ -47,10 +49,6 @@ THROW_MAX_SPEED = 3.0
 #: Metres between the hand's surface and the point a press picked: the hand stops short of it,
 #: inside the grasp gap, so it grasps without touching (and pushing away) what it came for.
 APPROACH_GAP = 0.01
-#: Surface gap (m) at which a hand still on its way to a picked apple grasps it at once: just
-#: before it would touch and push it (the hand trails its target by ~1 cm), so the apple is
-#: held where it lies, not dragged by the rest of the approach.
-CATCH_GAP = 0.015
 #: Metres a press may miss an apple's outline by and still pick it (World.pick's slack): about
 #: 12 px at 1280x720 across the table, a fingertip's imprecision on a touch screen.
 PICK_SLACK = 0.02
@@ -65,6 +63,7 @@ class MouseDriver:
         self.device = "mouse"
         self._grab_left: float | None = None  # seconds a pending grab still tries; None: no grab asked
         self._grab_name: str | None = None  # what a pending grab is for (picked on screen); None: nearest
+        self._jump: np.ndarray | None = None  # where a pending picked grab puts the hand first
         self._release = False
         self._path: deque[tuple[float, np.ndarray]] = deque()  # (t, target) of recent ticks
 
@@ -103,17 +102,20 @@ class MouseDriver:
         forward = -camera.view[2, :3].astype(float)
         self.target = np.clip(self.target + forward * WHEEL_STEP * notches, BOX_LOW, BOX_HIGH)
 
-    def grab(self, name: str | None = None) -> None:
-        """Ask to grasp `name` (an apple or body part picked on screen) or, with None, the nearest
-        apple in reach (the left button went down)."""
+    def grab(self, name: str | None = None, at: Sequence[float] | None = None) -> None:
+        """Ask to grasp `name` (an apple or body part picked on screen), the hand put at `at` (3,)
+        first (default: the target now, as `aim` set it), or with None the nearest apple in reach
+        (the left button went down)."""
         self._grab_left = GRAB_WINDOW_S
         self._grab_name = name
+        self._jump = None if name is None else np.asarray(self.target if at is None else at, dtype=float)
         self._release = False
 
     def release(self) -> None:
         """Ask to let go (the left button came up); a grab still pending is dropped."""
         self._grab_left = None
         self._grab_name = None
+        self._jump = None
         self._release = True
 
     def throw_velocity(self) -> np.ndarray:
@@ -141,14 +143,16 @@ class MouseDriver:
             self._release = False
             world.release(self.throw_velocity() if world.held is not None else None)
         if self._grab_left is not None:
+            if self._jump is not None:  # where the press was, even if later moves arrived with it
+                world.place_pointer(self._jump)
+                self._path.clear()  # a jump in depth is no motion to throw with
+                self._path.append((t, self._jump))
+                self._jump = None
             if world.held is None:
-                hand = np.asarray(world.physics.getBasePositionAndOrientation(world.pointer.body_id)[0])
-                there = float(np.linalg.norm(hand - self.target)) <= ARRIVED
                 name = self._grab_name
                 if name is None:
-                    name = nearest_apple(world) if there else None
-                elif not there and name in world.object_names and world.gap(name) > CATCH_GAP:
-                    name = None  # on its way to a picked apple: grasp it where it will hold it
+                    hand = np.asarray(world.physics.getBasePositionAndOrientation(world.pointer.body_id)[0])
+                    name = nearest_apple(world) if float(np.linalg.norm(hand - self.target)) <= ARRIVED else None
                 if name is not None:
                     try:
                         world.grab(name)

@@ -88,7 +88,7 @@ def hand_message(message: tuple[Any, ...], mouse: MouseDriver) -> bool:
     if kind == "pointer":
         mouse.target = np.asarray(message[1], dtype=float)
     elif kind == "grab":
-        mouse.grab(message[1] if len(message) > 1 else None)
+        mouse.grab(*message[1:])
     elif kind == "release":
         mouse.release()
     else:
@@ -427,7 +427,7 @@ class PhysicsProcess:
         """Ask the physics process's mouse driver to grasp `name` or the nearest apple in reach
         (after the hand's latest target)."""
         self.send_pointer()
-        self._send(("grab", name))
+        self._send(("grab", name, tuple(float(v) for v in self.mouse.target)))
 
     def pick(self, origin: np.ndarray, direction: np.ndarray, slack: float = 0.0) -> Pick | None:
         """The apple or body part a viewer's ray meets first in the latest snapshot (this side's

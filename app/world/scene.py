@@ -215,6 +215,15 @@ class World:
         self._target = [float(v) for v in position]
         self._target_vel = [float(v) for v in velocity]
 
+    def place_pointer(self, position: Sequence[float]) -> None:
+        """Put the hand at `position` (3,) at rest, its target there too: a press that picked
+        something takes the hand to it along the viewer's ray at once (on screen it stays under
+        the cursor; only its depth changes)."""
+        self.physics.resetBasePositionAndOrientation(self.pointer.body_id, [float(v) for v in position],
+                                                     [0.0, 0.0, 0.0, 1.0])
+        self.physics.resetBaseVelocity(self.pointer.body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        self.set_pointer_target(position)
+
     @property
     def pointer_target(self) -> tuple[float, ...]:
         """Where the input wants the hand now."""

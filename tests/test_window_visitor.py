@@ -1,0 +1,165 @@
+"""A first-time visitor at the real `vcreature run` window (Xvfb, xdotool), judged on its frames:
+presses where an apple is seen lift it, whichever side the hand comes from; a flick throws it
+across the table; R brings the apples back."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from app.config import load_config
+from app.render.camera import exhibit_camera
+from app.render.offscreen import read_png
+from tests.test_window import ROOT, wait_for_file, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+
+SIZE = (960, 540)
+#: Where the cursor waits before each attempt, relative to the apple as seen (px): from the
+#: image's left, right, above, below (nearer the viewer) and above-left.
+SIDES = ((-170, 0), (170, 0), (0, -130), (0, 110), (-120, -100))
+
+
+def apple_mask(img: np.ndarray, label: str) -> np.ndarray:
+    """Pixels of the red or the green apple (lit or in shade) in an RGB frame."""
+    r, g, b = (img[..., k].astype(int) for k in range(3))
+    if label == "redapple":
+        return (r > 110) & (r - g > 70) & (r - b > 70) & (g < 90)
+    return (g > 100) & (g - r > 25) & (g - b > 50)
+
+
+def seen_at(img: np.ndarray, label: str) -> tuple[float, float] | None:
+    """Centre (x, y) of the apple as seen, or None when it is not in view (fewer than 80 pixels)."""
+    ys, xs = np.nonzero(apple_mask(img, label))
+    if len(xs) < 80:
+        return None
+    return float(np.median(xs)), float(np.median(ys))
+
+
+def on_table(pixel: tuple[float, float]) -> np.ndarray:
+    """The world point (3,) of an apple resting on the table seen at `pixel`: its centre's height."""
+    config = load_config()
+    origin, d = exhibit_camera(SIZE[0] / SIZE[1]).ray(pixel, SIZE)
+    z = config.scene.table_top + config.scene.kinds["redapple"].radius
+    return origin + d * (z - origin[2]) / d[2]
+
+
+class Visitor:
+    """Drives the window with xdotool and looks at it through F12 screenshots."""
+
+    def __init__(self, display: str, window: str, shots: Path) -> None:
+        self.display, self.window, self.shots, self.count = display, window, shots, 0
+
+    def move(self, x: float, y: float) -> None:
+        xdo(self.display, "mousemove", "--window", self.window, str(int(x)), str(int(y)))
+
+    def glide(self, start: tuple[float, float], end: tuple[float, float], steps: int, pause: float) -> None:
+        """Move the cursor from start to end in equal steps, `pause` seconds apart."""
+        for k in range(1, steps + 1):
+            self.move(start[0] + (end[0] - start[0]) * k / steps, start[1] + (end[1] - start[1]) * k / steps)
+            time.sleep(pause)
+
+    def button(self, down: bool) -> None:
+        xdo(self.display, "mousedown" if down else "mouseup", "--window", self.window, "1")
+
+    def key(self, name: str) -> None:
+        xdo(self.display, "key", "--window", self.window, name)
+
+    def look(self) -> np.ndarray:
+        """The frame now (F12)."""
+        self.key("F12")
+        self.count += 1
+        return read_png(wait_for_file(self.shots, self.count)[-1])
+
+    def settled(self, label: str, timeout: float = 20.0) -> tuple[float, float] | None:
+        """Where the apple is seen once two frames in a row agree (it has stopped rolling or
+        falling; a loaded machine runs the simulation slower than the wall clock)."""
+        last = seen_at(self.look(), label)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            time.sleep(0.3)
+            now = seen_at(self.look(), label)
+            if now is None or (last is not None and np.hypot(now[0] - last[0], now[1] - last[1]) < 2.0):
+                return now
+            last = now
+        return last
+
+    def until_seen(self, label: str, test: Callable[[tuple[float, float]], bool],
+                   timeout: float = 15.0) -> bool:
+        """Whether a frame within `timeout` s shows the apple where `test` says."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            at = seen_at(self.look(), label)
+            if at is not None and test(at):
+                return True
+            time.sleep(0.2)
+        return False
+
+
+def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
+    """Wait with the cursor off to one side, go to the apple as seen and press there, lift; True
+    when a frame shows the apple well above where it was.  It is let go after, and comes to rest."""
+    at = visitor.settled(label)
+    assert at is not None, f"the {label} is not in view"
+    start = (at[0] + side[0], at[1] + side[1])
+    visitor.move(*start)
+    time.sleep(0.5)
+    visitor.glide(start, at, 4, 0.05)
+    visitor.button(True)
+    visitor.glide(at, (at[0], at[1] - 90), 6, 0.05)
+    lifted = visitor.until_seen(label, lambda now: now[1] < at[1] - 40)
+    visitor.button(False)
+    return lifted
+
+
+def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
+    """Five presses on each apple from five sides lift it at least four times; a flick lands the
+    green apple at least 20 cm from where it was let go; R puts both apples back where they began."""
+    env = {**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(ROOT), "VCREATURE_SCREENSHOT_DIR": str(tmp_path)}
+    proc = subprocess.Popen([sys.executable, "-m", "app", "run", "--size", f"{SIZE[0]}x{SIZE[1]}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+    try:
+        visitor = Visitor(xvfb, wait_for_window(xvfb, "vcreature", proc), tmp_path)
+        homes = {label: visitor.settled(label) for label in ("redapple", "greenapple")}
+        lifts = {label: [attempt(visitor, label, side) for side in SIDES] for label in homes}
+        # The throw: take the green apple, lift it, swing it to the right and let go while moving.
+        at = visitor.settled("greenapple")
+        grasped = on_table(at)
+        visitor.glide((at[0] - 150, at[1]), at, 4, 0.05)
+        visitor.button(True)
+        visitor.glide(at, (at[0], at[1] - 60), 4, 0.05)
+        assert visitor.until_seen("greenapple", lambda now: now[1] < at[1] - 30), "the green apple was not taken"
+        let_go = (at[0] + 160, at[1] - 60)
+        visitor.glide((at[0], at[1] - 60), let_go, 8, 0.04)
+        visitor.button(False)
+        time.sleep(0.5)
+        landed = visitor.settled("greenapple")
+        # R: both apples glide home.
+        visitor.key("r")
+        back = {label: visitor.until_seen(label, lambda now, h=home: np.hypot(now[0] - h[0], now[1] - h[1]) < 6)
+                for label, home in homes.items()}
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            _, err = proc.communicate(timeout=20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            _, err = proc.communicate()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    for label, results in lifts.items():
+        assert sum(results) >= 4, f"{label} lifted in {sum(results)} of 5 presses: {results}"
+    assert landed is not None, "the thrown apple left the table"
+    # Where it was let go: the release pixel's ray at the depth it was carried at (the camera-facing
+    # plane through where it was grasped); the distance counted along the table.
+    camera = exhibit_camera(SIZE[0] / SIZE[1])
+    origin, d = camera.ray(let_go, SIZE)
+    forward = -camera.view[2, :3].astype(float)
+    release = origin + d * float((grasped - origin) @ forward) / float(d @ forward)
+    travel = float(np.linalg.norm((on_table(landed) - release)[:2]))
+    assert travel >= 0.20, f"the throw carried the apple {travel:.2f} m from where it was let go"
+    assert all(back.values()), f"R did not bring the apples home: {back}"
