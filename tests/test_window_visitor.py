@@ -127,6 +127,7 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
         visitor = Visitor(xvfb, wait_for_window(xvfb, "vcreature", proc), tmp_path)
         homes = {label: visitor.settled(label) for label in ("redapple", "greenapple")}
         lifts = {label: [attempt(visitor, label, side) for side in SIDES] for label in homes}
+        print("lifts", lifts, "shots", visitor.count, flush=True)
         # The throw: take the green apple, lift it, swing it to the right and let go while moving.
         at = visitor.settled("greenapple")
         grasped = on_table(at)

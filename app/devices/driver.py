@@ -119,6 +119,7 @@ class DeviceDriver:
                 self.switches += self.was_connected
             self.using_device = self.was_connected = True
             world.set_pointer_target(sample.target, sample.target_velocity)  # type: ignore[union-attr]
+            world.set_pointer_solid(True)  # a device's hand feels the apples (the mouse's may pass through)
             return {}
         if self.using_device:  # lost it: the mouse takes over where the device left the hand
             self.using_device = False

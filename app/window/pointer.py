@@ -18,7 +18,8 @@ is at its target (ARRIVED).  Either tries for up to GRAB_WINDOW_S; nothing in re
 the world refuses (a body part the world cannot hold), is no error.  A release lets go
 with the velocity of the hand's target over the last THROW_WINDOW_S (a throw when it moved, a
 placing when still), not the hand's velocity at the instant the button came up: a visitor's
-flick slows before the button is let go.
+flick slows before the button is let go.  With the button up the hand passes through the
+apples (it still touches the creature): moving to an apple never pushes it out of reach.
 """
 
 from __future__ import annotations
@@ -65,6 +66,7 @@ class MouseDriver:
         self._grab_name: str | None = None  # what a pending grab is for (picked on screen); None: nearest
         self._jump: np.ndarray | None = None  # where a pending picked grab puts the hand first
         self._release = False
+        self._button = False  # the button is down: the hand bumps into apples (World.set_pointer_solid)
         self._path: deque[tuple[float, np.ndarray]] = deque()  # (t, target) of recent ticks
 
     def hold(self, position: Sequence[float]) -> None:
@@ -110,6 +112,7 @@ class MouseDriver:
         self._grab_name = name
         self._jump = None if name is None else np.asarray(self.target if at is None else at, dtype=float)
         self._release = False
+        self._button = True
 
     def release(self) -> None:
         """Ask to let go (the left button came up); a grab still pending is dropped."""
@@ -117,6 +120,7 @@ class MouseDriver:
         self._grab_name = None
         self._jump = None
         self._release = True
+        self._button = False
 
     def throw_velocity(self) -> np.ndarray:
         """Velocity (3,) m/s of the target over the last THROW_WINDOW_S of ticks, capped at
@@ -135,6 +139,7 @@ class MouseDriver:
         dt = world.config.physics.control_dt
         velocity = np.zeros(3) if self._sent is None else (self.target - self._sent) / dt
         world.set_pointer_target(self.target, velocity)
+        world.set_pointer_solid(self._button)
         self._sent = self.target.copy()
         self._path.append((t, self.target.copy()))
         while len(self._path) > 2 and self._path[1][0] <= t - THROW_WINDOW_S + 1e-9:

@@ -22,6 +22,9 @@ from app.world.body import BodySpec, Creature, Shape, build_creature
 from app.world.state import ContactReading, WorldState
 
 POINTER = "pointer"
+#: Rotational inertia of the hand (kg m^2): an apple of 0.2 kg held 8 cm off its centre turns it
+#: by under a degree a second against its angular damping; the hand is a handle, not a ball.
+HAND_SPIN_INERTIA = 100.0
 #: Width of the table's rim (m): a lip a visitor reads as a tray's edge, narrow enough to keep the top free.
 RIM_WIDTH = 0.015
 
@@ -109,8 +112,11 @@ class World:
                                angularDamping=0.0, restitution=0.0)
         self._keep_awake(pointer_id)
         self.pointer = self._add_thing(POINTER, POINTER, pointer_id, pc.radius)
-        # The hand stays upright through strong angular damping inside the physics step.
-        physics.changeDynamics(pointer_id, -1, angularDamping=pc.rot_damping)
+        # The hand stays upright through strong angular damping inside the physics step, and a
+        # rotational inertia far above a fist's: an apple held a few centimetres off its centre
+        # would otherwise swing it round and hang below it, not stay where the visitor holds it.
+        physics.changeDynamics(pointer_id, -1, angularDamping=pc.rot_damping,
+                               localInertiaDiagonal=[HAND_SPIN_INERTIA] * 3)
         self._stiffness = pc.stiffness
         self._max_force = pc.max_force
         self._world_frame = physics.WORLD_FRAME
@@ -124,6 +130,7 @@ class World:
         self.step_observer: StepObserver = no_observer
         self._held: Thing | None = None
         self._grasp: int | None = None
+        self._solid = True  # the hand collides with the apples (see set_pointer_solid)
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
         self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
         self._torque_links = [j.links[0] for j in body_joints]
@@ -186,6 +193,8 @@ class World:
         self.physics.resetBaseVelocity(body, list(velocity), [0.0, 0.0, 0.0])
         self._keep_awake(body)
         self._add_thing(name, label, body, kind.radius)
+        if not self._solid:
+            self.physics.setCollisionFilterPair(self.pointer.body_id, body, -1, -1, 0)
         return name
 
     def remove(self, name: str) -> None:
@@ -264,12 +273,21 @@ class World:
         `velocity` (3,) m/s where the input says how it was moving."""
         if self._grasp is not None and self._held is not None:
             self.physics.removeConstraint(self._grasp)
-            self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, 1)
+            self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, int(self._solid))
             if velocity is not None:
                 _, spin = self.physics.getBaseVelocity(self._held.body_id)
                 self.physics.resetBaseVelocity(self._held.body_id, [float(v) for v in velocity], spin)
         self._grasp, self._held = None, None
         self._lift = -self.physics.gravity * self.config.pointer.mass
+
+    def set_pointer_solid(self, solid: bool) -> None:
+        """Whether the hand bumps into the apples (every spawned object but the one it holds) or
+        passes through them: a mouse's hand moving with no button down must not push away the
+        apple a visitor is about to take.  The creature it always touches."""
+        self._solid = bool(solid)
+        for thing in self._things:
+            if thing.label in self.config.scene.kinds and thing is not self._held:
+                self.physics.setCollisionFilterPair(self.pointer.body_id, thing.body_id, -1, -1, int(solid))
 
     @property
     def held(self) -> str | None:
