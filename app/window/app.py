@@ -155,7 +155,7 @@ class ExhibitApp:
         self._shots = 0
         self._last_move = -1e9  # the visitors' hint shows until the mouse first moves
         self._cursor_seen: tuple[float, float] | None = None
-        self._event_xy: tuple[float, float] | None = None  # the last move event's cursor in this batch
+        self._event_xy: tuple[float, float] | None = None  # where the last move event put the cursor
         self.frame_times: list[float] = []
         self.panels: list[Panel] = []    # extra overlay panels (F2 shows or hides them)
         self.panels_shown = True
@@ -189,7 +189,6 @@ class ExhibitApp:
         from app.ui.platform import feed
 
         io = imgui.get_io()
-        self._event_xy = None
         for event in events:
             gui = self.overlay_shown or bool(self.panels and self.panels_shown)
             if gui:
@@ -236,8 +235,8 @@ class ExhibitApp:
         """Left press: put the hand under the cursor (a touch arrives with no move before it), then
         ask for a grasp; release: let go (a throw when moving).  Presses on the overlay are its own."""
         if press and not gui_mouse:
-            # Where the last move of this batch left the cursor: moves after the press may have
-            # arrived with it; with none before it (a touch), where the cursor is.
+            # Where the last move event left the cursor (the window system sends a move before a
+            # press, touches too): the cursor may be further on by now, with moves still queued.
             x, y = self._event_xy if self._event_xy is not None else self.window.cursor()
             pick = self.pick_at(x, y)
             if pick is not None:  # what the visitor pressed on: the hand goes to it, at its depth

@@ -133,7 +133,6 @@ class KioskApp(ExhibitApp):
 
     def handle(self, events: list[Event]) -> None:
         """Keys to the controller, the close request ignored, the mouse moves the hand."""
-        self._event_xy = None
         for event in events:
             if event.kind in ("key", "button"):
                 self._note_shift(event)
