@@ -210,3 +210,39 @@ def test_a_press_then_a_lift_before_the_next_tick_still_takes_the_apple(app) -> 
     ticks(app, 25)
     assert app.sim.runtime.world.held == "greenapple"
     assert body(app, "greenapple")[0][2] > apple[2] + 0.05
+
+
+def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
+    """In a study the mouse's inputs are recorded: the jump to a picked apple, the hand passing
+    through apples, the grasp and the throw's velocity replay into the same run, bit for bit."""
+    from app.runtime import Runtime
+    from app.study.recording import RecordingDriver, ReplayDriver, TickInput
+    from app.window.pointer import MouseDriver
+
+    config = load_config()
+    mouse = MouseDriver(config.pointer.start)
+    live = Runtime(config, None, RecordingDriver(mouse))
+    live.world.set_pointer_target(mouse.target)
+    inputs: dict[int, TickInput] = {}
+    apple = next(np.asarray(o.position) for o in config.scene.objects if o.label == "redapple")
+    for k in range(1, 41):
+        if k == 5:  # a press picked the apple: the hand goes just in front of it and grasps it
+            mouse.target = apple + np.array([0.075, 0.0, 0.0])
+            mouse.grab("redapple")
+        if 10 <= k < 20:  # a swing up and to the side, let go while moving
+            mouse.target = mouse.target + np.array([0.0, -0.03, 0.01])
+        if k == 20:
+            mouse.release()
+        live.tick()
+        inputs[k] = live.driver.last
+    assert {action for record in inputs.values() for action, _ in record.calls} >= {"place", "solid", "grab", "release"}
+    thrown = next(args["velocity"] for r in inputs.values() for a, args in r.calls if a == "release")
+    assert np.linalg.norm(thrown) > 1.0  # 3 cm a 20 ms tick: a throw, not a drop
+    again = Runtime(config, None, ReplayDriver(inputs))
+    again.world.set_pointer_target(config.pointer.start)
+    for _ in range(40):
+        again.tick()
+    a, b = live.snapshot.state, again.snapshot.state
+    assert np.array_equal(a.obj_pos, b.obj_pos) and np.array_equal(a.link_com, b.link_com)
+    live.close()
+    again.close()

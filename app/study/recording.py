@@ -1,8 +1,9 @@
 """Drivers that wrap drivers: the protocol's schedule, the record of inputs, and their replay.
 
 `RecordingDriver` hands its inner driver a `WorldProxy` that forwards every call to the real
-world and writes down the input calls (hand target and velocity, grab, release, spawn,
-remove) in order, together with the config changes the driver returns.  That record, per
+world and writes down the input calls (hand target and velocity, grab, release with its throw
+velocity, spawn, remove, the hand put where a press picked, the hand passing through apples or
+not) in order, together with the config changes the driver returns.  That record, per
 control tick, is all the simulation consumed, so `ReplayDriver` can play it back into a
 fresh runtime built from the same config and reproduce the run bit for bit.
 """
@@ -21,7 +22,7 @@ from app.study.protocol import Step
 from app.world.scene import World
 
 #: The World calls that are inputs; everything else a driver reads is forwarded untouched.
-INPUT_CALLS = ("pointer", "grab", "release", "spawn", "remove")
+INPUT_CALLS = ("pointer", "grab", "release", "spawn", "remove", "place", "solid")
 
 
 @dataclass
@@ -46,6 +47,7 @@ class WorldProxy:
     def __init__(self, world: World) -> None:
         self._world = world
         self.calls: list[tuple[str, dict[str, Any]]] = []
+        self._solid: bool | None = None  # the hand's last recorded solidity
 
     def set_pointer_target(self, position: Sequence[float], velocity: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
         """Move the hand's target (recorded as floats, exactly as the world keeps them)."""
@@ -58,11 +60,25 @@ class WorldProxy:
         self._world.grab(name)
         self.calls.append(("grab", {"name": name}))
 
-    def release(self) -> None:
-        """Let go of what the hand holds."""
+    def release(self, velocity: Sequence[float] | None = None) -> None:
+        """Let go of what the hand holds (with a throw velocity, if given)."""
         held = self._world.held
-        self._world.release()
-        self.calls.append(("release", {"held": held}))
+        v = None if velocity is None else [float(x) for x in velocity]
+        self._world.release(v)
+        self.calls.append(("release", {"held": held, "velocity": v}))
+
+    def place_pointer(self, position: Sequence[float]) -> None:
+        """Put the hand somewhere at rest (a press that picked an apple)."""
+        p = [float(x) for x in position]
+        self._world.place_pointer(p)
+        self.calls.append(("place", {"position": p}))
+
+    def set_pointer_solid(self, solid: bool) -> None:
+        """Whether the hand bumps into apples (recorded when it changes)."""
+        if self._solid != bool(solid):
+            self.calls.append(("solid", {"solid": bool(solid)}))
+            self._solid = bool(solid)
+        self._world.set_pointer_solid(solid)
 
     def spawn(self, label: str, position: Sequence[float], velocity: Sequence[float] = (0.0, 0.0, 0.0),
               name: str | None = None) -> str:
@@ -88,7 +104,11 @@ def apply_call(world: World, action: str, args: Mapping[str, Any]) -> None:
     elif action == "grab":
         world.grab(args["name"])
     elif action == "release":
-        world.release()
+        world.release(args.get("velocity"))
+    elif action == "place":
+        world.place_pointer(args["position"])
+    elif action == "solid":
+        world.set_pointer_solid(args["solid"])
     elif action == "spawn":
         world.spawn(args["label"], args["position"], args["velocity"], args["name"])
     elif action == "remove":
