@@ -22,6 +22,7 @@ from app.config import Config
 from app.render import meshes
 from app.render.camera import Camera, look_at, orthographic
 from app.render.common import PALETTE, Aids, Palette, Point, RenderUnavailable, as_point, contact_marks
+from app.render.hand_cues import HandCues, draw_hand_cues, hand_mesh
 from app.render.shaders import BACKDROP_FS, BACKDROP_VS, DEPTH_FS, DEPTH_VS, SCENE_FS, SCENE_VS
 from app.rotations import quat_to_matrix
 from app.world.body import Creature, Shape
@@ -131,6 +132,7 @@ class Renderer:
                 f"the OpenGL driver refused the renderer's shaders or shadow map ({exc}). "
                 "Headless commands (vcreature scenario) still work without rendering.") from exc
         self._meshes: dict[str, _GpuMesh] = {}
+        self._cues: HandCues | None = None
         self._light_dir = np.asarray(LIGHT_DIR) / np.linalg.norm(LIGHT_DIR)
         self._light_vp = self._fit_light()
         self._static = self._static_items()
@@ -236,7 +238,8 @@ class Renderer:
             if label == "table":
                 items += self._table_items(pos, rot, state.obj_shapes[i])
             elif label == "pointer":
-                key = self._mesh("hand", _hand_mesh)
+                closed = self._cues is not None and self._cues.closed
+                key = self._mesh(f"hand:{closed}", lambda c=closed: hand_mesh(c))
                 items.append(_Item(key, _pose(pos, rot, radius), self.palette.pointer, size=radius,
                                    spec=0.45, shininess=30.0, rim=0.3, name=name))
             else:
@@ -255,9 +258,12 @@ class Renderer:
         """Everything drawn for `state`, scenery first."""
         return self._static + self._object_items(state) + self._creature_items(state)
 
-    def render(self, state: WorldState, camera: Camera, aids: Aids | None = None) -> None:
-        """Draw `state` seen by `camera` into the currently bound framebuffer (its viewport)."""
+    def render(self, state: WorldState, camera: Camera, aids: Aids | None = None,
+               cues: HandCues | None = None) -> None:
+        """Draw `state` seen by `camera` into the currently bound framebuffer (its viewport); with
+        `cues`, the visitor's hand open or closed, its shadow, drop line and outlines (hand_cues)."""
         ctx = self.ctx
+        self._cues = cues
         target = ctx.fbo
         viewport = target.viewport
         items = self.items(state)
@@ -296,6 +302,8 @@ class Renderer:
                                               float(np.linalg.norm(it.model[:3, 3] - eye))))
         for item in order:
             self._draw(item)
+        if cues is not None:
+            draw_hand_cues(self, state, cues, items, _pose)
         if aids is not None:
             self._draw_aids(state, aids, items)
         ctx.enable_only(moderngl.NOTHING)
@@ -421,16 +429,3 @@ class Renderer:
                     self.backdrop):
             obj.release()
 
-
-def _hand_mesh() -> meshes.Mesh:
-    """The player's hand in units of its radius: a round mitten with a thumb, four knuckles curled
-    towards the creature (-x) and a white cuff facing the player, a friendly glove seen from behind."""
-    parts = [meshes.transform(meshes.sphere(1.0, 16, 10), scale=(1.0, 1.0, 0.9))]
-    bump = meshes.sphere(1.0, 10, 6)
-    parts.append(meshes.transform(bump, None, (0.05, -0.80, -0.12), 0.40))  # thumb on the player's left
-    for y in (-0.42, -0.14, 0.14, 0.42):
-        parts.append(meshes.transform(bump, None, (-0.35, y, 0.62), 0.30))
-    cuff = meshes.torus(0.62, 0.17, 16, 6, color=(0.96, 0.96, 0.94))
-    z_to_x = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
-    parts.append(meshes.transform(cuff, z_to_x, (0.72, 0.0, -0.05)))
-    return meshes.merge(*parts)

@@ -34,6 +34,7 @@ from app.devices.driver import LOST, DeviceDriver, start_device_loop
 from app.devices.loop import DeviceLoop, LoopSettings
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
+from app.render.hand_cues import HandCues
 from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, StudySpec
 from app.ui.overlay import Panel
@@ -325,7 +326,17 @@ class ExhibitApp:
             target[2].use()
         else:
             self.window.begin_frame()
-        self.renderer.render(snapshot.state, self.camera(), aids)
+        self.renderer.render(snapshot.state, self.camera(), aids, self.hand_cues(snapshot))
+
+    def hand_cues(self, snapshot: Snapshot) -> HandCues:
+        """What the visitor's hand shows this frame: closed while the button is down or it holds
+        something; the outline on what it holds, else on what a press at the cursor would take."""
+        held = snapshot.state.held
+        hover = None
+        if held is None and not self._left_down and self._cursor_seen is not None:
+            pick = self.pick_at(*self._event_xy) if self._event_xy is not None else None
+            hover = pick.name if pick is not None else None
+        return HandCues(closed=self._left_down or held is not None, hover=hover, held=held)
 
     def draw_front(self, snapshot: Snapshot, dt: float) -> None:
         """Bring the scene to the window (scaled up if drawn smaller) and draw the overlay over it."""
