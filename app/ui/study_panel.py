@@ -15,6 +15,7 @@ from typing import Protocol
 from imgui_bundle import imgui
 
 from app.study.live import COMPLETE, PAUSED, STOPPED, StudyStatus
+from app.ui.study_words import schedule_words
 
 STATE_COLOURS = {"running": (0.35, 0.85, 0.45, 1.0), PAUSED: (1.0, 0.80, 0.30, 1.0),
                  COMPLETE: (0.55, 0.75, 1.0, 1.0), STOPPED: (1.0, 0.45, 0.40, 1.0)}
@@ -74,9 +75,7 @@ class StudyPanel:
                            STATE_WORDS.get(status.state, status.state))
         share = min(status.elapsed / status.duration, 1.0) if status.duration > 0 else 0.0
         imgui.progress_bar(share, imgui.ImVec2(-1, 0), f"{clock(status.elapsed)} / {clock(status.duration)}")
-        step = f"step {status.fired}/{len(status.steps)}: {status.step_label}"
-        following = status.next_step_in
-        imgui.text_wrapped(step + (f"   (next in {following:.0f} s)" if following is not None else ""))
+        imgui.text_wrapped(schedule_words(status.steps, status.fired, status.elapsed))
         if not status.finished:
             self._controls(status)
         imgui.text_disabled(f"markers {status.markers}   ticks {status.ticks}")
