@@ -118,6 +118,8 @@ def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
     visitor.button(True)
     visitor.glide(at, (at[0], at[1] - 90), 6, 0.05)
     lifted = visitor.until_seen(label, lambda now: now[1] < at[1] - 40)
+    if lifted:
+        visitor.settled(label)  # still in the hand: let go of it at rest (a placing, not a throw)
     visitor.button(False)
     return lifted
 

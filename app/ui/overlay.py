@@ -28,6 +28,7 @@ from imgui_bundle import imgui, implot
 from app.config import CONFIG_DIR, Config, load_config
 from app.runtime import Snapshot
 from app.settings import SettingsError
+from app.ui.colors import T_LOOK_COL, T_TOUCH_COL, item_color
 
 HISTORY_S = 10.0
 #: (dotted key, slider low, slider high, printf format) of the gains and thresholds.
@@ -46,8 +47,6 @@ DEFAULT_SAVE = str(CONFIG_DIR / "profiles" / "tuned.toml")
 TOP_DOWN_COL = (0.98, 0.62, 0.20, 1.0)
 BOTTOM_UP_COL = (0.32, 0.66, 0.98, 1.0)
 NEGATIVE_COL = (0.62, 0.40, 0.40, 1.0)
-T_LOOK_COL = (1.00, 0.92, 0.35, 1.0)
-T_TOUCH_COL = (1.00, 0.38, 0.35, 1.0)
 FOCUS_ROW_COL = (1.00, 0.86, 0.20, 0.16)
 RULE_ON_COL = (0.25, 0.72, 0.40, 1.0)
 RULE_OFF_COL = (0.30, 0.30, 0.33, 1.0)
@@ -168,6 +167,29 @@ class History:
         return times, series, rows
 
 
+#: The visitors' caption font: DejaVu Sans Bold from Debian's fonts-dejavu-core (a proportional
+#: face with clear, open letters), else imgui's built-in one.
+CAPTION_FONTS = ("/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf",
+                 "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+                 "/usr/share/fonts/dejavu/DejaVuSans-Bold.ttf")
+#: Caption height: 1/24 of the screen (45 px on 1080 lines: about 2 cm on a 24" screen, the size
+#: signage guides give for reading from 2 m), never under 22 px.
+CAPTION_SHARE = 1.0 / 24.0
+CAPTION_MIN_PX = 22.0
+#: Near-white on a near-black pill at 85 %: contrast above 12:1 over any part of the scene.
+CAPTION_FG = (1.0, 1.0, 0.98, 1.0)
+CAPTION_BG = (0.03, 0.04, 0.06, 0.85)
+
+
+def load_caption_font(io: Any) -> Any:
+    """Add the caption font to ImGui's atlas (the panels keep the default font); None if none is installed."""
+    for path in CAPTION_FONTS:
+        if Path(path).is_file():
+            io.fonts.add_font_default()  # first: the panels' font stays the default
+            return io.fonts.add_font_from_file_ttf(path, 32.0)
+    return None
+
+
 class Overlay:
     """Builds the overlay's panels each frame; owns the ImGui and ImPlot contexts."""
 
@@ -178,6 +200,7 @@ class Overlay:
         io.set_ini_filename("")
         io.config_flags &= ~imgui.ConfigFlags_.nav_enable_keyboard
         self._style()
+        self.caption_font = load_caption_font(io)
         self.history = History()
         self.save_path = DEFAULT_SAVE
         self.load_path = profile or "default"
@@ -231,24 +254,34 @@ class Overlay:
         if runtime is not None:
             self._tuning(runtime, (width - right_w - 10.0, 10.0), right_w)
         self._status(status, snapshot, size)
+        if status.paused:
+            self.caption(imgui.get_foreground_draw_list(), "Paused", size, top=True)
         imgui.render()
 
-    def build_hint(self, text: str, size: tuple[int, int], dt: float) -> None:
-        """A frame with only a line of text for visitors, bottom centre, over the exhibit view."""
+    def build_hint(self, text: str, size: tuple[int, int], dt: float, top: bool = False) -> None:
+        """A frame with only a line of text for visitors over the exhibit view: bottom centre (or
+        `top` centre, e.g. 'Paused'), in the caption font, light on a dark pill, readable from 2 m."""
         io = imgui.get_io()
         io.display_size = imgui.ImVec2(float(size[0]), float(size[1]))
         io.delta_time = max(dt, 1e-4)
         imgui.new_frame()
-        dl = imgui.get_foreground_draw_list()
-        font_size = max(18.0, size[1] / 30.0)
-        width = imgui.calc_text_size(text).x * font_size / imgui.get_font_size()
-        x, y = (size[0] - width) / 2, size[1] - 2.4 * font_size
-        pad = 0.5 * font_size
-        dl.add_rect_filled(imgui.ImVec2(x - pad, y - pad * 0.6),
-                           imgui.ImVec2(x + width + pad, y + font_size + pad * 0.6),
-                           col32((0.05, 0.07, 0.10, 0.45)), font_size * 0.6)
-        dl.add_text(imgui.get_font(), font_size, imgui.ImVec2(x, y), col32((1.0, 0.97, 0.90, 0.95)), text)
+        self.caption(imgui.get_foreground_draw_list(), text, size, top)
         imgui.render()
+
+    def caption(self, dl: Any, text: str, size: tuple[int, int], top: bool = False) -> None:
+        """Draw one caption line into the draw list `dl` (see build_hint)."""
+        font = self.caption_font or imgui.get_font()
+        font_size = max(CAPTION_MIN_PX, size[1] * CAPTION_SHARE)
+        imgui.push_font(font, font_size)
+        extent = imgui.calc_text_size(text)
+        imgui.pop_font()
+        width = min(extent.x, size[0] - 2.0 * font_size)
+        x = (size[0] - width) / 2
+        y = 0.9 * font_size if top else size[1] - 2.2 * font_size
+        pad = 0.55 * font_size
+        dl.add_rect_filled(imgui.ImVec2(x - pad, y - pad * 0.5),
+                           imgui.ImVec2(x + width + pad, y + extent.y + pad * 0.5), col32(CAPTION_BG), font_size * 0.7)
+        dl.add_text(font, font_size, imgui.ImVec2(x, y), col32(CAPTION_FG), text)
 
     # -- panels --------------------------------------------------------------------------------
     def _attention(self, snapshot: Snapshot, config: Config | None, pos: tuple[float, float], width: float) -> float:
@@ -348,7 +381,7 @@ class Overlay:
             implot.setup_axis_limits(implot.ImAxis_.y1, min(lo, 0.0) - 0.05, hi * 1.1 + 0.05, imgui.Cond_.always)
             implot.setup_legend(implot.Location_.east, implot.LegendFlags_.outside)
             for k, (key, ys) in enumerate(series.items()):
-                color = implot.get_colormap_color(k)
+                color = imgui.ImVec4(*item_color(key, config, k))
                 implot.plot_line(f"{key[:16]}##{key}", times, ys, implot.Spec(line_color=color, line_weight=2.0))
             if config is not None:
                 flat = implot.InfLinesFlags_.horizontal | implot.ItemFlags_.no_legend
@@ -371,8 +404,8 @@ class Overlay:
                                         [n[:14] for n in focused], False)
             for row, key in enumerate(focused):
                 ys = np.where(np.isfinite(focus_rows[key]), float(row), np.nan)
-                implot.plot_line(key, times, ys, implot.Spec(line_color=implot.get_colormap_color(colors[key]),
-                                                             line_weight=8.0))
+                line = imgui.ImVec4(*item_color(key, config, colors[key]))
+                implot.plot_line(key, times, ys, implot.Spec(line_color=line, line_weight=8.0))
             implot.end_plot()
         imgui.end()
 

@@ -48,8 +48,10 @@ from app.world.scene import Pick
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
 SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
 #: Shown to visitors in the exhibit view when nobody has moved the mouse for HINT_AFTER_S.
-HINT = "Move the mouse: the blue hand is yours. Offer it, wave it, take an apple."
+HINT = "Move the mouse: the blue hand is yours. Press on an apple to take it."
 HINT_AFTER_S = 20.0
+#: Shown at the top while simulated time stands still (Space), overlay or not.
+PAUSED_CAPTION = "Paused - press Space to go on"
 
 BLIT_VS = """
 #version 330
@@ -355,7 +357,10 @@ class ExhibitApp:
         mouse_drives = lost or self.sim.input_status.startswith("mouse")  # a device's visitor holds it already
         idle = self.options.hint and mouse_drives and time.perf_counter() - self._last_move > HINT_AFTER_S
         panels = self.panels if self.panels_shown else []
-        if not self.overlay_shown and not panels and (lost or idle):
+        if not self.overlay_shown and not panels and self.paused:
+            self.overlay.build_hint(PAUSED_CAPTION, self.window.window_size, dt, top=True)
+            self.gui.render(imgui.get_draw_data(), size)
+        elif not self.overlay_shown and not panels and (lost or idle):
             self.overlay.build_hint(LOST if lost else HINT, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
         elif self.overlay_shown or panels:
