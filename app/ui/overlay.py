@@ -167,6 +167,9 @@ class History:
         return times, series, rows
 
 
+#: Where the exhibit camera shows the table's far edge, as a share of the window's height from the
+#: top: the panels stay above it, over the room, so that the table and the apples stay in view.
+TABLE_EDGE_SHARE = 0.60
 #: The visitors' caption font: DejaVu Sans Bold from Debian's fonts-dejavu-core (a proportional
 #: face with clear, open letters), else imgui's built-in one.
 CAPTION_FONTS = ("/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf",
@@ -247,8 +250,8 @@ class Overlay:
         right_w = min(340.0, 0.30 * width)
         config = runtime.config if runtime is not None else None
         bottom = self._attention(snapshot, config, (10.0, 10.0), left_w)
-        top = max(bottom + 8.0, height - 318.0)
-        room = height - 48.0 - top
+        top = bottom + 8.0
+        room = TABLE_EDGE_SHARE * height - 6.0 - top  # above the table's far edge: the table stays clear
         if room >= 110.0:  # small windows show the history only when it fits below the bars
             self._history((10.0, top), (left_w, min(270.0, room)), config)
         if runtime is not None:
