@@ -38,6 +38,8 @@ MODE_LIT, MODE_UNLIT, MODE_EYE, MODE_FACE, MODE_FLOOR = 0, 1, 2, 3, 4
 LIGHT_DIR = (0.45, 0.55, 1.0)
 #: The region the shadow map covers (x, y, z ranges, metres): table, creature and stand.
 SHADOW_BOX = ((-0.35, 0.85), (-0.6, 0.6), (-0.85, 0.2))
+#: The table rim's walnut: reads as a tray's edge, darker than anything else warm in the scene.
+RIM_COLOR = (0.36, 0.25, 0.18)
 #: Eyes are drawn this much larger than their 21 mm collision spheres so that they stand out
 #: of the head and the gaze reads from across the table; their centres and poses are exact.
 EYE_SCALE = 1.25
@@ -185,9 +187,9 @@ class Renderer:
         items.append(_Item(self._mesh("stand", lambda: meshes.rounded_box(half, 0.02)),
                            _pose((float(waist.com()[0]), 0.0, scene.floor + half[2])), pal.stand,
                            size=0.3, spec=0.15, name="stand"))
-        for k, (centre, half) in enumerate(rim_boxes(scene)):  # the table's low rim, wood like its legs
+        for k, (centre, half) in enumerate(rim_boxes(scene)):  # the table's low rim, a dark wooden lip
             items.append(_Item(self._mesh(f"rim:{half}", lambda h=half: meshes.rounded_box(h, 0.006)),
-                               _pose(centre), pal.table_legs, size=max(half), spec=0.2, name=f"rim{k}"))
+                               _pose(centre), RIM_COLOR, size=max(half), spec=0.2, name=f"rim{k}"))
         return items
 
     def _table_items(self, pos: np.ndarray, rot: np.ndarray, shape: Shape) -> list[_Item]:
