@@ -7,6 +7,12 @@ in a slow circle so that the creature keeps looking and reaching, and prints the
 frames per second, the 99th percentile frame time, and the runtime's real-time factor over the same
 wall time (the physics must keep real time while the frames are drawn).  The first two
 seconds (shader compilation, the first catch-up) are not counted.
+
+Motion-to-photon latency: every LATENCY_EVERY_S the hand's target jumps LATENCY_STEP_M sideways,
+as a mouse event handled by the window would move it; the latency is the wall time from that
+event to the end of the first frame whose drawn hand has moved at least LATENCY_SEEN_M (through
+the physics process and back, the snapshot drawn and the frame handed to the display).  The
+operating system's input path and the display's scan-out come on top.
 """
 
 from __future__ import annotations
@@ -19,16 +25,28 @@ import shutil
 import subprocess
 import time
 from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 
 WARMUP_S = 2.0
+#: Latency probe: a sideways jump of the target this often (s) and this far (m); a frame counts as
+#: showing it once its drawn hand moved this far (a few pixels at 1280x720 across the table).
+LATENCY_EVERY_S = 0.5
+LATENCY_STEP_M = 0.05
+LATENCY_SEEN_M = 0.01
 
 
 def circle(t: float) -> np.ndarray:
     """The hand's target at wall time t: a slow circle in front of the creature, bobbing up and down."""
     a = 2 * math.pi * t / 6.0
     return np.array([0.45 + 0.05 * math.cos(a), 0.25 * math.sin(a), -0.12 + 0.06 * math.sin(2 * a)])
+
+
+def hand_of(snapshot: Any) -> np.ndarray:
+    """Where the hand is drawn in a snapshot (3,)."""
+    state = snapshot.state
+    return np.asarray(state.obj_pos[state.names.index("pointer")], dtype=float)
 
 
 def free_display() -> int:
@@ -79,11 +97,34 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
     from app.window.sim import favour_physics
 
     class CircleApp(ExhibitApp):
-        """The exhibit with the hand moved along `circle` as if by a steady mouse."""
+        """The exhibit with the hand moved along `circle` as if by a steady mouse, with a sideways
+        jump every LATENCY_EVERY_S whose way to the screen is timed (`latencies`, seconds)."""
+
+        latencies: list[float] = []
+        _event: tuple[float, np.ndarray] | None = None  # (wall time, drawn hand then) of the jump
+        _next = 0.0
+        _seen = False
+        _side = 0.0  # the jump's side: 0 or LATENCY_STEP_M
 
         def handle(self, events: list) -> None:
             super().handle(events)
-            self.mouse.target = circle(time.perf_counter())
+            now = time.perf_counter()
+            if now >= self._next and self._event is None:  # the jump: this event is timed
+                self._event = (now, hand_of(self.sim.snapshot))
+                self._side = LATENCY_STEP_M - self._side
+                self._next = now + LATENCY_EVERY_S
+            self.mouse.target = circle(now) + np.array([0.0, self._side, 0.0])
+
+        def draw_scene(self, snapshot: Any) -> None:
+            super().draw_scene(snapshot)
+            if self._event is not None:
+                self._seen = float(np.linalg.norm(hand_of(snapshot) - self._event[1])) >= LATENCY_SEEN_M
+
+        def draw_front(self, snapshot: Any, dt: float) -> None:
+            super().draw_front(snapshot, dt)
+            if self._event is not None and self._seen:
+                self.latencies.append(time.perf_counter() - self._event[0])
+                self._event, self._seen = None, False
 
     sim = start_sim(None, physics)
     if physics == "process":
@@ -100,12 +141,14 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
     try:
         app.run()
         app.frame_times.clear()
+        app.latencies.clear()
         app.options.max_seconds = seconds
         t0, wall0 = sim.snapshot.state.t, time.perf_counter()
         app.run()
         wall = time.perf_counter() - wall0
         sim_seconds = sim.snapshot.state.t - t0
         frames = np.asarray(app.frame_times[1:])
+        latency = np.asarray(app.latencies) if app.latencies else np.full(1, np.nan)
         renderer = str(window.ctx.info.get("GL_RENDERER", "?"))
         scale = app.render_scale
     finally:
@@ -113,7 +156,8 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
         sim.close()
     return {"fps_median": float(1.0 / np.median(frames)), "p99_ms": float(1000 * np.percentile(frames, 99)),
             "realtime_factor": sim_seconds / wall, "frames": float(len(frames)), "renderer": renderer,
-            "render_scale": float(scale)}
+            "render_scale": float(scale), "latency_median_ms": float(1000 * np.median(latency)),
+            "latency_p95_ms": float(1000 * np.percentile(latency, 95)), "latency_samples": float(len(app.latencies))}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -138,6 +182,8 @@ def main(argv: list[str] | None = None) -> int:
           f"physics {args.physics}, renderer: {r['renderer']}, 3D scene at {r['render_scale']:.2f} of the window size")
     print(f"frames per second, median:  {r['fps_median']:6.1f}   (target >= 30)")
     print(f"frame time p99:             {r['p99_ms']:6.1f} ms")
+    print(f"motion-to-photon, median:   {r['latency_median_ms']:6.1f} ms   (target <= 60; p95 "
+          f"{r['latency_p95_ms']:.1f} ms over {int(r['latency_samples'])} jumps of the hand)")
     print(f"physics real-time factor:   {r['realtime_factor']:6.2f}   (target 1.00 while drawing; "
           f"{int(r['frames'])} frames)")
     return 0
