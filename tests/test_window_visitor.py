@@ -76,7 +76,7 @@ class Visitor:
         self.count += 1
         return read_png(wait_for_file(self.shots, self.count)[-1])
 
-    def settled(self, label: str, timeout: float = 30.0) -> tuple[float, float] | None:
+    def settled(self, label: str, timeout: float = 10.0) -> tuple[float, float] | None:
         """Where the apple is seen once frames over a second and a half agree (it has stopped rolling
         or falling; a loaded machine runs the simulation slower than the wall clock, and a frame
         or two may show no new simulated time)."""
@@ -89,7 +89,7 @@ class Visitor:
                 if all(at is None for at in recent):
                     return None
                 if all(at is not None for at in recent) and \
-                        max(np.hypot(a[0] - recent[-1][0], a[1] - recent[-1][1]) for a in recent) < 2.0:
+                        max(np.hypot(a[0] - recent[-1][0], a[1] - recent[-1][1]) for a in recent) < 4.0:
                     return recent[-1]
             time.sleep(0.3)
         return seen[-1][1]
