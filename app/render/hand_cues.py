@@ -23,8 +23,9 @@ from app.world.state import WorldState
 
 Point = tuple[float, float, float]
 
-#: Outline colours: warm white for what a press would take, the hand's blue deepened for what it holds.
-HOVER_COLOR: Point = (1.00, 0.97, 0.80)
+#: Outline colours: amber for what a press would take (it stands out on the pale table and on
+#: either apple), the hand's blue deepened for what it holds.
+HOVER_COLOR: Point = (1.00, 0.72, 0.00)
 HELD_COLOR: Point = (0.20, 0.55, 1.00)
 #: The shadow below the hand: radius in hand radii, darkest alpha (hand on the table) and the
 #: height (m) over which it fades to a third of that, as a real soft shadow would.
