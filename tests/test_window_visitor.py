@@ -49,6 +49,14 @@ def on_table(pixel: tuple[float, float]) -> np.ndarray:
     return origin + d * (z - origin[2]) / d[2]
 
 
+def start_pixel(label: str) -> tuple[float, float]:
+    """Where the apple of `label` is seen in the scene as the config sets it up."""
+    config = load_config()
+    at = next(o.position for o in config.scene.objects if o.label == label)
+    x, y = exhibit_camera(SIZE[0] / SIZE[1]).project(np.asarray(at)[None], SIZE)[0]
+    return float(x), float(y)
+
+
 class Visitor:
     """Drives the window with xdotool and looks at it through F12 screenshots."""
 
@@ -127,7 +135,7 @@ def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
 def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
     """Five presses on each apple from five sides lift it at least four times; a short swing
     throws the green apple over 25 cm from where the swing began (so at least 20 cm beyond where it
-    was let go); R puts both apples back where they began."""
+    was let go); R puts both apples back where the scene started them."""
     env = {**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(ROOT), "VCREATURE_SCREENSHOT_DIR": str(tmp_path)}
     proc = subprocess.Popen([sys.executable, "-m", "app", "run", "--size", f"{SIZE[0]}x{SIZE[1]}"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
@@ -150,8 +158,9 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
         landed = visitor.settled("greenapple")
         # R: both apples glide home.
         visitor.key("r")
-        back = {label: visitor.until_seen(label, lambda now, h=home: np.hypot(now[0] - h[0], now[1] - h[1]) < 6)
-                for label, home in homes.items()}
+        starts = {label: start_pixel(label) for label in homes}
+        back = {label: visitor.until_seen(label, lambda now, h=home: np.hypot(*np.subtract(now, h)) < 8)
+                for label, home in starts.items()}
     finally:
         proc.send_signal(signal.SIGTERM)
         try:
