@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+import zlib
 from collections.abc import Callable
 from pathlib import Path
 
@@ -82,7 +83,13 @@ class Visitor:
         """The frame now (F12)."""
         self.key("F12")
         self.count += 1
-        return read_png(wait_for_file(self.shots, self.count)[-1])
+        path = wait_for_file(self.shots, self.count)[-1]
+        for _ in range(50):  # the window may still be writing it
+            try:
+                return read_png(path)
+            except (zlib.error, ValueError, OSError):
+                time.sleep(0.1)
+        return read_png(path)
 
     def settled(self, label: str, timeout: float = 10.0) -> tuple[float, float] | None:
         """Where the apple is seen once frames over a second and a half agree (it has stopped rolling
