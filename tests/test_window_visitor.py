@@ -83,7 +83,7 @@ class Visitor:
         """The frame now (F12)."""
         self.key("F12")
         self.count += 1
-        path = wait_for_file(self.shots, self.count)[-1]
+        path = wait_for_file(self.shots, self.count, timeout=60.0)[-1]  # a loaded machine draws slowly
         for _ in range(50):  # the window may still be writing it
             try:
                 return read_png(path)
