@@ -58,19 +58,22 @@ def button(action: int, mods: int = 0) -> Event:
 
 
 def test_touch_grabs_the_apple_carries_and_throws_it(app) -> None:
-    """A press with no move before it (a touch) brings the hand under it and grasps the apple there;
-    moving carries the apple; releasing while moving fast throws it."""
+    """A press with no move before it (a touch) on the apple as seen brings the hand to it, at its
+    depth, and grasps it; moving carries the apple; releasing while moving fast throws it."""
     apple, _ = body(app, "redapple")
-    over = apple + np.array([0.0, 0.0, 0.075])  # the hand just above the apple: a 5 mm gap
     right = app.camera().view[0, :3]
-    app.mouse.target = over + 0.25 * right  # on the camera-facing plane through `over`, away from it
+    app.mouse.target = apple + np.array([0.1, 0.0, 0.1]) + 0.25 * right  # nearer the viewer, aside
     ticks(app, 25)
     assert app.sim.runtime.world.held is None
-    app.window._cursor = pixel_of(app, over)  # a touch: the cursor is there, no move event came
+    app.window._cursor = pixel_of(app, apple)  # a touch: the cursor is there, no move event came
     send(app, button(glfw.PRESS))
-    assert np.linalg.norm(app.mouse.target - over) < 0.01
+    _, ray = app.camera().ray(pixel_of(app, apple), SIZE)
+    to_apple = apple - app.mouse.target  # the hand goes just in front of the apple along the ray
+    assert np.linalg.norm(np.cross(to_apple, ray)) < 0.01 and 0.06 < to_apple @ ray < 0.09
     ticks(app, 15)
     assert app.sim.runtime.world.held == "redapple"
+    assert np.linalg.norm(body(app, "redapple")[0] - apple) < 0.01  # caught, not pushed away
+    over = app.mouse.target.copy()
     start, _ = body(app, "redapple")
     for k in range(1, 11):  # carry it up and towards the creature's left (-y)
         send(app, move_to(app, over + np.array([0.0, -0.02 * k, 0.01 * k])))
@@ -171,3 +174,75 @@ def test_physics_process_grabs_and_releases() -> None:
         assert held_becomes(None)
     finally:
         sim.close()
+
+
+def test_r_puts_the_scene_back(app) -> None:
+    """R glides a knocked-away apple and one fallen off the table home (the kiosk's reset), gives
+    the creature back its config, and leaves the hand to the mouse where it starts."""
+    world = app.sim.runtime.world
+    ticks(app, 2)
+    homes = {n: body(app, n)[0] for n in ("redapple", "greenapple")}
+    t_look = app.sim.config.mind.t_look
+    world.physics.resetBasePositionAndOrientation(world.thing("redapple").body_id, [0.3, 0.45, -0.26], [0, 0, 0, 1])
+    world.physics.resetBasePositionAndOrientation(world.thing("greenapple").body_id, [0.5, -0.4, -0.9], [0, 0, 0, 1])
+    app.mouse.target = np.array([0.3, 0.2, -0.1])
+    send(app, Event("key", key=glfw.KEY_R, action=glfw.PRESS))
+    ticks(app, 20)
+    assert app.sim.config.mind.t_look > 1e3  # the creature keeps still while the scene glides home
+    ticks(app, 120)
+    for name, home in homes.items():
+        assert np.linalg.norm(body(app, name)[0] - home) < 0.01, name
+    assert app.sim.config.mind.t_look == t_look
+    assert np.allclose(app.mouse.target, app.sim.config.pointer.start)
+    send(app, move_to(app, np.array([0.5, 0.0, -0.15])))  # the mouse has the hand again
+    ticks(app, 25)
+    assert np.linalg.norm(body(app, "pointer")[0] - app.mouse.target) < 0.03
+
+
+def test_a_press_then_a_lift_before_the_next_tick_still_takes_the_apple(app) -> None:
+    """On a loaded machine the press and the moves after it reach the world in one batch: the hand
+    still goes to where the press was, grasps the apple there, then carries it up."""
+    apple, _ = body(app, "greenapple")
+    app.mouse.target = apple + np.array([0.1, -0.2, 0.1])
+    ticks(app, 25)
+    x, y = pixel_of(app, apple)
+    send(app, Event("move", x=x, y=y), button(glfw.PRESS), *[Event("move", x=x, y=y - 10.0 * k) for k in range(1, 7)])
+    ticks(app, 25)
+    assert app.sim.runtime.world.held == "greenapple"
+    assert body(app, "greenapple")[0][2] > apple[2] + 0.05
+
+
+def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
+    """In a study the mouse's inputs are recorded: the jump to a picked apple, the hand passing
+    through apples, the grasp and the throw's velocity replay into the same run, bit for bit."""
+    from app.runtime import Runtime
+    from app.study.recording import RecordingDriver, ReplayDriver, TickInput
+    from app.window.pointer import MouseDriver
+
+    config = load_config()
+    mouse = MouseDriver(config.pointer.start)
+    live = Runtime(config, None, RecordingDriver(mouse))
+    live.world.set_pointer_target(mouse.target)
+    inputs: dict[int, TickInput] = {}
+    apple = next(np.asarray(o.position) for o in config.scene.objects if o.label == "redapple")
+    for k in range(1, 41):
+        if k == 5:  # a press picked the apple: the hand goes just in front of it and grasps it
+            mouse.target = apple + np.array([0.075, 0.0, 0.0])
+            mouse.grab("redapple")
+        if 10 <= k < 20:  # a swing up and to the side, let go while moving
+            mouse.target = mouse.target + np.array([0.0, -0.03, 0.01])
+        if k == 20:
+            mouse.release()
+        live.tick()
+        inputs[k] = live.driver.last
+    assert {action for record in inputs.values() for action, _ in record.calls} >= {"place", "solid", "grab", "release"}
+    thrown = next(args["velocity"] for r in inputs.values() for a, args in r.calls if a == "release")
+    assert np.linalg.norm(thrown) > 1.0  # 3 cm a 20 ms tick: a throw, not a drop
+    again = Runtime(config, None, ReplayDriver(inputs))
+    again.world.set_pointer_target(config.pointer.start)
+    for _ in range(40):
+        again.tick()
+    a, b = live.snapshot.state, again.snapshot.state
+    assert np.array_equal(a.obj_pos, b.obj_pos) and np.array_equal(a.link_com, b.link_com)
+    live.close()
+    again.close()

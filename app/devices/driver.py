@@ -136,6 +136,7 @@ class DeviceDriver:
             if self.spec.has_rotation:
                 world.set_pointer_orientation(sample.target_orientation)  # type: ignore[union-attr]
             self._apply_grasp(world, sample.grasp)  # type: ignore[union-attr]
+            world.set_pointer_solid(True)  # a device's hand feels the apples (the mouse's may pass through)
             return {}
         if self.using_device:  # lost it: the mouse takes over where the device left the hand
             self.using_device = False

@@ -28,6 +28,7 @@ from app.render import features, meshes
 from app.render.camera import EXHIBIT_EYE, Camera, look_at, orthographic
 from app.render.common import PALETTE, Aids, Palette, Point, RenderUnavailable, as_point, contact_marks
 from app.render.face import CreatureLook
+from app.render.hand_cues import HandCues, draw_hand_cues, hand_mesh
 from app.render.shaders import (
     BACKDROP_FS,
     BACKDROP_VS,
@@ -43,6 +44,7 @@ from app.render.shaders import (
 from app.render.skin import CREAM, FUR, HEAD_OFFSET, HEAD_RADII, Skin, belly, group, load_skin, rest_origin
 from app.rotations import quat_to_matrix
 from app.world.body import Creature, Shape
+from app.world.scene import rim_boxes
 from app.world.state import WorldState
 
 __all__ = ["PALETTE", "Aids", "CreatureLook", "Palette", "RenderUnavailable", "Renderer", "contact_marks"]
@@ -54,6 +56,8 @@ MODE_LIT, MODE_UNLIT, MODE_EYE, MODE_FACE, MODE_FLOOR, MODE_SKIN = 0, 1, 2, 3, 4
 LIGHT_DIR = (0.45, 0.55, 1.0)
 #: The region the shadow map covers (x, y, z ranges, metres): table, creature and stand.
 SHADOW_BOX = ((-0.35, 0.85), (-0.6, 0.6), (-0.85, 0.2))
+#: The table rim's walnut: reads as a tray's edge, darker than anything else warm in the scene.
+RIM_COLOR = (0.36, 0.25, 0.18)
 #: Eyes are drawn this much larger than their 21 mm collision spheres so that they stand out
 #: of the head and the gaze reads from across the table; their centres and poses are exact.
 EYE_SCALE = 1.25
@@ -217,6 +221,7 @@ class Renderer:
         by_name = {part.name: part for part in creature.parts}
         self._head_rest = by_name["head"].com()
         self._aa_target: tuple[tuple[int, int], list[Any]] | None = None
+        self._cues: HandCues | None = None
         self._light_dir = np.asarray(LIGHT_DIR) / np.linalg.norm(LIGHT_DIR)
         self._light_vp = self._fit_light()
         self._static = self._static_items()
@@ -270,6 +275,9 @@ class Renderer:
         # The chair casts no shadow: from the exhibit's side the table hides where it would fall.
         items.append(_Item(chair, np.eye(4), pal.stand, size=0.3, spec=0.2, shininess=30.0, name="stand",
                            cast=False))
+        for k, (centre, half) in enumerate(rim_boxes(scene)):  # the table's low rim, a dark wooden lip
+            items.append(_Item(self._mesh(f"rim:{half}", lambda h=half: meshes.rounded_box(h, 0.006)),
+                               _pose(centre), RIM_COLOR, size=max(half), spec=0.2, name=f"rim{k}"))
         return items
 
     def _table_items(self, pos: np.ndarray, rot: np.ndarray, shape: Shape) -> list[_Item]:
@@ -362,7 +370,8 @@ class Renderer:
             if label == "table":
                 items += self._table_items(pos, rot, state.obj_shapes[i])
             elif label == "pointer":
-                key = self._mesh("hand", _hand_mesh)
+                closed = self._cues is not None and self._cues.closed
+                key = self._mesh(f"hand:{closed}", lambda c=closed: hand_mesh(c))
                 items.append(_Item(key, _pose(pos, rot, radius), self.palette.pointer, size=radius,
                                    spec=0.45, shininess=30.0, rim=0.3, name=name))
             else:
@@ -390,10 +399,12 @@ class Renderer:
         return links @ self._rest_inv
 
     def render(self, state: WorldState, camera: Camera, aids: Aids | None = None,
-               look: CreatureLook | None = None) -> None:
+               look: CreatureLook | None = None, cues: HandCues | None = None) -> None:
         """Draw `state` seen by `camera` into the currently bound framebuffer (its viewport), the
-        creature's face and hands as `look` says (default: eyes open, a calm smile, hands open)."""
+        creature's face and hands as `look` says (default: eyes open, a calm smile, hands open); with
+        `cues`, the visitor's hand open or closed, its shadow, drop line and outlines (hand_cues)."""
         ctx = self.ctx
+        self._cues = cues
         target = ctx.fbo
         viewport = target.viewport
         size = (int(viewport[2]), int(viewport[3]))
@@ -500,6 +511,8 @@ class Renderer:
                 self._draw(item)
         if not skin_drawn:
             self._draw_skin(bones, look or CreatureLook(), glow_bone, glow_color)
+        if self._cues is not None:
+            draw_hand_cues(self, state, self._cues, items, _pose)
         if aids is not None:
             self._draw_aids(state, aids, items)
         ctx.enable_only(moderngl.NOTHING)
@@ -693,17 +706,3 @@ def _rot_z(a: float) -> np.ndarray:
     """Rotation (3, 3) about z by `a` radians."""
     c, t = math.cos(a), math.sin(a)
     return np.array([[c, -t, 0.0], [t, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _hand_mesh() -> meshes.Mesh:
-    """The player's hand in units of its radius: a round mitten with a thumb, four knuckles curled
-    towards the creature (-x) and a white cuff facing the player, a friendly glove seen from behind."""
-    parts = [meshes.transform(meshes.sphere(1.0, 16, 10), scale=(1.0, 1.0, 0.9))]
-    bump = meshes.sphere(1.0, 10, 6)
-    parts.append(meshes.transform(bump, None, (0.05, -0.80, -0.12), 0.40))  # thumb on the player's left
-    for y in (-0.42, -0.14, 0.14, 0.42):
-        parts.append(meshes.transform(bump, None, (-0.35, y, 0.62), 0.30))
-    cuff = meshes.torus(0.62, 0.17, 16, 6, color=(0.96, 0.96, 0.94))
-    z_to_x = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
-    parts.append(meshes.transform(cuff, z_to_x, (0.72, 0.0, -0.05)))
-    return meshes.merge(*parts)

@@ -9,9 +9,10 @@ while a software rasteriser's threads draw the flushed scene).
 
 Keys: F1/Tab overlay, F2 extra panels (a study's experimenter panel), O exhibit/orbit camera
 (orbit: right-drag or arrow keys), Space pause, period one control tick while paused, V visual
-aids, F12 screenshot, Esc quit.  Mouse: moving moves the hand (with Shift held, level), left-drag
-grasps the nearest apple in reach and releasing lets it go (thrown when moving); a touch
-screen's single touches arrive the same way.
+aids, R reset the scene (not in a study), F12 screenshot, Esc quit.  Mouse: moving moves the
+hand (with Shift held, level); a left press on an apple or the creature, as seen, sends the hand
+to it at its depth and grasps it (a press on nothing grasps the nearest apple in reach), and
+releasing lets it go (thrown when moving); a touch screen's single touches arrive the same way.
 """
 
 from __future__ import annotations
@@ -34,20 +35,25 @@ from app.devices.loop import DeviceLoop, LoopSettings
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.render.face import look_of
+from app.render.hand_cues import HandCues
 from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, StudySpec
 from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
-from app.window.pointer import MouseDriver
+from app.window.pointer import PICK_SLACK, MouseDriver
+from app.window.scene_reset import ResettableDriver
 from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
+from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
 SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
 #: Shown to visitors in the exhibit view when nobody has moved the mouse for HINT_AFTER_S.
-HINT = "Move the mouse: the blue hand is yours. Offer it, wave it, take an apple."
+HINT = "Move the mouse: the blue hand is yours. Press on an apple to take it."
 HINT_AFTER_S = 20.0
+#: Shown at the top while simulated time stands still (Space), overlay or not.
+PAUSED_CAPTION = "Paused - press Space to go on"
 
 BLIT_VS = """
 #version 330
@@ -156,6 +162,7 @@ class ExhibitApp:
         self._shots = 0
         self._last_move = -1e9  # the visitors' hint shows until the mouse first moves
         self._cursor_seen: tuple[float, float] | None = None
+        self._event_xy: tuple[float, float] | None = None  # where the last move event put the cursor
         self.frame_times: list[float] = []
         self.panels: list[Panel] = []    # extra overlay panels (F2 shows or hides them)
         self.panels_shown = True
@@ -235,17 +242,30 @@ class ExhibitApp:
         """Left press: put the hand under the cursor (a touch arrives with no move before it), then
         ask for a grasp; release: let go (a throw when moving).  Presses on the overlay are its own."""
         if press and not gui_mouse:
-            x, y = self.window.cursor()
-            self.mouse.point(self.camera(), (x, y), self.window.window_size, self._shift)
+            # Where the last move event left the cursor (the window system sends a move before a
+            # press, touches too): the cursor may be further on by now, with moves still queued.
+            x, y = self._event_xy if self._event_xy is not None else self.window.cursor()
+            pick = self.pick_at(x, y)
+            if pick is not None:  # what the visitor pressed on: the hand goes to it, at its depth
+                _, direction = self.camera().ray((x, y), self.window.window_size)
+                self.mouse.aim(pick, direction, self.sim.config.pointer.radius)
+            else:
+                self.mouse.point(self.camera(), (x, y), self.window.window_size, self._shift)
             self._moved(x, y)
-            self.sim.grab()
+            self.sim.grab(pick.name if pick is not None else None)
             self._left_down = True
         elif not press and self._left_down:
             self.sim.release()
             self._left_down = False
 
+    def pick_at(self, x: float, y: float) -> Pick | None:
+        """The apple or body part seen at window pixel (x, y), by a ray from the camera."""
+        origin, direction = self.camera().ray((x, y), self.window.window_size)
+        return self.sim.pick(origin, direction, PICK_SLACK)
+
     def _moved(self, x: float, y: float) -> None:
         """Note a visitor's mouse move (the window's first cursor report and jitter do not count)."""
+        self._event_xy = (x, y)
         if self._cursor_seen is not None and abs(x - self._cursor_seen[0]) + abs(y - self._cursor_seen[1]) > 4:
             self._last_move = time.perf_counter()
         if self._cursor_seen is None or time.perf_counter() - self._last_move < 1.0:
@@ -266,10 +286,21 @@ class ExhibitApp:
             self.aids_shown = not self.aids_shown
         elif key == glfw.KEY_F12 and press:
             self.screenshot()
+        elif key == glfw.KEY_R and press:
+            self.reset_scene()
         elif self.orbit_view and key in (glfw.KEY_LEFT, glfw.KEY_RIGHT, glfw.KEY_UP, glfw.KEY_DOWN):
             d = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
                  glfw.KEY_DOWN: (0.0, -3.0)}[key]
             self.orbit.orbit(*d)
+
+    def reset_scene(self) -> None:
+        """R: the apples and the hand glide home and the body relaxes (the kiosk's reset); the
+        mouse's hand starts again where the scene's hand starts.  Not in a study."""
+        if not getattr(self.sim, "resettable", False):
+            return
+        self.mouse.hold(self.sim.config.pointer.start)
+        self._left_down = False
+        self.sim.reset()
 
     def set_paused(self, paused: bool) -> None:
         """Stop or restart simulated time (Space, or a panel's Pause button)."""
@@ -301,7 +332,18 @@ class ExhibitApp:
             target[2].use()
         else:
             self.window.begin_frame()
-        self.renderer.render(snapshot.state, self.camera(), aids, look_of(snapshot.thought))
+        self.renderer.render(snapshot.state, self.camera(), aids, look_of(snapshot.thought),
+                             self.hand_cues(snapshot))
+
+    def hand_cues(self, snapshot: Snapshot) -> HandCues:
+        """What the visitor's hand shows this frame: closed while the button is down or it holds
+        something; the outline on what it holds, else on what a press at the cursor would take."""
+        held = snapshot.state.held
+        hover = None
+        if held is None and not self._left_down and self._cursor_seen is not None:
+            pick = self.pick_at(*self._event_xy) if self._event_xy is not None else None
+            hover = pick.name if pick is not None else None
+        return HandCues(closed=self._left_down or held is not None, hover=hover, held=held)
 
     def draw_front(self, snapshot: Snapshot, dt: float) -> None:
         """Bring the scene to the window (scaled up if drawn smaller) and draw the overlay over it."""
@@ -320,7 +362,10 @@ class ExhibitApp:
         mouse_drives = lost or self.sim.input_status.startswith("mouse")  # a device's visitor holds it already
         idle = self.options.hint and mouse_drives and time.perf_counter() - self._last_move > HINT_AFTER_S
         panels = self.panels if self.panels_shown else []
-        if not self.overlay_shown and not panels and (lost or idle):
+        if not self.overlay_shown and not panels and self.paused:
+            self.overlay.build_hint(PAUSED_CAPTION, self.window.window_size, dt, top=True)
+            self.gui.render(imgui.get_draw_data(), size)
+        elif not self.overlay_shown and not panels and (lost or idle):
             self.overlay.build_hint(LOST if lost else HINT, self.window.window_size, dt)
             self.gui.render(imgui.get_draw_data(), size)
         elif self.overlay_shown or panels:
@@ -429,7 +474,7 @@ def inline_sim(config: Any, device: DeviceLoop | None = None, study: StudySpec |
         config = live.config
     mouse = MouseDriver(config.pointer.start)
     driver = DeviceDriver(device, mouse, device.choice.spec) if device is not None else mouse
-    runtime = live.build_runtime(driver) if live is not None else Runtime(config, None, driver)
+    runtime = live.build_runtime(driver) if live is not None else Runtime(config, None, ResettableDriver(driver, mouse))
     runtime.world.set_pointer_target(mouse.target)
     return InlineSim(runtime, mouse, device, live)
 

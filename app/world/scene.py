@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.bounds import BELOW_FLOOR, OVERLAP_TOLERANCE, RESERVED_NAMES, WORLD_RADIUS
-from app.config import Config, ObjectSpec, unique_name
+from app.config import Config, ObjectSpec, SceneConfig, unique_name
 from app.physics import Physics
 from app.rotations import quat_to_matrix
 from app.world.body import BodySpec, Creature, Shape, build_creature
@@ -26,6 +26,25 @@ from app.world.state import ContactReading, WorldState
 POINTER = "pointer"
 #: m: the least height of the creature's stand (floor to seat) that still holds it up.
 MIN_STAND = 0.05
+#: Rotational inertia of the hand (kg m^2): an apple of 0.2 kg held 8 cm off its centre turns it
+#: by under a degree a second against its angular damping; the hand is a handle, not a ball.
+HAND_SPIN_INERTIA = 100.0
+#: Width of the table's rim (m): a lip a visitor reads as a tray's edge, narrow enough to keep the top free.
+RIM_WIDTH = 0.015
+
+
+def rim_boxes(scene: SceneConfig) -> list[tuple[tuple[float, float, float], tuple[float, float, float]]]:
+    """(centre (3,), half extents (3,)) of the rim's boxes on the table top's edges: the player's
+    (+x) and both ends (+-y), none on the creature's side; [] when `scene.rim_height` is 0."""
+    h = scene.rim_height
+    if h <= 0.0:
+        return []
+    (x0, x1), (y0, y1), w = scene.table_x, scene.table_y, RIM_WIDTH
+    z = scene.table_top + h / 2.0
+    xm, hx = (x0 + x1) / 2.0, (x1 - x0) / 2.0
+    return [((x1 - w / 2.0, (y0 + y1) / 2.0, z), (w / 2.0, (y1 - y0) / 2.0, h / 2.0)),
+            ((xm, y0 + w / 2.0, z), (hx - w, w / 2.0, h / 2.0)),
+            ((xm, y1 - w / 2.0, z), (hx - w, w / 2.0, h / 2.0))]
 
 
 StepObserver = Callable[[tuple[float, float, float], tuple[float, float, float]], None]
@@ -77,6 +96,16 @@ class SpawnError(Exception):
 
 
 @dataclass(frozen=True)
+class Pick:
+    """What a ray from the viewer meets first: an object's or a body part's name, where (3,), how far (m)."""
+
+    name: str
+    point: np.ndarray
+    distance: float
+    part: bool  # a part of the creature's body (else an environment object)
+
+
+@dataclass(frozen=True)
 class Thing:
     """An environment body the creature may sense."""
 
@@ -118,6 +147,7 @@ class World:
         half = ((x1 - x0) / 2.0, (y1 - y0) / 2.0, scene.table_thickness / 2.0)
         center = ((x0 + x1) / 2.0, (y0 + y1) / 2.0, scene.table_top - half[2])
         self.table = self._add_thing("table", "table", self._static_box(center, half), 0.0, half)
+        self.rim_ids = [self._static_box(c, h) for c, h in rim_boxes(scene)]  # scenery, like the stand
         pc = config.pointer
         shape = physics.createCollisionShape(physics.GEOM_SPHERE, radius=pc.radius)
         pointer_id = physics.createMultiBody(pc.mass, shape, -1, list(pc.start))
@@ -125,8 +155,11 @@ class World:
                                angularDamping=0.0, restitution=0.0)
         self._keep_awake(pointer_id)
         self.pointer = self._add_thing(POINTER, POINTER, pointer_id, pc.radius)
-        # The hand stays upright through strong angular damping inside the physics step.
-        physics.changeDynamics(pointer_id, -1, angularDamping=pc.rot_damping)
+        # The hand stays upright through strong angular damping inside the physics step, and a
+        # rotational inertia far above a fist's: an apple held a few centimetres off its centre
+        # would otherwise swing it round and hang below it, not stay where the visitor holds it.
+        physics.changeDynamics(pointer_id, -1, angularDamping=pc.rot_damping,
+                               localInertiaDiagonal=[HAND_SPIN_INERTIA] * 3)
         self._stiffness = pc.stiffness
         self._max_force = pc.max_force
         self._world_frame = physics.WORLD_FRAME
@@ -147,6 +180,7 @@ class World:
         self._tug_for = 0.0                   # s both the hand and the creature have held one object
         self._tug = (0.0, 0.0, 0.0)           # N: the creature's pull on the player's hand
         self._events: list[tuple[str, str | None, dict]] = []
+        self._solid = True  # the hand collides with the apples (see set_pointer_solid)
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
         self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
         self._torque_links = [j.links[0] for j in body_joints]
@@ -233,6 +267,8 @@ class World:
         self.physics.resetBaseVelocity(body, list(velocity), [0.0, 0.0, 0.0])
         self._keep_awake(body)
         self._add_thing(name, label, body, kind.radius)
+        if not self._solid:
+            self.physics.setCollisionFilterPair(self.pointer.body_id, body, -1, -1, 0)
         return name
 
     def _inside(self, body: int) -> tuple[str, float] | None:
@@ -311,7 +347,7 @@ class World:
         if orientation is None:
             self._turn = None
             return
-        inertia = 0.4 * pc.mass * pc.radius**2  # a solid sphere
+        inertia = HAND_SPIN_INERTIA  # the hand's own (see World.__init__), not a solid sphere's
         if self._held is not None:
             kind = self.config.scene.kinds[self._held.label]
             hand = self.physics.getBasePositionAndOrientation(self.pointer.body_id)[0]
@@ -319,6 +355,15 @@ class World:
             inertia += 0.4 * kind.mass * kind.radius**2 + kind.mass * math.dist(hand, held) ** 2
         self._turn = (tuple(float(v) for v in orientation), inertia * TURN_NATURAL**2,
                       2.0 * inertia * TURN_NATURAL)
+
+    def place_pointer(self, position: Sequence[float]) -> None:
+        """Put the hand at `position` (3,) at rest, its target there too: a press that picked
+        something takes the hand to it along the viewer's ray at once (on screen it stays under
+        the cursor; only its depth changes)."""
+        self.physics.resetBasePositionAndOrientation(self.pointer.body_id, [float(v) for v in position],
+                                                     [0.0, 0.0, 0.0, 1.0])
+        self.physics.resetBaseVelocity(self.pointer.body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+        self.set_pointer_target(position)
 
     @property
     def pointer_target(self) -> tuple[float, ...]:
@@ -391,11 +436,15 @@ class World:
         ph.setCollisionFilterPair(self.pointer.body_id, cr.body_id, -1, link, 0)
         self._held_part = part
 
-    def release(self) -> None:
-        """Let go of whatever the hand holds; it keeps its velocity (a throw)."""
+    def release(self, velocity: Sequence[float] | None = None) -> None:
+        """Let go of whatever the hand holds; it keeps its velocity (a throw), or leaves with
+        `velocity` (3,) m/s where the input says how it was moving."""
         if self._grasp is not None and self._held is not None:
             self.physics.removeConstraint(self._grasp)
-            self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, 1)
+            self.physics.setCollisionFilterPair(self.pointer.body_id, self._held.body_id, -1, -1, int(self._solid))
+            if velocity is not None:
+                _, spin = self.physics.getBaseVelocity(self._held.body_id)
+                self.physics.resetBaseVelocity(self._held.body_id, [float(v) for v in velocity], spin)
         if self._grasp is not None and self._held_part is not None:
             self.physics.removeConstraint(self._grasp)
             part = self._held_part
@@ -403,6 +452,15 @@ class World:
             self.physics.setCollisionFilterPair(self.pointer.body_id, self.creature.body_id, -1, link, 1)
         self._grasp, self._held, self._held_part = None, None, None
         self._lift = -self.physics.gravity * self.config.pointer.mass
+
+    def set_pointer_solid(self, solid: bool) -> None:
+        """Whether the hand bumps into the apples (every spawned object but the one it holds) or
+        passes through them: a mouse's hand moving with no button down must not push away the
+        apple a visitor is about to take.  The creature it always touches."""
+        self._solid = bool(solid)
+        for thing in self._things:
+            if thing.label in self.config.scene.kinds and thing is not self._held:
+                self.physics.setCollisionFilterPair(self.pointer.body_id, thing.body_id, -1, -1, int(solid))
 
     @property
     def held(self) -> str | None:
@@ -568,6 +626,81 @@ class World:
             for hand in hands:
                 self.hand_release(hand, "pulled away")
         self._tug_for, self._tug = 0.0, (0.0, 0.0, 0.0)
+
+    def pick(self, origin: Sequence[float], direction: Sequence[float], slack: float = 0.0,
+             length: float = 5.0) -> Pick | None:
+        """The apple (any spawned object) or body part a viewer's ray (origin (3,), unit direction
+        (3,)) meets first, by pybullet's ray test; None when it meets the table, the room or nothing.
+        The hand itself is looked through: it is what does the picking.  An apple the ray passes
+        within `slack` metres of, in front of what it meets, counts as met (a finger's imprecision)."""
+        o = np.asarray(origin, dtype=float)
+        d = np.asarray(direction, dtype=float)
+        d = d / max(float(np.linalg.norm(d)), 1e-12)
+        hit = self._ray_hit(o, d, length)
+        if slack <= 0.0 or (hit is not None and not hit.part):
+            return hit
+        best = hit
+        for thing in self._things:
+            if thing.label not in self.config.scene.kinds:
+                continue
+            centre = np.asarray(self.physics.getBasePositionAndOrientation(thing.body_id)[0])
+            along = float((centre - o) @ d)
+            nearest = o + d * along
+            off = float(np.linalg.norm(centre - nearest))
+            if along <= 0.0 or off > thing.radius + slack or (best is not None and along >= best.distance):
+                continue
+            toward = (nearest - centre) / off if off > 1e-9 else -d
+            best = Pick(thing.name, centre + toward * min(off, thing.radius), along, False)
+        return best
+
+    def _ray_hit(self, o: np.ndarray, d: np.ndarray, length: float) -> Pick | None:
+        """What pybullet's ray test meets first along o + s d (s in [0, length]), the hand looked through."""
+        travelled = 0.0
+        for _ in range(4):  # at most a few hands' worth of looking through
+            start = o + d * travelled
+            body, link, fraction, point, _ = self.physics.rayTest(list(start), list(start + d * length))[0]
+            if body < 0:
+                return None
+            at = travelled + fraction * length
+            if body == self.pointer.body_id:
+                travelled = at + 1e-4
+                continue
+            if body == self.creature.body_id:
+                return Pick(self.creature.link_part.get(link, "waist"), np.asarray(point), at, True)
+            thing = self._by_id.get(body)
+            if thing is None or thing.label not in self.config.scene.kinds:
+                return None
+            return Pick(thing.name, np.asarray(point), at, False)
+        return None
+
+    def pose_like(self, state: WorldState) -> None:
+        """Put this world's objects and creature where `state` (N objects) has them, without
+        stepping: a window's mirror of the simulation, for picking.  Objects the state does not
+        name are left out of reach (far below the floor); ones it names that are unknown here
+        are spawned."""
+        ph = self.physics
+        present = set(state.names)
+        for i, name in enumerate(state.names):
+            thing = self._by_name.get(name)
+            if thing is None:
+                if state.labels[i] not in self.config.scene.kinds:
+                    continue
+                self.spawn(state.labels[i], state.obj_pos[i], name=name)
+                thing = self._by_name[name]
+            ph.resetBasePositionAndOrientation(thing.body_id, list(state.obj_pos[i]), list(state.obj_orn[i]))
+        for thing in self._things:
+            if thing.name not in present:
+                ph.resetBasePositionAndOrientation(thing.body_id, [0.0, 0.0, -50.0], [0.0, 0.0, 0.0, 1.0])
+        body = self.creature.body_id
+        balls = [j for j in self.creature.joints if j.kind == "ball"]
+        hinges = [j for j in self.creature.joints if j.kind == "hinge"]
+        for joint, q in zip(balls, state.ball_q, strict=False):
+            ph.resetJointStateMultiDof(body, joint.links[0], [float(v) for v in q])
+        for joint, q in zip(hinges, state.hinge_q, strict=False):
+            ph.resetJointState(body, joint.links[0], float(q))
+        eye_links = [link for j in self.creature.joints if j.kind == "eye" for link in j.links]
+        for link, q in zip(eye_links, state.eye_q, strict=False):
+            ph.resetJointState(body, link, float(q))
 
     # -- motion outputs --------------------------------------------------------------------
     def set_torques(self, torques: list[list[float]]) -> None:
