@@ -169,19 +169,23 @@ class Attention:
         kinds = (VISUAL,) * nv + (TOUCH,) * nt + (MEMORY,) * nm
         parts = ("",) * (nv + nt + nm) if not nt else ("",) * nv + touch.parts + ("",) * nm
         labels = visual.labels + touch.labels + recall.labels
-        flow = np.concatenate([visual_salience(visual, config), config.k_P * touch.pressure, np.zeros(nm)])
+        top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
+        # A resting touch by a known thing (the table under its arms) is no news, as in `attend`.
+        expected = touch.resting & (top[nv:nv + nt] < 0.0)
+        flow = np.concatenate([visual_salience(visual, config), np.where(expected, 0.0, config.k_P * touch.pressure),
+                               np.zeros(nm)])
         extra = np.concatenate([config.k_U * surprise_v + mc.novelty * novelty_v,
                                 np.zeros(nt + nm)])
-        top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
         top[nv + nt:] *= recall.weight
         # a change makes an object new again: a surprise, or a touch that was not there before
         for k, name in enumerate(visual.names):
             if surprise_v[k] > mc.change_surprise:
                 self.familiar[name] = 0.0
-        new_touch = set(touch.others) - self._touched
+        felt = {o for o, known in zip(touch.others, expected, strict=True) if not known}  # news, not the table
+        new_touch = felt - self._touched
         for name in new_touch:
             self.familiar[name] = 0.0
-        self._touched = set(touch.others)
+        self._touched = felt
         h = np.asarray([self.familiar.get(n, 0.0) for n in names])
         gain = 1.0 - mc.habituation_depth * h * h  # slow onset: a short look hardly tires
         a_bot = (flow + extra) * gain
@@ -237,7 +241,7 @@ class Attention:
             value = self.familiar.get(name, 0.0)
             self.familiar[name] = value + (1.0 - value) * grow if name == now else value * fade
         visible = np.concatenate([visual.fraction, np.ones(nt + nm)])
-        target = np.concatenate([visual.pos.reshape(-1, 3), touch.other_pos.reshape(-1, 3), recall.pos.reshape(-1, 3)])
+        target = np.concatenate([visual.pos.reshape(-1, 3), touch.at.reshape(-1, 3), recall.pos.reshape(-1, 3)])
         size = np.concatenate([visual.radius, np.zeros(nt), recall.radius])
         return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, visible,
                               h, extra * gain)

@@ -84,10 +84,11 @@ class Feelings:
             self._feel(fc.startle_arousal, -fc.startle_arousal * 0.5)
         # The table it sits at is known: its own hand knocking on it is no fright; nor is a
         # visitor's hand leading it by a part (that grip is felt, not a blow); nor its own hand
-        # or arm striking an object as it reaches (a blow it dealt itself; the visitor's hand still counts).
+        # or arm striking what it reaches for (an apple, the visitor's hand): a blow it dealt itself.
+        # Frights come from blows to its body and head.
         hard = [k for k in range(len(touch.force)) if touch.force[k] > fc.fright_force
                 and touch.labels[k] != "table" and touch.parts[k] != state.held
-                and not (touch.parts[k].startswith(ARM_PARTS) and touch.labels[k] != "pointer")]
+                and not touch.parts[k].startswith(ARM_PARTS)]
         if hard:
             k = max(hard, key=lambda j: touch.force[j])
             if t - self.fright_at > fc.fright_hold * 0.5:

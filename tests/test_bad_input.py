@@ -62,7 +62,7 @@ SCENARIOS = [
      ["events[0].set.scene.table_top", "cannot change while running"]),
     (SCENE + '[[events]]\nt = 0.5\nset = { "pointer.radius" = 0.05 }\n',
      ["events[0].set.pointer.radius", "cannot change while running"]),
-    (SCENE + '[[events]]\nt = 0.5\ngrab = "banana"\n', ["t=0.5 (grab)", "no object named 'banana'"]),
+    (SCENE + '[[events]]\nt = 0.5\ngrab = "banana"\n', ["t=0.5 (grab)", "no object or body part named 'banana'"]),
     (SCENE + '[[events]]\nt = 0.1\nremove = "redapple"\n[[events]]\nt = 0.5\nremove = "redapple"\n',
      ["events[1].remove", "no object named 'redapple' at t=0.5"]),
     (SCENE + '[[events]]\nt = 0.1\nshake = { amplitude = 0.1, frequency = 2, duration = 1e9 }\n',

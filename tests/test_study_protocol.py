@@ -69,6 +69,7 @@ def test_participant_names_and_odd_codes_refused(code):
 def test_schedule_applies_changes_at_the_right_ticks(tmp_path):
     protocol = tmp_path / "steps.toml"
     protocol.write_text("""name = "steps"
+profile = "paper"
 duration = 1.5
 seed = 3
 [[schedule]]

@@ -171,6 +171,7 @@ class SceneReset:
                 _set_collisions(world, world.thing(name).body_id, True, scenery=False)
         _set_collisions(world, world.pointer.body_id, True, scenery=False)
         _creature_vs_table(world, True)
+        world.held_still = set()
         self.phase = "done"
 
     def _begin(self, t: float, world: World) -> None:
@@ -185,6 +186,7 @@ class SceneReset:
         for name, label in self.initial.labels.items():
             if name not in present:  # lost: it reappears at home, held still while the rest glides
                 world.spawn(label, self.initial.positions[name], name=name, clear=False)  # collisions off below
+        world.held_still = set(self.initial.positions)  # the creature's hands leave them be meanwhile
         for name, home in self.initial.positions.items():
             body = world.thing(name).body_id
             pos, orn = ph.getBasePositionAndOrientation(body)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from app.world.scene import POINTER, World
+from app.world.scene import POINTER, RIM_WIDTH, World
 
 
 class Restock:
@@ -54,7 +54,8 @@ class Restock:
                 world.remove(name)
             radius = scene.kinds[label].radius
             side = 1.0 if home[1] >= 0.0 else -1.0
-            y = float(np.clip(home[1] + side * rc.roll_from, scene.table_y[0] + radius, scene.table_y[1] - radius))
+            inset = radius + (RIM_WIDTH if scene.rim_height > 0.0 else 0.0) + 0.005  # clear of the rim
+            y = float(np.clip(home[1] + side * rc.roll_from, scene.table_y[0] + inset, scene.table_y[1] - inset))
             start = (float(home[0]), y, scene.table_top + radius + 0.002)
             direction = -side if not math.isclose(y, home[1]) else 0.0
             world.spawn(label, start, (0.0, direction * rc.roll_speed, 0.0), name)

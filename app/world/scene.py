@@ -181,6 +181,8 @@ class World:
         self._tug = (0.0, 0.0, 0.0)           # N: the creature's pull on the player's hand
         self._events: list[tuple[str, str | None, dict]] = []
         self._solid = True  # the hand collides with the apples (see set_pointer_solid)
+        #: Objects something else holds in place (a scene reset gliding them home): not to be taken.
+        self.held_still: set[str] = set()
         body_joints = [j for j in self.creature.joints if j.kind != "eye"]
         self._torques: list[list[float]] = [[0.0] * (3 if j.kind == "ball" else 1) for j in body_joints]
         self._torque_links = [j.links[0] for j in body_joints]
@@ -477,7 +479,7 @@ class World:
         """Close the creature's `hand` on an object where it is: a fixed constraint from the palm
         with a force limit (the grip), and no collisions between the palm and what it holds."""
         thing = self._by_name.get(name)
-        if thing is None or thing.label in (POINTER, "table") or hand in self._hand_holds:
+        if thing is None or thing.label in (POINTER, "table") or hand in self._hand_holds or name in self.held_still:
             return
         ph, cr = self.physics, self.creature
         link = cr.part_link[f"hand_{hand}"]
