@@ -78,7 +78,8 @@ class Feelings:
         self.arousal *= decay
         self.valence *= decay
         blink = False
-        if self._looming(visual) and t - self.startled_at > fc.startle_hold:
+        own = {name for name in state.holding.values() if name is not None}  # what its own hands bring
+        if self._looming(visual, own) and t - self.startled_at > fc.startle_hold:
             self.startled_at = t
             blink = True
             self._feel(fc.startle_arousal, -fc.startle_arousal * 0.5)
@@ -88,7 +89,7 @@ class Feelings:
         # Frights come from blows to its body and head.
         hard = [k for k in range(len(touch.force)) if touch.force[k] > fc.fright_force
                 and touch.labels[k] != "table" and touch.parts[k] != state.held
-                and not touch.parts[k].startswith(ARM_PARTS)]
+                and not touch.parts[k].startswith(ARM_PARTS) and touch.others[k] not in own]
         if hard:
             k = max(hard, key=lambda j: touch.force[j])
             if t - self.fright_at > fc.fright_hold * 0.5:
@@ -128,8 +129,9 @@ class Feelings:
         self.arousal = float(np.clip(self.arousal + arousal, 0.0, 1.0))
         self.valence = float(np.clip(self.valence + valence, -1.0, 1.0))
 
-    def _looming(self, visual: VisualPercept) -> bool:
-        """Whether something seen will reach the face within `startle_ttc` (and is near)."""
+    def _looming(self, visual: VisualPercept, own: set[str]) -> bool:
+        """Whether something seen, other than what its own hands hold (`own`), will reach the face
+        within `startle_ttc` (and is near)."""
         fc = self.config
         if not len(visual.names):
             return False
@@ -138,7 +140,8 @@ class Feelings:
         gap = distance - visual.radius - fc.face_radius
         closing = -np.sum(offset * visual.vel, axis=1) / np.maximum(distance, 1e-9)
         ttc = np.where(closing > 0.0, gap / np.maximum(closing, 1e-9), np.inf)
-        return bool(np.any((ttc < fc.startle_ttc) & (gap < fc.startle_range)))
+        theirs = np.asarray([name not in own for name in visual.names])
+        return bool(np.any((ttc < fc.startle_ttc) & (gap < fc.startle_range) & theirs))
 
     def _name(self, startled: bool, frightened: bool) -> str:
         fc = self.config
