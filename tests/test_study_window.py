@@ -96,6 +96,35 @@ def run_for(app, seconds: float) -> None:
     app.run()
 
 
+def wait_for_event(sessions: Path, kind: str, timeout: float = 60.0) -> None:
+    """Wait until the one session under `sessions` has logged an event of `kind` (the window
+    acts on a click or key at its next frame, which on a busy machine may be a while)."""
+    import time
+
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        for db in sessions.glob("*/session.sqlite"):
+            try:
+                conn = sqlite3.connect(f"file:{db}?mode=ro", uri=True)
+                try:
+                    if conn.execute("SELECT 1 FROM events WHERE kind = ?", (kind,)).fetchone():
+                        return
+                finally:
+                    conn.close()
+            except sqlite3.Error:
+                pass
+        time.sleep(0.2)
+    raise AssertionError(f"no {kind} event logged within {timeout} s")
+
+
+def run_until(app, t: float, wall_limit: float = 120.0) -> None:
+    """Run the window until the simulation reaches `t` s (however slow the machine is today)."""
+    waited = 0.0
+    while app.sim.snapshot.state.t < t and waited < wall_limit and app.sim.study.status().state != STOPPED:
+        run_for(app, 0.2)
+        waited += 0.2
+
+
 @pytest.fixture()
 def protocols(tmp_path) -> Iterator[Path]:
     (tmp_path / "long.toml").write_text(PROTOCOL.format(duration=60.0), encoding="utf-8")
@@ -103,12 +132,11 @@ def protocols(tmp_path) -> Iterator[Path]:
     yield tmp_path
 
 
-@pytest.mark.xfail(reason="a windowed session's replay diverges at a touch item since the hand's press/solid inputs and touch over the whole tick came together; open", strict=False)  # noqa: E501
 def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(protocols):
     spec = StudySpec("P07", str(protocols / "long.toml"), str(protocols / "sessions"))
     app, panel = open_app(spec, "inline")
     try:
-        run_for(app, 1.0)
+        run_until(app, 1.0)
         app.draw(1 / 30)
         shown = app.window.read_pixels()
         assert panel_pixels(shown) > 0.05 * SIZE[0] * SIZE[1] / 4, "the experimenter panel is not drawn"
@@ -126,7 +154,7 @@ def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(proto
         panel.mark()  # no note, while paused: written at once
         panel.set_paused(False)
         app.sim.reconfigure({"mind.t_look": 0.07}, "overlay")  # a slider moved during the session
-        run_for(app, 0.6)
+        run_until(app, t_paused + 0.6)
         assert app.sim.snapshot.state.t > t_paused
         app.sim.study.stop()  # the panel's Stop, confirmed
         t_stopped = app.sim.snapshot.state.t
@@ -300,11 +328,11 @@ def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(xvfb, t
         time.sleep(0.3)
         xdo(display, "type", "--window", wid, "--delay", "40", "reached twice")
         xdo(display, "key", "--window", wid, "Return")
-        time.sleep(0.5)
+        wait_for_event(tmp_path / "sessions", "marker")
         xdo(display, "mousemove", "--window", wid, str(pause[0]), str(pause[1]))
         time.sleep(0.3)
         xdo(display, "click", "--window", wid, "1")
-        time.sleep(0.8)
+        wait_for_event(tmp_path / "sessions", "pause")
         xdo(display, "key", "--window", wid, "Escape")
         out, err = proc.communicate(timeout=30)
     finally:

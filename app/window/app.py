@@ -82,7 +82,7 @@ class Options:
     profile: str | None = None
     max_frames: int | None = None
     max_seconds: float | None = None
-    hint: bool = True          # the visitors' idle hint (off in studies: every participant hears the same)
+    hint: bool = True          # visitors' captions: idle hint, paused (off in studies: all participants alike)
 
 
 def aids_for(snapshot: Snapshot) -> Aids:
@@ -362,7 +362,8 @@ class ExhibitApp:
         mouse_drives = lost or self.sim.input_status.startswith("mouse")  # a device's visitor holds it already
         idle = self.options.hint and mouse_drives and time.perf_counter() - self._last_move > HINT_AFTER_S
         panels = self.panels if self.panels_shown else []
-        if not self.overlay_shown and not panels and self.paused:
+        if not self.overlay_shown and not panels and self.paused and self.options.hint:
+            # visitors' captions only: a study's participant sees no pause the experimenter made
             self.overlay.build_hint(PAUSED_CAPTION, self.window.window_size, dt, top=True)
             self.gui.render(imgui.get_draw_data(), size)
         elif not self.overlay_shown and not panels and (lost or idle):

@@ -876,7 +876,10 @@ class World:
         eyes = [joint_states[i] for i in self._eye_rows]
         self._gather_contacts()
         contacts = []
-        for (link, body), (_, points) in self._peaks.items():
+        # In pair order, not in the order pybullet lists its contact manifolds: that order
+        # depends on when each manifold was made (a collision filter toggled at start-up makes
+        # them anew), and a replay must list the same touches in the same order.
+        for (link, body), (_, points) in sorted(self._peaks.items(), key=lambda pair: pair[0]):
             other = self._by_id.get(body)
             if other is None:
                 continue
