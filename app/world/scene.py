@@ -54,7 +54,7 @@ StepObserver = Callable[[tuple[float, float, float], tuple[float, float, float]]
 #: rad/s: natural frequency of the hand's rotational spring towards a 6-DOF device's orientation,
 #: so a held apple follows a twist of the cap within about 50 ms and turns against its friction
 #: on the table (at 20 rad/s an apple dragged on the table lagged 0.16 rad); a physics step
-#: (0.25 ms) stays far inside what the explicit integration takes (c dt / I = 2 * 40 * 0.00025).
+#: (0.5 ms) stays far inside what the explicit integration takes (c dt / I = 2 * 40 * 0.0005).
 TURN_NATURAL = 40.0
 
 
