@@ -26,27 +26,26 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
     return m
 
 
+def norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
+    """Euclidean lengths of vectors (..., n) of floats over the last axis: np.linalg.norm's own
+    arithmetic (the same bits) without its argument checks, which cost more than the sum."""
+    v = np.asarray(v, dtype=float)
+    return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=keepdims))
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross products of vectors (..., 3), broadcast; much cheaper than np.cross on small arrays."""
     ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
     bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = ay * bz - az * by
-    out[..., 1] = az * bx - ax * bz
-    out[..., 2] = ax * by - ay * bx
-    return out
+    return np.stack((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), axis=-1)
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product a*b of quaternions (..., 4)."""
     ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
     bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = aw * bx + ax * bw + ay * bz - az * by
-    out[..., 1] = aw * by - ax * bz + ay * bw + az * bx
-    out[..., 2] = aw * bz + ax * by - ay * bx + az * bw
-    out[..., 3] = aw * bw - ax * bx - ay * by - az * bz
-    return out
+    return np.stack((aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz), axis=-1)
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
@@ -58,7 +57,7 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
     """Rotation vectors (..., 3) (axis times angle, angle in [0, pi]) of quaternions (..., 4)."""
     q = np.where(q[..., 3:4] < 0.0, -q, q)
     v = q[..., :3]
-    s = np.linalg.norm(v, axis=-1)
+    s = norm(v)
     angle = 2.0 * np.arctan2(s, q[..., 3])
     scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-12), 2.0)
     return v * scale[..., None]
@@ -66,7 +65,7 @@ def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
 
 def rotvec_to_quat(v: np.ndarray) -> np.ndarray:
     """Unit quaternions (..., 4) of rotation vectors (..., 3)."""
-    angle = np.linalg.norm(v, axis=-1)
+    angle = norm(v)
     half = angle / 2.0
     scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-12), 0.5)
     return np.concatenate([v * scale[..., None], np.cos(half)[..., None]], axis=-1)
@@ -74,12 +73,12 @@ def rotvec_to_quat(v: np.ndarray) -> np.ndarray:
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Angle in radians between vectors (..., 3), robust near 0 and pi."""
-    return np.arctan2(np.linalg.norm(cross(a, b), axis=-1), np.sum(a * b, axis=-1))
+    return np.arctan2(norm(cross(a, b)), np.sum(a * b, axis=-1))
 
 
 def unit(v: np.ndarray) -> np.ndarray:
     """Vectors (..., 3) scaled to length 1 (zero vectors stay zero)."""
-    n = np.linalg.norm(v, axis=-1, keepdims=True)
+    n = norm(v, keepdims=True)
     return v / np.where(n > 1e-12, n, 1.0)
 
 
@@ -91,12 +90,12 @@ def clamp_swing_twist(q: np.ndarray, axis: np.ndarray, swing: np.ndarray, twist:
     q = np.where(q[:, 3:4] < 0.0, -q, q)
     along = np.sum(q[:, :3] * axis, axis=1)
     tw = np.concatenate([axis * along[:, None], q[:, 3:4]], axis=1)
-    tw /= np.maximum(np.linalg.norm(tw, axis=1, keepdims=True), 1e-12)
+    tw /= np.maximum(norm(tw, keepdims=True), 1e-12)
     sw = quat_multiply(q, quat_conjugate(tw))
     tw_vec = quat_to_rotvec(tw)
     sw_vec = quat_to_rotvec(sw)
-    tw_norm = np.linalg.norm(tw_vec, axis=1)
-    sw_norm = np.linalg.norm(sw_vec, axis=1)
+    tw_norm = norm(tw_vec)
+    sw_norm = norm(sw_vec)
     tw_vec *= (np.minimum(tw_norm, twist) / np.maximum(tw_norm, 1e-12))[:, None]
     sw_vec *= (np.minimum(sw_norm, swing) / np.maximum(sw_norm, 1e-12))[:, None]
     return quat_multiply(rotvec_to_quat(sw_vec), rotvec_to_quat(tw_vec))

@@ -19,13 +19,15 @@ from typing import Protocol
 import numpy as np
 
 from app.config import VisionConfig
-from app.rotations import unit
+from app.rotations import cross, norm, unit
 from app.world.body import Creature
 from app.world.state import WorldState
 
 #: The off-centre sample points lie this share of the radius from the centre: well inside
 #: the silhouette, so a ray to them grazes no edge of the body it aims at.
 POINT_SPREAD = 0.7
+_UP = np.array([0.0, 0.0, 1.0])
+_FORWARD = np.array([1.0, 0.0, 0.0])
 
 
 class LineOfSight(Protocol):
@@ -79,7 +81,7 @@ def eyes_of(state: WorldState, creature: Creature) -> Eyes:
 def in_view(state: WorldState, eyes: Eyes, config: VisionConfig) -> np.ndarray:
     """Eq. 3: rows of the bodies whose direction from the eyes is within fov/2 of the gaze."""
     offset = state.obj_pos - eyes.position
-    distance = np.linalg.norm(offset, axis=1)
+    distance = norm(offset)
     cosine = (offset @ eyes.gaze) / np.maximum(distance, 1e-9)
     return np.flatnonzero((cosine >= np.cos(np.radians(config.fov_deg) / 2.0)) & (distance <= config.max_range))
 
@@ -108,12 +110,13 @@ def sample_points(centre: np.ndarray, radius: np.ndarray, eye: np.ndarray, count
     points = [centre]
     if count > 1:
         d = centre - eye
-        d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-        side = np.cross(d, [0.0, 0.0, 1.0])
-        small = np.linalg.norm(side, axis=1) < 1e-6
-        side[small] = np.cross(d[small], [1.0, 0.0, 0.0])
-        side /= np.linalg.norm(side, axis=1, keepdims=True)
-        up = np.cross(side, d)
+        d /= np.maximum(norm(d, keepdims=True), 1e-9)
+        side = cross(d, _UP)
+        small = norm(side) < 1e-6
+        if small.any():
+            side[small] = cross(d[small], _FORWARD)
+        side /= norm(side, keepdims=True)
+        up = cross(side, d)
         r = (POINT_SPREAD * radius)[:, None]
         for k in range(count - 1):
             angle = 2.0 * np.pi * k / (count - 1)
@@ -142,9 +145,6 @@ class Vision:
         rows = in_view(state, eyes, config)
         count = config.ray_points
         per_body = 2 * count
-        centre, radius = state.obj_pos[rows], state.obj_radius[rows]
-        ends = np.concatenate([sample_points(centre, radius, eye, count) for eye in eyes.each_position], axis=1)
-        starts = np.repeat(eyes.each_position, count, axis=0)                    # (2*count, 3)
         names = [state.names[i] for i in rows]
         total = len(rows) * per_body
         if total <= config.max_rays:
@@ -156,8 +156,14 @@ class Vision:
             if names else np.ones((0, per_body), dtype=bool)
         body, sample = np.divmod(chosen, per_body)
         if len(chosen):
+            # Sample points only for the bodies tested this tick (a few of 200 in a crowd).
+            tested, local = np.unique(body, return_inverse=True)
+            centre, radius = state.obj_pos[rows[tested]], state.obj_radius[rows[tested]]
+            ends = np.concatenate([sample_points(centre, radius, eye, count) for eye in eyes.each_position],
+                                  axis=1)                                        # (T, 2*count, 3)
+            starts = np.repeat(eyes.each_position, count, axis=0)                # (2*count, 3)
             answers[body, sample] = self.sight.reaches(
-                starts[sample], ends[body, sample], [names[b] for b in body])
+                starts[sample], ends[local, sample], [names[b] for b in body])
         self._answers = {n: answers[k] for k, n in enumerate(names)}
         fraction = answers.mean(axis=1) if names else np.zeros(0)
         seen = fraction > 0.0

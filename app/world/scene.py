@@ -202,6 +202,7 @@ class World:
         self._limit_gate: list[float] = []  # per body joint: |w| (ball) or |angle| margin (hinge)
         self._limit_low: list[float] = []
         self._limit_high: list[float] = []
+        self._limit_table: list[tuple[int, int, float, float, float]] = []
         # Joint state rows, read in one call per tick: all joints' links in DOF order.
         self._joint_links = list(self.creature.motor_links)
         row_of = {link: i for i, link in enumerate(self._joint_links)}
@@ -740,6 +741,9 @@ class World:
                 self._limit_gate.append(0.0)
                 self._limit_low.append(float(next(low)))
                 self._limit_high.append(float(next(high)))
+        #: per body joint: (its row, its kind index, the ball gate, the hinge's free range low, high)
+        self._limit_table = list(zip(range(len(self._limit_kind)), self._limit_kind, self._limit_gate,
+                                     self._limit_low, self._limit_high, strict=True))
 
     def _limit_torques(self) -> list[list[float]]:
         """The held torques plus the limit springs, from the joints' state now: a cheap test per
@@ -747,24 +751,26 @@ class World:
         limits = self._limits
         assert limits is not None
         states = self.physics.getJointStatesMultiDof(self.creature.body_id, self._torque_links)
-        out = self._torques
-        for k, (state, kind) in enumerate(zip(states, self._limit_kind, strict=True)):
+        held = self._torques
+        out = held
+        for k, kind, gate, low, high in self._limit_table:
+            state = states[k]
             pos = state[0]
             if kind >= 0:
-                if abs(pos[3]) >= self._limit_gate[k]:
+                if abs(pos[3]) >= gate:
                     continue
                 tx, ty, tz = limits.ball_torque(kind, pos, state[1])
                 if tx == 0.0 and ty == 0.0 and tz == 0.0:
                     continue
-                if out is self._torques:
-                    out = list(out)
-                held = out[k]
-                out[k] = [held[0] + tx, held[1] + ty, held[2] + tz]
+                if out is held:
+                    out = list(held)
+                torque = out[k]
+                out[k] = [torque[0] + tx, torque[1] + ty, torque[2] + tz]
             else:
-                if self._limit_low[k] < pos[0] < self._limit_high[k]:
+                if low < pos[0] < high:
                     continue
-                if out is self._torques:
-                    out = list(out)
+                if out is held:
+                    out = list(held)
                 out[k] = [out[k][0] + limits.hinge_torque(-1 - kind, pos[0], state[1][0])]
         return out
 
@@ -850,26 +856,23 @@ class World:
         cr = self.creature
         things = self._things
         n = len(things)
-        pos = np.empty((n, 3))
-        orn = np.empty((n, 4))
-        vel = np.empty((n, 3))
-        ang = np.empty((n, 3))
-        for i, thing in enumerate(things):
-            p, o = ph.getBasePositionAndOrientation(thing.body_id)
-            v, w = ph.getBaseVelocity(thing.body_id)
-            pos[i], orn[i], vel[i], ang[i] = p, o, v, w
+        get_pose, get_velocity = ph.getBasePositionAndOrientation, ph.getBaseVelocity
+        poses = [get_pose(thing.body_id) for thing in things]
+        moves = [get_velocity(thing.body_id) for thing in things]
+        pos = np.array([p for p, _ in poses], dtype=float).reshape(n, 3)
+        orn = np.array([o for _, o in poses], dtype=float).reshape(n, 4)
+        vel = np.array([v for v, _ in moves], dtype=float).reshape(n, 3)
+        ang = np.array([w for _, w in moves], dtype=float).reshape(n, 3)
         nl = len(cr.link_parent)
         links = ph.getLinkStates(cr.body_id, list(range(nl)), computeLinkVelocity=1,
                                  computeForwardKinematics=1)
         base_pos, base_orn = ph.getBasePositionAndOrientation(cr.body_id)
-        com = np.empty((nl + 1, 3))
-        frame = np.empty((nl + 1, 3))
-        quat = np.empty((nl + 1, 4))
-        lin = np.zeros((nl + 1, 3))
-        angv = np.zeros((nl + 1, 3))
-        com[0], frame[0], quat[0] = base_pos, base_pos, base_orn
-        for i, ls in enumerate(links, start=1):
-            com[i], quat[i], frame[i], lin[i], angv[i] = ls[0], ls[5], ls[4], ls[6], ls[7]
+        zero = (0.0, 0.0, 0.0)
+        com = np.array([base_pos, *(ls[0] for ls in links)], dtype=float)
+        frame = np.array([base_pos, *(ls[4] for ls in links)], dtype=float)
+        quat = np.array([base_orn, *(ls[5] for ls in links)], dtype=float)
+        lin = np.array([zero, *(ls[6] for ls in links)], dtype=float)
+        angv = np.array([zero, *(ls[7] for ls in links)], dtype=float)
         joint_states = ph.getJointStatesMultiDof(cr.body_id, self._joint_links)
         ball = [joint_states[i] for i in self._ball_rows]
         hinge = [joint_states[i] for i in self._hinge_rows]
