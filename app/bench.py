@@ -19,6 +19,10 @@ import numpy as np
 from app.config import ObjectSpec, load_config
 from app.runtime import Runtime
 from app.senses.touch import feel
+from app.world.scene import SpawnError
+
+#: Draws per object before the bench gives up finding it a free place (a few are ever needed).
+PLACE_TRIES = 100
 
 
 def _scene() -> tuple[ObjectSpec, ...]:
@@ -56,10 +60,18 @@ def senses_share(n_objects: int = 200, profile: str | None = None) -> float:
     """Senses + attention + AI time for n objects, over one control period (the profile's vision
     and attention: rays and memory with the default, neither with `paper`)."""
     config = load_config(profile)
+    runtime = Runtime(config, ())
     rng = np.random.default_rng(0)
-    objects = tuple(ObjectSpec("greenapple", (float(rng.uniform(0.15, 0.75)), float(rng.uniform(-0.45, 0.45)),
-                                              float(rng.uniform(-0.25, 0.3)))) for _ in range(n_objects))
-    runtime = Runtime(config, objects)
+    for _ in range(n_objects):
+        for _ in range(PLACE_TRIES):  # a point inside the creature, the table or another apple: draw again
+            position = (float(rng.uniform(0.15, 0.75)), float(rng.uniform(-0.45, 0.45)), float(rng.uniform(-0.25, 0.3)))
+            try:
+                runtime.world.spawn("greenapple", position)
+                break
+            except SpawnError:
+                continue
+        else:
+            raise RuntimeError(f"no room for {n_objects} apples above the table")
     agent = runtime.agent
     samples = []
     for _ in range(30):

@@ -152,8 +152,12 @@ class Vision:
         else:
             chosen = (self._cursor + np.arange(config.max_rays)) % total
             self._cursor = int((self._cursor + config.max_rays) % total)
-        answers = np.stack([self._answers.get(n, np.ones(per_body, dtype=bool)) for n in names]) \
-            if names else np.ones((0, per_body), dtype=bool)
+        answers = np.ones((len(names), per_body), dtype=bool)  # a body not tested yet counts as seen
+        known = self._answers
+        for k, n in enumerate(names):
+            row = known.get(n)
+            if row is not None:
+                answers[k] = row
         body, sample = np.divmod(chosen, per_body)
         if len(chosen):
             # Sample points only for the bodies tested this tick (a few of 200 in a crowd).
