@@ -16,11 +16,11 @@ from app.devices.coupling import Workspace, coupling_for_pointer
 from app.devices.driver import EXHIBIT_BASIS, LOST, DeviceDriver, exhibit_workspace
 from app.devices.hid import UNPLUG
 from app.devices.loop import DeviceLoop, LoopSettings
+from app.devices.mouse import MouseDriver
 from app.devices.profiles import PROFILE_DIR, load_profile
 from app.devices.safety import SafetySettings
 from app.devices.simulated import SIMULATED_SPEC, HandScript
 from app.runtime import Runtime
-from app.window.pointer import MouseDriver
 
 HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
 

@@ -18,11 +18,11 @@ from app.config import load_config
 from app.devices.driver import EXHIBIT_BASIS, DeviceDriver, exhibit_workspace
 from app.devices.hid import HidDevice, ReplayTransport
 from app.devices.loop import OUT, STATE, DeviceLink, LoopCore, SeqBlock, _publish
+from app.devices.mouse import MouseDriver
 from app.devices.profiles import PROFILE_DIR, WorkspaceMapping, load_profile
 from app.rotations import quat_conjugate, quat_multiply, quat_to_rotvec
 from app.runtime import Runtime
 from app.study.recording import RecordingDriver, ReplayDriver
-from app.window.pointer import MouseDriver
 
 NAVIGATOR = load_profile(PROFILE_DIR / "spacenavigator.toml")
 COMPACT = load_profile(PROFILE_DIR / "spacemouse-compact.toml")

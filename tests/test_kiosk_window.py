@@ -96,13 +96,13 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
     import pytest
 
     from app.config import load_config
+    from app.devices.mouse import MouseDriver
     from app.kiosk.controller import KioskController
     from app.kiosk.inputs import InputSwitch
     from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
     from app.window.app import Options
     from app.window.backends import Event, WindowUnavailable, open_window
     from app.window.kiosk_app import KioskApp, KioskSim
-    from app.window.pointer import MouseDriver
     from tests.test_window import panel_mask
 
     kiosk = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin(PIN, MIN_ITERATIONS)},

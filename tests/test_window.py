@@ -128,7 +128,7 @@ def test_overlay_saves_and_reloads_a_profile(app, tmp_path: Path) -> None:
 @pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_physics_process_keeps_time_and_takes_input() -> None:
     """The physics process advances by wall time, follows the hand, tuning, pause and single steps."""
-    from app.window.pointer import MouseDriver
+    from app.devices.mouse import MouseDriver
     from app.window.sim import PhysicsProcess
 
     config = load_config()

@@ -150,7 +150,7 @@ def test_physics_process_grabs_and_releases() -> None:
     """The grasp messages reach the mouse driver in the physics process."""
     import time
 
-    from app.window.pointer import MouseDriver
+    from app.devices.mouse import MouseDriver
     from app.window.sim import PhysicsProcess
 
     config = load_config()
@@ -215,9 +215,9 @@ def test_a_press_then_a_lift_before_the_next_tick_still_takes_the_apple(app) -> 
 def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
     """In a study the mouse's inputs are recorded: the jump to a picked apple, the hand passing
     through apples, the grasp and the throw's velocity replay into the same run, bit for bit."""
+    from app.devices.mouse import MouseDriver
     from app.runtime import Runtime
     from app.study.recording import RecordingDriver, ReplayDriver, TickInput
-    from app.window.pointer import MouseDriver
 
     config = load_config()
     mouse = MouseDriver(config.pointer.start)

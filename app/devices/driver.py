@@ -26,8 +26,8 @@ from app.devices.profiles import WorkspaceMapping
 from app.rotations import quat_to_matrix, rotvec_to_quat
 
 if TYPE_CHECKING:
+    from app.devices.mouse import MouseDriver
     from app.runtime import Clock
-    from app.window.pointer import MouseDriver
     from app.world.scene import World
 
 LOST = "device lost: using the mouse"
@@ -149,7 +149,7 @@ class DeviceDriver:
     def _apply_grasp(self, world: World, wanted: bool) -> None:
         """While the grab button asks for it, grasp the apple in reach (as soon as there is one);
         when it no longer does, let go of what it grasped."""
-        from app.window.pointer import nearest_apple  # the mouse's rule for what is in reach
+        from app.devices.mouse import nearest_apple  # the mouse's rule for what is in reach
         from app.world.scene import GrabError
 
         if wanted:

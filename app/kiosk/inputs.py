@@ -20,9 +20,9 @@ from app.devices.base import DeviceError
 from app.devices.choice import choose_device
 from app.devices.driver import LOST, DeviceDriver, start_device_loop
 from app.devices.loop import DeviceLoop
+from app.devices.mouse import MouseDriver
 from app.kiosk.idle import Input
 from app.runtime import Runtime
-from app.window.pointer import MouseDriver
 from app.world.scene import World, no_observer
 
 log = logging.getLogger("vcreature.kiosk")

@@ -18,7 +18,7 @@ import numpy as np
 from app.kiosk.idle import Input
 from app.world.scene import POINTER, GrabError, World
 
-#: Where a mouse can put the hand (the window's reach box, app/window/pointer.py).
+#: Where a mouse can put the hand (the window's reach box, app/devices/mouse.py).
 BOX_LOW = np.array([0.05, -0.6, -0.28])
 BOX_HIGH = np.array([1.0, 0.6, 0.35])
 GESTURES = ("wander", "poke", "shake", "throw")

@@ -24,11 +24,11 @@ from pathlib import Path
 from typing import Any
 
 from app.config import Config, config_from_dict
+from app.devices.mouse import MouseDriver
 from app.physics import Physics
 from app.runtime import Snapshot
 from app.study.replay import Replay
 from app.study.store import open_session
-from app.window.pointer import MouseDriver
 from app.world.body import Creature, load_body_spec
 from app.world.scene import World
 

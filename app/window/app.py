@@ -32,6 +32,8 @@ import moderngl
 from app.devices.choice import DeviceChoice
 from app.devices.driver import LOST, DeviceDriver, start_device_loop
 from app.devices.loop import DeviceLoop, LoopSettings
+from app.devices.mouse import PICK_SLACK, MouseDriver
+from app.kiosk.scene_reset import ResettableDriver
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.render.face import look_of
@@ -41,8 +43,6 @@ from app.study.live import LiveStudy, StudySpec
 from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
-from app.window.pointer import PICK_SLACK, MouseDriver
-from app.window.scene_reset import ResettableDriver
 from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
 from app.world.scene import Pick
 

@@ -18,6 +18,7 @@ from typing import Any
 import glfw
 
 from app.config import load_config
+from app.devices.mouse import MouseDriver
 from app.kiosk.controller import FrameResult, KioskController, open_controller
 from app.kiosk.idle import Input
 from app.kiosk.inputs import InputSwitch
@@ -28,7 +29,6 @@ from app.study.live import NoStudy
 from app.window.app import ExhibitApp, Options
 from app.window.backends import Event, Window
 from app.window.kiosk_process import KioskProcess
-from app.window.pointer import MouseDriver
 from app.window.sim import InlineSim
 
 MENU_TITLE = "Operator"

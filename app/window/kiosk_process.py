@@ -24,13 +24,13 @@ from dataclasses import replace
 from typing import Any
 
 from app.config import load_config
+from app.devices.mouse import MouseDriver
 from app.kiosk.controller import FrameResult
 from app.kiosk.idle import Input
 from app.kiosk.inputs import InputSwitch
 from app.kiosk.kiosk_config import KioskConfig
 from app.kiosk.notify import Heartbeat, NullNotifier, watchdog_interval
 from app.kiosk.operator import KeyPress
-from app.window.pointer import MouseDriver
 from app.window.sim import PACE_STEPS, PhysicsProcess, hand_message
 
 log = logging.getLogger("vcreature.kiosk")

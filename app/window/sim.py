@@ -32,10 +32,10 @@ from app.config import Config, load_config
 from app.devices.base import DeviceSpec
 from app.devices.driver import DeviceDriver
 from app.devices.loop import DeviceLink, DeviceLoop, raise_priority
+from app.devices.mouse import MouseDriver
+from app.kiosk.scene_reset import ResettableDriver
 from app.runtime import Runtime, Snapshot
 from app.study.live import LiveStudy, NoStudy, StudySpec, StudyStatus, worth_sending
-from app.window.pointer import MouseDriver
-from app.window.scene_reset import ResettableDriver
 from app.world.body import Creature
 from app.world.scene import Pick
 

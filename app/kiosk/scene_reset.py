@@ -14,12 +14,12 @@ from typing import Any
 
 import numpy as np
 
+from app.devices.mouse import MouseDriver
 from app.kiosk.controller import KioskDriver
 from app.kiosk.kiosk_config import KIOSK_PROFILE, kiosk_from_dict
 from app.kiosk.reset import InitialScene, SceneReset
 from app.runtime import Driver
 from app.settings import read_toml
-from app.window.pointer import MouseDriver
 from app.world.scene import World
 
 
