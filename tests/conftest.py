@@ -35,10 +35,11 @@ def vcreature(*args: str, cwd: Path | None = None) -> subprocess.CompletedProces
 
 @pytest.fixture()
 def null_exhibit() -> Iterator[Callable[..., object]]:
-    """Makes ExhibitApps on the null (EGL) backend over an InlineSim of the default profile, the
+    """Makes ExhibitApps on the null (EGL) backend over a LocalSim of the default profile, the
     runtime at `.runtime`; skips where EGL has no OpenGL 3.3.  Closed after the test."""
     from app.config import load_config
-    from app.window.app import ExhibitApp, Options, inline_sim
+    from app.host.start import local_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import WindowUnavailable, open_window
 
     made: list[tuple[object, object]] = []
@@ -48,7 +49,7 @@ def null_exhibit() -> Iterator[Callable[..., object]]:
             window = open_window("null", size)
         except WindowUnavailable as exc:
             pytest.skip(str(exc))
-        sim = inline_sim(load_config())
+        sim = local_sim(load_config())
         exhibit = ExhibitApp(sim, window, Options(max_frames=max_frames))
         exhibit.runtime = sim.runtime  # the tests look into the runtime directly
         made.append((exhibit, sim))

@@ -207,7 +207,7 @@ def test_physics_process_with_a_device_follows_it_and_keeps_its_state_fresh() ->
     clock, drives the hand to the device's target, publishes the hand's state every step (the
     loop sees it young), and says what drives the hand; closing stops the loop at zero force."""
     from app.devices.choice import SIMULATED_CHOICE
-    from app.window.app import start_sim
+    from app.host.start import start_sim
 
     sim = start_sim(None, "process", SIMULATED_CHOICE)
     try:
@@ -251,9 +251,9 @@ class Link:
 
 def test_window_shows_the_device_and_the_lost_notice(monkeypatch: pytest.MonkeyPatch) -> None:
     """The status line names the device; unplugged, visitors see 'device lost: using the mouse'."""
+    from app.host.local import LocalSim
     from app.window.app import ExhibitApp, Options
     from app.window.backends import WindowUnavailable, open_window
-    from app.window.sim import InlineSim
 
     try:
         window = open_window("null", (320, 180))
@@ -264,7 +264,7 @@ def test_window_shows_the_device_and_the_lost_notice(monkeypatch: pytest.MonkeyP
     mouse = MouseDriver(config.pointer.start)
     spacemouse = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
     runtime = Runtime(config, driver=DeviceDriver(link, mouse, spacemouse.spec))
-    sim = InlineSim(runtime, mouse)
+    sim = LocalSim(runtime, mouse)
     app = ExhibitApp(sim, window, Options(max_frames=3))
     hints: list[str] = []
     statuses: list[str] = []

@@ -113,13 +113,13 @@ def test_watchdog_stops_when_the_kiosk_physics_process_hangs(listener: tuple[str
     process is heard from: frozen (SIGSTOP), the pings stop and systemd would restart the unit."""
     import signal
 
-    from app.window.kiosk_process import CHILD_SILENT_S, KioskProcess
+    from app.host.remote_kiosk import CHILD_SILENT_S, RemoteKiosk
 
     path, sock = listener
     kiosk = with_kiosk_overrides(load_kiosk_config(), watchdog={"interval": 0.2},
                                  counters={"db": str(tmp_path / "counters.sqlite3")},
                                  logs={"dir": str(tmp_path / "logs")})
-    sim = KioskProcess(kiosk, None, ["default"], ["mouse"], "mouse", notifier_from_env({"NOTIFY_SOCKET": path}))
+    sim = RemoteKiosk(kiosk, None, ["default"], ["mouse"], "mouse", notifier_from_env({"NOTIFY_SOCKET": path}))
     try:
         def loop_for(seconds: float) -> list[str]:
             end = time.monotonic() + seconds

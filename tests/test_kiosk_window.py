@@ -97,12 +97,13 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
 
     from app.config import load_config
     from app.devices.mouse import MouseDriver
+    from app.host.local import LocalKiosk
     from app.kiosk.controller import KioskController
     from app.kiosk.inputs import InputSwitch
     from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
     from app.window.app import Options
     from app.window.backends import Event, WindowUnavailable, open_window
-    from app.window.kiosk_app import KioskApp, KioskSim
+    from app.window.kiosk_app import KioskApp
     from tests.test_window import panel_mask
 
     kiosk = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin(PIN, MIN_ITERATIONS)},
@@ -115,7 +116,7 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
     mouse = MouseDriver(config.pointer.start)
     switch = InputSwitch(mouse, config.pointer)
     controller = KioskController(config, kiosk, switch)
-    sim = KioskSim(controller, switch)
+    sim = LocalKiosk(controller, switch)
     app = KioskApp(sim, window, Options(max_frames=3))
     try:
         def press(k: int, mods: int = 0) -> None:
@@ -151,12 +152,12 @@ def test_operator_switches_to_a_device_and_back_in_the_physics_process(tmp_path:
     import glfw
     import pytest
 
+    from app.host.remote_kiosk import RemoteKiosk
     from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
     from app.kiosk.notify import NullNotifier
     from app.window.app import Options
     from app.window.backends import Event, WindowUnavailable, open_window
     from app.window.kiosk_app import KioskApp
-    from app.window.kiosk_process import KioskProcess
 
     kiosk = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin(PIN, MIN_ITERATIONS)},
                                  input={"devices": ("mouse", "simulated")},
@@ -166,7 +167,7 @@ def test_operator_switches_to_a_device_and_back_in_the_physics_process(tmp_path:
         window = open_window("null", (480, 270))
     except WindowUnavailable as exc:
         pytest.skip(str(exc))
-    sim = KioskProcess(kiosk, None, ["default"], ["mouse", "simulated"], "mouse", NullNotifier())
+    sim = RemoteKiosk(kiosk, None, ["default"], ["mouse", "simulated"], "mouse", NullNotifier())
     app = KioskApp(sim, window, Options(max_seconds=1.0))
 
     def press(k: int, mods: int = 0) -> None:

@@ -53,8 +53,9 @@ def panel_pixels(img) -> int:
 
 def open_app(spec: StudySpec, physics: str) -> tuple[object, object]:
     """A study's ExhibitApp on the null backend with the experimenter panel (skips without EGL)."""
+    from app.host.start import start_sim
     from app.ui.study_panel import StudyPanel
-    from app.window.app import ExhibitApp, Options, start_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import open_window
 
     try:
@@ -211,7 +212,7 @@ def test_windowed_study_command_runs_and_bad_options_exit_2(protocols):
 
 @pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_replay_window_seeks_pauses_and_changes_speed(protocols):
-    from app.study.player import ReplaySim
+    from app.host.remote_replay import ReplaySim
     from app.study.session import run_headless, state_digest
     from app.window.app import Options
     from app.window.backends import open_window

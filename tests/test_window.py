@@ -129,10 +129,10 @@ def test_overlay_saves_and_reloads_a_profile(app, tmp_path: Path) -> None:
 def test_physics_process_keeps_time_and_takes_input() -> None:
     """The physics process advances by wall time, follows the hand, tuning, pause and single steps."""
     from app.devices.mouse import MouseDriver
-    from app.window.sim import PhysicsProcess
+    from app.host.remote import RemoteSim
 
     config = load_config()
-    sim = PhysicsProcess(None, MouseDriver(config.pointer.start))
+    sim = RemoteSim(None, config, MouseDriver(config.pointer.start))
     try:
         sim.mouse.target = np.array([0.5, 0.1, -0.1])
         sim.send_pointer()

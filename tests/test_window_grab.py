@@ -151,10 +151,10 @@ def test_physics_process_grabs_and_releases() -> None:
     import time
 
     from app.devices.mouse import MouseDriver
-    from app.window.sim import PhysicsProcess
+    from app.host.remote import RemoteSim
 
     config = load_config()
-    sim = PhysicsProcess(None, MouseDriver(config.pointer.start))
+    sim = RemoteSim(None, config, MouseDriver(config.pointer.start))
     try:
         apple = next(o.position for o in config.scene.objects if o.label == "redapple")
         sim.mouse.target = np.asarray(apple) + np.array([0.0, 0.0, 0.075])

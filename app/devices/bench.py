@@ -36,9 +36,10 @@ TARGETS = {"rate_hz": 950.0, "period_p99_ms": 2.0, "age_p99_ms": 3.0}
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, physics: str,
           realtime: bool = True) -> dict[str, Any]:
     """Run the window with the simulated device for WARMUP_S + `seconds`; the figures."""
-    from app.window.app import ExhibitApp, Options, start_sim
+    from app.host.remote import DEVICE_WINDOW_NICENESS, favour_physics
+    from app.host.start import start_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import open_window
-    from app.window.sim import DEVICE_WINDOW_NICENESS, favour_physics
 
     samples: list[tuple[float, LoopStats, str]] = []
     levels: list[tuple[float, str]] = []  # the force ramp and the safety filter's reason, every frame

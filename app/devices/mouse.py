@@ -7,7 +7,7 @@ direction.  The target is kept in a box around the table so that a wild flick ca
 the hand out of reach of the creature.
 
 The left button grasps: `grab` and `release` are requests that `before_tick` applies where
-the world is (the physics process, or this one with InlineSim).  A press on what the visitor
+the world is (the physics process, or this one with a LocalSim).  A press on what the visitor
 sees names it: the window picks it with a ray from the camera (`World.pick`) and `aim` sets the
 target just in front of the point the ray met; at its next tick the hand is put there at once
 (on screen it stays under the cursor, only its depth changes; it never sweeps into the apple

@@ -143,17 +143,17 @@ class FrameOverhead:
 def window_overhead(seconds: float = 20.0, block: float = 0.5, size: tuple[int, int] = (960, 540),
                     root: Path | None = None) -> FrameOverhead:
     """Frame time with and without logging over `seconds`, blocks of `block` s alternating ABBA."""
+    from app.host.start import local_sim, study_config
     from app.study.live import StudySpec
-    from app.window.app import ExhibitApp, Options, inline_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import NullWindow
-    from app.window.sim import study_config
 
     root = root or Path(tempfile.mkdtemp(prefix="vcreature-bench-"))
     protocol_path = root / "window.toml"
     protocol_path.write_text(PROTOCOL_TEXT.format(duration=10 * seconds), encoding="utf-8")
     spec = StudySpec("B02", str(protocol_path), str(root / "sessions"))
     config = study_config(spec)
-    bare, logged = inline_sim(config), inline_sim(config, study=spec)
+    bare, logged = local_sim(config), local_sim(config, study=spec)
     window = NullWindow(size)
     app = ExhibitApp(bare, window, Options(hint=False))
     times: dict[str, list[float]] = {"bare": [], "logged": []}

@@ -100,10 +100,10 @@ def _study_window(args: argparse.Namespace, protocol_path: Path, root: Path) -> 
     from app.cli import parse_size
     from app.devices.base import DeviceError
     from app.devices.choice import choose_device
+    from app.host.child import StartError
     from app.study.live import StudySpec
     from app.study.store import SessionError
     from app.window.app import run_window
-    from app.window.sim import StartError
 
     if args.input:
         raise SettingsError("--input", "", "is for --headless runs (a scenario file drives the session)")

@@ -93,7 +93,7 @@ def render_video(session: str | Path, out: Path, start: float = 0.0, end: float 
         import imageio_ffmpeg
     except ImportError:
         raise VideoError(FFMPEG_HINT) from None
-    from app.study.player import PlaybackSim
+    from app.host.local import PlaybackSim
     from app.study.recording import ReplayDriver
     from app.study.session import build_runtime
     from app.window.app import ExhibitApp, Options
@@ -109,7 +109,7 @@ def render_video(session: str | Path, out: Path, start: float = 0.0, end: float 
     partial = out.with_name(f".{out.stem}.partial{out.suffix}")  # renamed to `out` only when complete
     try:
         # The live window's own drawing code on an offscreen window: the same frames it shows.
-        sim = PlaybackSim(replay, runtime.snapshot)
+        sim = PlaybackSim(replay.setup.config, replay.setup.objects, runtime.snapshot)
         window = NullWindow(size)
         try:
             app = ExhibitApp(sim, window, Options(operator=overlay, render_scale=1.0, hint=False))  # type: ignore[arg-type]

@@ -3,14 +3,15 @@
 A time slider over the whole session (the experimenter's markers as ticks on it, the part
 not re-simulated yet shown as a share), the transport buttons, the speeds of `SPEEDS`, and
 the session's markers, schedule steps and grasps as a list: a click puts the play head there.
-It draws inside the overlay's frame and acts only on the `ReplaySim` it is given.
+It draws inside the overlay's frame and acts only on the replaying sim it is given.
 """
 
 from __future__ import annotations
 
 from imgui_bundle import imgui
 
-from app.study.player import SPEEDS, ReplaySim
+from app.host.protocol import ReplayingSim
+from app.study.player import SPEEDS
 from app.ui.study_panel import clock
 
 #: Seconds the -5 s / +5 s buttons (and the Left / Right keys) move the play head.
@@ -26,7 +27,7 @@ EVENT_ROWS = 7
 class ReplayPanel:
     """Transport controls and the jump list of one replayed session."""
 
-    def __init__(self, sim: ReplaySim, title: str) -> None:
+    def __init__(self, sim: ReplayingSim, title: str) -> None:
         self.sim = sim
         self.title = title
 

@@ -30,20 +30,20 @@ import glfw
 import moderngl
 
 from app.devices.choice import DeviceChoice
-from app.devices.driver import LOST, DeviceDriver, start_device_loop
-from app.devices.loop import DeviceLoop, LoopSettings
+from app.devices.driver import LOST
 from app.devices.mouse import PICK_SLACK, MouseDriver
-from app.kiosk.scene_reset import ResettableDriver
+from app.host.protocol import Resettable, Sim, Studied, Tunable
+from app.host.remote import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, favour_physics
+from app.host.start import start_sim
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.render.face import look_of
 from app.render.hand_cues import HandCues
-from app.runtime import Runtime, Snapshot
-from app.study.live import LiveStudy, StudySpec
+from app.runtime import Snapshot
+from app.study.live import StudySpec
 from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
-from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
 from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
@@ -125,7 +125,7 @@ class Meter:
 class ExhibitApp:
     """The windowed exhibit: one sim (the runtime), one window, the renderer and the overlay."""
 
-    def __init__(self, sim: InlineSim | PhysicsProcess, window: Window, options: Options | None = None) -> None:
+    def __init__(self, sim: Sim, window: Window, options: Options | None = None) -> None:
         self.sim = sim
         self.window = window
         self.mouse: MouseDriver = sim.mouse
@@ -296,7 +296,7 @@ class ExhibitApp:
     def reset_scene(self) -> None:
         """R: the apples and the hand glide home and the body relaxes (the kiosk's reset); the
         mouse's hand starts again where the scene's hand starts.  Not in a study."""
-        if not getattr(self.sim, "resettable", False):
+        if not isinstance(self.sim, Resettable):
             return
         self.mouse.hold(self.sim.config.pointer.start)
         self._left_down = False
@@ -377,8 +377,8 @@ class ExhibitApp:
 
     @property
     def tunable(self) -> Any:
-        """What the overlay's tuning panel changes: the sim (a replay has none to change)."""
-        return self.sim if getattr(self.sim, "tunable", True) else None
+        """What the overlay's tuning panel changes: the sim, if it takes tuning (a replay does not)."""
+        return self.sim if isinstance(self.sim, Tunable) else None
 
     def draw(self, dt: float) -> None:
         """Draw the latest snapshot and the overlay into the window's framebuffer."""
@@ -466,41 +466,6 @@ class ExhibitApp:
         self.window.close()
 
 
-def inline_sim(config: Any, device: DeviceLoop | None = None, study: StudySpec | None = None) -> InlineSim:
-    """The default scene's runtime in this process, the mouse (or `device`, the mouse its fallback)
-    as the player's hand; with `study`, a session logging every tick (its config the protocol's)."""
-    live = LiveStudy(study) if study is not None else None
-    if live is not None:
-        config = live.config
-    mouse = MouseDriver(config.pointer.start)
-    driver = DeviceDriver(device, mouse, device.choice.spec) if device is not None else mouse
-    runtime = live.build_runtime(driver) if live is not None else Runtime(config, None, ResettableDriver(driver, mouse))
-    runtime.world.set_pointer_target(mouse.target)
-    return InlineSim(runtime, mouse, device, live)
-
-
-def start_sim(profile: str | None, physics: str = "process", device: DeviceChoice | None = None,
-              loop_settings: LoopSettings | None = None, study: StudySpec | None = None) -> InlineSim | PhysicsProcess:
-    """The sim a window runs: 'process' (its own physics process) or 'inline'; with a `device`
-    that needs one, its device loop is started first (a child of this process, at its priority);
-    with `study`, the session runs with the runtime."""
-    from app.config import load_config
-    from app.window.sim import study_config
-
-    config = study_config(study) if study is not None else load_config(profile)
-    loop = None
-    if device is not None and device.uses_loop:
-        loop = start_device_loop(device, config.pointer, settings=loop_settings)
-    try:
-        if physics == "inline":
-            return inline_sim(config, loop, study)
-        return PhysicsProcess(profile, MouseDriver(config.pointer.start), loop, study)
-    except BaseException:
-        if loop is not None:
-            loop.stop()
-        raise
-
-
 def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), fullscreen: bool = False,
                operator: bool = False, backend: str = "glfw", render_scale: float | None = None,
                physics: str = "process", device: DeviceChoice | None = None, study: StudySpec | None = None,
@@ -514,24 +479,25 @@ def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), 
         terminate_on_sigterm()  # a session stopped while it starts still ends with its end row
     sim = start_sim(profile, physics, device, study=study)  # first: the physics process starts meanwhile
     if physics == "process":
-        favour_physics(DEVICE_WINDOW_NICENESS if sim.device is not None else WINDOW_NICENESS)
+        favour_physics(DEVICE_WINDOW_NICENESS if device is not None and device.uses_loop else WINDOW_NICENESS)
     title = "vcreature" if study is None else f"vcreature study {study.participant}"
 
     def make_app(window: Window) -> ExhibitApp:
         app = ExhibitApp(sim, window, Options(operator=operator, render_scale=render_scale, profile=profile,
                                               max_seconds=max_seconds, hint=study is None))
-        if study is not None:
+        if isinstance(sim, Studied):
             app.panels.append(StudyPanel(sim.study, app.set_paused))
         return app
 
-    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, title), make_app, sim.study.close)
+    on_end = sim.study.close if isinstance(sim, Studied) else no_end
+    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, title), make_app, on_end)
 
 
 def no_end(reason: str) -> None:
     """Nothing to tell when the window's loop ends (no session)."""
 
 
-def run_in_window(sim: Any, open_it: Callable[[], Window], make_app: Callable[[Window], ExhibitApp],
+def run_in_window(sim: Sim, open_it: Callable[[], Window], make_app: Callable[[Window], ExhibitApp],
                   on_end: Callable[[str], None] = no_end) -> int:
     """Open the window, make the app and run it until it ends; returns its exit code.  Whatever
     fails on the way, the app, the window and the sim are released (the sim last); `on_end` hears

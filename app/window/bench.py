@@ -92,9 +92,10 @@ def bench_display(backend: str, size: tuple[int, int]) -> Iterator[tuple[str, bo
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
           render_scale: float | None, physics: str, aids: bool = False) -> dict[str, float | str]:
     """Run the window for WARMUP_S + `seconds` and return the figures."""
-    from app.window.app import ExhibitApp, Options, start_sim
+    from app.host.remote import favour_physics
+    from app.host.start import start_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import open_window
-    from app.window.sim import favour_physics
 
     class CircleApp(ExhibitApp):
         """The exhibit with the hand moved along `circle` as if by a steady mouse, with a sideways

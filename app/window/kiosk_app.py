@@ -1,9 +1,9 @@
 """The windowed kiosk: the exhibit window over a kiosk sim, which runs a `KioskController`.
 
-The sim is a `KioskProcess` (the controller and its runtime in a physics process of their
-own, as `vcreature run` has it; the default) or a `KioskSim` (the controller in this
-process).  Either way every key press goes to the controller: the window acts on no key of
-its own, so Esc, Alt+F4, Ctrl+Q, Ctrl+W and the window manager's close request do nothing.
+The sim is a `RemoteKiosk` (the controller and its runtime in a physics process of their
+own, as `vcreature run` has it; the default) or a `LocalKiosk` (the controller in this
+process), both `KioskSim`s.  Either way every key press goes to the controller: the window
+acts on no key of its own, so Esc, Alt+F4, Ctrl+Q, Ctrl+W and the window manager's close request do nothing.
 The operator chord and PIN open the operator menu, drawn here with imgui; its Quit ends the
 loop with exit code 0.  While nobody interacts the attract caption is shown; the cursor is
 hidden while a device, not the mouse, moves the hand.
@@ -12,108 +12,33 @@ hidden while a device, not the mouse, moves the hand.
 from __future__ import annotations
 
 import logging
-from dataclasses import replace
-from typing import Any
 
 import glfw
 
 from app.config import load_config
 from app.devices.mouse import MouseDriver
+from app.host.local import LocalKiosk
+from app.host.protocol import KioskSim
+from app.host.remote_kiosk import RemoteKiosk
 from app.kiosk.controller import FrameResult, KioskController, open_controller
 from app.kiosk.idle import Input
 from app.kiosk.inputs import InputSwitch
 from app.kiosk.kiosk_config import KioskConfig
-from app.kiosk.operator import KeyPress, MenuView, key_from_glfw
+from app.kiosk.operator import MenuView, key_from_glfw
 from app.runtime import Snapshot
-from app.study.live import NoStudy
 from app.window.app import ExhibitApp, Options
 from app.window.backends import Event, Window
-from app.window.kiosk_process import KioskProcess
-from app.window.sim import InlineSim
 
 MENU_TITLE = "Operator"
 log = logging.getLogger("vcreature.kiosk")
 
 
-class KioskSim(InlineSim):
-    """The kiosk sim in this process: `InlineSim` over the controller's (replaceable) runtime,
-    with the visitor's `InputSwitch`."""
-
-    def __init__(self, controller: KioskController, switch: InputSwitch) -> None:
-        # Not InlineSim.__init__: the runtime is the controller's, and changes when it rebuilds.
-        self.controller = controller
-        self.switch = switch
-        self.mouse = switch.mouse
-        self.device = None
-        self.driver = None
-        self.study = NoStudy()
-        self.paused = False
-        self._last_t = -1.0
-        self.attach()
-        self.device_name = controller.device = switch.use(controller.device)
-
-    def attach(self) -> None:
-        """Let the (new) runtime's world show the mouse hand's target and feed the device loop."""
-        self.controller.runtime.world.set_pointer_target(self.mouse.target)
-        self.switch.attach(self.controller.runtime)
-
-    @property  # type: ignore[override]
-    def runtime(self) -> Any:
-        """The controller's runtime now."""
-        return self.controller.runtime
-
-    @property
-    def input_status(self) -> str:
-        """What drives the hand."""
-        return self.switch.status
-
-    @property
-    def mouse_drives(self) -> bool:
-        """The mouse moves the hand (no device, or the device is away): the cursor is shown."""
-        return not self.switch.using_device
-
-    @property
-    def initial_pointer(self) -> Any:
-        """Where a reset puts the hand."""
-        return self.controller.initial.pointer
-
-    def advance(self, dt: float) -> int:
-        """The controller's protected advance (step by step with a device)."""
-        return self.controller.advance_steps(dt) if self.switch.paced else self.controller.advance(dt)
-
-    def key(self, press: KeyPress) -> None:
-        """A key press, for the controller."""
-        self.controller.key(press)
-
-    def frame(self, inputs: list[Input]) -> list[FrameResult]:
-        """The controller's frame; a rebuilt runtime is attached, a chosen device started."""
-        result = self.controller.frame(inputs + self.switch.events())
-        if result.rebuilt:
-            self.attach()
-        if result.device is not None:
-            self.controller.device_started(self.switch.use(result.device))
-            self.device_name = self.controller.device
-            result = replace(result, device=self.device_name)
-        return [result]
-
-    def step(self) -> None:
-        """One protected control tick."""
-        self.controller.tick()
-
-    def set_paused(self, paused: bool) -> None:
-        """A kiosk never pauses."""
-
-    def close(self) -> None:
-        """Stop the device loop; the controller owns the runtime and closes it."""
-        self.switch.close()
-
-
 class KioskApp(ExhibitApp):
     """The exhibit window in kiosk operation (see the module docstring)."""
 
-    sim: KioskSim | KioskProcess
+    sim: KioskSim
 
-    def __init__(self, sim: KioskSim | KioskProcess, window: Window, options: Options | None = None) -> None:
+    def __init__(self, sim: KioskSim, window: Window, options: Options | None = None) -> None:
         super().__init__(sim, window, options)  # type: ignore[arg-type]
         self.inputs: list[Input] = []
         self.result: FrameResult | None = None
@@ -271,14 +196,14 @@ def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: b
     controller: KioskController | None = None
     try:
         if physics == "process":
-            sim: KioskSim | KioskProcess = KioskProcess(kiosk, profiles[0], profiles, devices, devices[0],
+            sim: KioskSim = RemoteKiosk(kiosk, profiles[0], profiles, devices, devices[0],
                                                         notifier_from_env(), verbose)
         else:
             config = load_config(profiles[0])
             switch = InputSwitch(MouseDriver(config.pointer.start), config.pointer)
             controller = open_controller(config, kiosk, inner=switch, profiles=profiles, devices=devices,
                                          echo_log=verbose)
-            sim = KioskSim(controller, switch)
+            sim = LocalKiosk(controller, switch)
     except BaseException:
         window.close()
         raise

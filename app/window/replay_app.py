@@ -1,16 +1,18 @@
 """`vcreature replay SESSION --window`: the exhibit window playing a recorded session.
 
 The window is the exhibit's own (`ExhibitApp`: the same renderer, overlay, cameras and aids),
-its sim a `ReplaySim` and its extra panel the `ReplayPanel`.  Keys beyond the exhibit's:
-Space play/pause, Left/Right 5 s back/forward (in the exhibit view; the orbit view keeps the
-arrows for the camera), Home/End, [ and ] slower/faster, period one tick forward while paused.
+its sim a `ReplayingSim` (`app.host.remote_replay.ReplaySim`) and its extra panel the
+`ReplayPanel`.  Keys beyond the exhibit's: Space play/pause, Left/Right 5 s back/forward (in
+the exhibit view; the orbit view keeps the arrows for the camera), Home/End, [ and ] slower/
+faster, period one tick forward while paused.
 """
 
 from __future__ import annotations
 
 import glfw
 
-from app.study.player import ReplaySim, manifest_title
+from app.host.protocol import ReplayingSim
+from app.host.remote_replay import ReplaySim
 from app.ui.replay_panel import JUMP_S, ReplayPanel
 from app.window.app import ExhibitApp, Options, run_in_window
 from app.window.backends import Event
@@ -19,11 +21,11 @@ from app.window.backends import Event
 class ReplayApp(ExhibitApp):
     """The exhibit window over a replayed session."""
 
-    sim: ReplaySim
+    sim: ReplayingSim
 
-    def __init__(self, sim: ReplaySim, window: object, options: Options | None = None) -> None:
+    def __init__(self, sim: ReplayingSim, window: object, options: Options | None = None) -> None:
         super().__init__(sim, window, options)  # type: ignore[arg-type]
-        self.panels.append(ReplayPanel(sim, manifest_title(sim.replay)))
+        self.panels.append(ReplayPanel(sim, sim.title))
 
     def set_paused(self, paused: bool) -> None:
         """Play or pause the replay."""
