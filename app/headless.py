@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import replace
-from pathlib import Path
 
 from app.config import Config, check_live, check_objects, load_config
 from app.runtime import Driver, Runtime, Snapshot
-from app.scenario import Scenario, ScenarioDriver, load_scenario
+from app.scenario import Scenario, ScenarioDriver
 from app.settings import SettingsError
 from app.world.scene import SpawnError
 
@@ -105,14 +104,3 @@ def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot
             yield runtime, runtime.tick()
     finally:
         runtime.close()
-
-
-def run_file(path: Path, profile: str | None = None, seed: int | None = None,
-             on_tick: Callable[[Runtime, Snapshot], None] | None = None) -> Scenario:
-    """Load and play a scenario file, calling `on_tick` after every tick."""
-    scenario = load_scenario(path)
-    config = configure(scenario, profile, seed)
-    for runtime, snapshot in play(scenario, config):
-        if on_tick is not None:
-            on_tick(runtime, snapshot)
-    return scenario

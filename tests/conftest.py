@@ -1,10 +1,14 @@
-"""Shared fixtures: scenario runs are cached per session, since several tests read one run."""
+"""Shared fixtures: scenario runs are cached per session, since several tests read one run; an Xvfb
+server for the tests that open a real window."""
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import subprocess
 import sys
+import time
 from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
@@ -59,3 +63,30 @@ def null_exhibit() -> Iterator[Callable[..., object]]:
     for exhibit, sim in made:
         exhibit.close()
         sim.close()
+
+
+def free_display() -> int:
+    """A display number no X server uses."""
+    for n in range(120, 220):
+        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
+            return n
+    pytest.skip("no free X display number")
+
+
+@pytest.fixture()
+def xvfb() -> Iterator[str]:
+    """An Xvfb server on a free display, started and stopped by the test."""
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (apt-get install xvfb xdotool)")
+    if shutil.which("xdotool") is None:
+        pytest.skip("xdotool is not installed (apt-get install xdotool)")
+    n = free_display()
+    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x640x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    for _ in range(100):
+        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
+            break
+        time.sleep(0.05)
+    yield f":{n}"
+    proc.terminate()
+    proc.wait(timeout=10)

@@ -64,14 +64,16 @@ def test_workspace_maps_position_velocity_and_force() -> None:
 def test_settings_tables_build_from_toml_shapes() -> None:
     """The device settings build through app/settings.py: empty table = defaults, bad key named."""
     from app.devices.coupling import coupling_for_pointer
-    from app.devices.loop import DeviceSettings
+    from app.devices.loop import LoopSettings
+    from app.devices.safety import SafetySettings
     from app.settings import SettingsError, build
 
-    settings = build(DeviceSettings, {"workspace": {"scale": 4.0}, "safety": {"ramp_time": 1.0}}, "x.toml")
-    assert settings.workspace.scale == 4.0 and settings.safety.ramp_time == 1.0
-    assert settings.safety.stale_after == 0.005 and settings.loop.rate_hz == 1000.0
+    safety = build(SafetySettings, {"ramp_time": 1.0}, "x.toml")
+    assert safety.ramp_time == 1.0 and safety.stale_after == 0.005
+    assert build(Workspace, {"scale": 4.0}, "x.toml").scale == 4.0
+    assert build(LoopSettings, {}, "x.toml").rate_hz == 1000.0
     with pytest.raises(SettingsError, match="safety.stale_afte"):
-        build(DeviceSettings, {"safety": {"stale_afte": 1.0}}, "x.toml")
+        build(SafetySettings, {"stale_afte": 1.0}, "x.toml", "safety")
     assert coupling_for_pointer(400.0, 1.0, 0.3).damping == pytest.approx(2.0 * (400.0 * 0.3) ** 0.5)
 
 

@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from app.kiosk.pin import MIN_ITERATIONS, hash_pin
-from tests.test_window import ROOT, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+from tests.test_window import ROOT, wait_for_window, xdo
 
 PIN = "2468"
 
@@ -48,7 +48,7 @@ def send_wm_delete(display: str, window: int) -> None:
         x11.XCloseDisplay(dpy)
 
 
-def test_kiosk_window_ignores_quit_keys_and_quits_from_the_menu(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
+def test_kiosk_window_ignores_quit_keys_and_quits_from_the_menu(xvfb: str, tmp_path: Path) -> None:
     """Esc, Alt+F4, Ctrl+Q, Ctrl+W and a close request leave the kiosk running; chord + PIN + Quit exits 0."""
     site = tmp_path / "kiosk.toml"
     site.write_text(f'[operator]\npin_hash = "{hash_pin(PIN, MIN_ITERATIONS)}"\n'

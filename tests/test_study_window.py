@@ -18,7 +18,7 @@ from app.render.offscreen import read_png
 from app.study.live import COMPLETE, STOPPED, StudySpec
 from app.study.replay import check
 from app.window.backends import Event, WindowUnavailable
-from tests.test_window import wait_for_file, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+from tests.test_window import wait_for_file, wait_for_window, xdo
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (640, 360)
@@ -266,7 +266,7 @@ def button_mask(img: np.ndarray) -> np.ndarray:
     return (b > 110) & (b - r > 60) & (g > 60) & (g < b) & (r < 110)
 
 
-def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(xvfb, tmp_path):  # noqa: F811
+def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(xvfb, tmp_path):
     """`vcreature study` in a real glfw window: clicking the panel's note field, typing and
     pressing Enter logs the marker; clicking Pause pauses; Esc closes and the session ends."""
     import os

@@ -4,12 +4,10 @@ real `vcreature run` window under Xvfb driven by xdotool."""
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import glfw
@@ -217,33 +215,6 @@ def test_screenshot_command_writes_a_frame(tmp_path: Path) -> None:
 
 
 # -- the real window under Xvfb ----------------------------------------------------------------
-def free_display() -> int:
-    """A display number no X server uses."""
-    for n in range(120, 220):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            return n
-    pytest.skip("no free X display number")
-
-
-@pytest.fixture()
-def xvfb() -> Iterator[str]:
-    """An Xvfb server on a free display, started and stopped by the test."""
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb is not installed (apt-get install xvfb xdotool)")
-    if shutil.which("xdotool") is None:
-        pytest.skip("xdotool is not installed (apt-get install xdotool)")
-    n = free_display()
-    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x640x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(100):
-        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            break
-        time.sleep(0.05)
-    yield f":{n}"
-    proc.terminate()
-    proc.wait(timeout=10)
-
-
 def xdo(display: str, *args: str) -> str:
     """Run xdotool on the display."""
     result = subprocess.run(["xdotool", *args], capture_output=True, text=True, timeout=30,

@@ -19,7 +19,7 @@ import pytest
 from app.config import load_config
 from app.render.camera import exhibit_camera
 from app.render.offscreen import read_png
-from tests.test_window import ROOT, wait_for_file, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+from tests.test_window import ROOT, wait_for_file, wait_for_window, xdo
 
 SIZE = (960, 540)
 #: Where the cursor waits before each attempt, relative to the apple as seen (px): from the
@@ -141,7 +141,7 @@ def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
 
 
 @pytest.mark.xfail(reason="not yet passing end to end under Xvfb on the software renderer", strict=False)
-def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
+def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:
     """Five presses on each apple from five sides lift it at least four times; a short swing
     throws the green apple over 25 cm from where the swing began (so at least 20 cm beyond where it
     was let go); R puts both apples back where the scene started them."""

@@ -49,17 +49,6 @@ class LoopSettings:
     realtime_spin: float = field(default=0.00005, metadata=rule(0.0, 0.01))
 
 
-@dataclass(frozen=True)
-class DeviceSettings:
-    """Everything about the device side a profile of the app may tune (every key has a default);
-    the coupling's spring comes from the pointer's settings (`coupling_for_pointer`)."""
-
-    gain: float = field(default=1.0, metadata=rule(0.0, 10.0))   # asked-for device gain (capped)
-    workspace: Workspace = Workspace()
-    safety: SafetySettings = SafetySettings()
-    loop: LoopSettings = LoopSettings()
-
-
 class Layout:
     """Named fields (name, size) in a flat block of doubles."""
 

@@ -128,15 +128,3 @@ class OrbitCamera:
         """Turn around the target by degrees; pitch stays within (-89, 89)."""
         self.yaw = (self.yaw + d_yaw) % 360.0
         self.pitch = float(np.clip(self.pitch + d_pitch, -89.0, 89.0))
-
-    def zoom(self, factor: float) -> None:
-        """Scale the distance (factor < 1 moves closer), kept within 0.2 m to 10 m."""
-        self.distance = float(np.clip(self.distance * factor, 0.2, 10.0))
-
-    def pan(self, dx: float, dy: float) -> None:
-        """Move the target in the view plane by metres (dx right, dy up)."""
-        yaw, pitch = math.radians(self.yaw), math.radians(self.pitch)
-        right = np.array([-math.sin(yaw), math.cos(yaw), 0.0])
-        up = np.array([-math.sin(pitch) * math.cos(yaw), -math.sin(pitch) * math.sin(yaw), math.cos(pitch)])
-        t = np.asarray(self.target) + dx * right + dy * up
-        self.target = (float(t[0]), float(t[1]), float(t[2]))

@@ -246,10 +246,6 @@ class Renderer:
         key = f"box:{h}"
         return self._mesh(key, lambda: meshes.rounded_box(h, min(0.9 * min(h), 0.045)))
 
-    def mesh_triangles(self) -> dict[str, int]:
-        """Triangle count of every uploaded mesh, the skin's under "skin" (for checks and budgets)."""
-        return {"skin": self._skin.triangles, **{k: m.triangles for k, m in self._meshes.items()}}
-
     # -- static scenery --------------------------------------------------------------------
     def _fit_light(self) -> np.ndarray:
         """Light view-projection (4, 4) of an orthographic shadow camera covering SHADOW_BOX."""

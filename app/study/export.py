@@ -152,9 +152,4 @@ def read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
         return header, list(reader)
 
 
-def check_session_path(session: str | Path) -> None:
-    """Raise SessionError early for a path that is not a session."""
-    open_session(session).close()
-
-
 __all__ = ["FORMATS", "TABLES", "ExportError", "SessionError", "export", "read_csv", "out_files"]
