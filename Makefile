@@ -21,10 +21,10 @@ test: $(STAMP)
 	$(BIN)/python -m pytest -q -rs
 
 bench: $(STAMP)
-	$(BIN)/python -m app.bench
-	$(BIN)/python -m app.window.bench
-	$(BIN)/python -m app.devices.bench
-	$(BIN)/python -m app.study.bench
+	$(BIN)/python -m app.entry.bench
+	$(BIN)/python -m app.entry.window_bench
+	$(BIN)/python -m app.entry.devices_bench
+	$(BIN)/python -m app.entry.study_bench
 
 # Rebuild the creature's skin mesh (assets/creature_skin.npz) after changing assets/creature.toml.
 skin: $(STAMP)

@@ -3,6 +3,6 @@
 import sys
 
 if __name__ == "__main__":  # a spawned child importing this module must not run the command line
-    from app.cli import main
+    from app.entry.cli import main
 
     sys.exit(main())

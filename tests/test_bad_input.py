@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from app.cli import main
+from app.entry.cli import main
 
 EXISTING_TRACE = '{"t":0.02,"old":true}\n'
 

@@ -7,7 +7,7 @@ import json
 
 from conftest import SCENARIOS, vcreature
 
-from app.cli import Progress
+from app.entry.terminal import Progress
 
 
 class FakeTerminal(io.StringIO):
@@ -18,7 +18,7 @@ class FakeTerminal(io.StringIO):
 def test_progress_bar_shows_on_a_terminal_only() -> None:
     terminal, pipe = FakeTerminal(), io.StringIO()
     for stream in (terminal, pipe):
-        bar = Progress(10.0, stream)
+        bar = Progress(10.0, "scenario", stream)
         for t in (0.0, 5.0, 10.0):
             bar.update(t)
         bar.close()

@@ -169,8 +169,8 @@ def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None
 
 def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
     """`vcreature devices` with nothing plugged in: says so, exit 0."""
-    from app.cli import main
     from app.devices import hid as hidmod
+    from app.entry.cli import main
 
     backend = hidmod._hid()  # hidraw on Linux
     monkeypatch.setattr(backend, "enumerate", lambda *args: [])
@@ -182,7 +182,7 @@ def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys
 
 def test_devices_test_runs_the_simulated_device_and_stops_at_zero_force(capsys: pytest.CaptureFixture) -> None:
     """`vcreature devices --test simulated`: live readings with the force, zero force at the end."""
-    from app.cli import main
+    from app.entry.cli import main
 
     assert main(["devices", "--test", "simulated", "--seconds", "0.6"]) == 0
     out = capsys.readouterr().out
@@ -192,7 +192,7 @@ def test_devices_test_runs_the_simulated_device_and_stops_at_zero_force(capsys: 
 
 def test_bad_device_name_is_one_message_and_exit_2(capsys: pytest.CaptureFixture) -> None:
     """`vcreature run --device nosuch` and `devices --test nosuch`: the choices, exit 2, no window."""
-    from app.cli import main
+    from app.entry.cli import main
 
     for argv in (["run", "--device", "nosuch", "--backend", "null"], ["devices", "--test", "nosuch"]):
         assert main(argv) == 2

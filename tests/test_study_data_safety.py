@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from app.cli import main
+from app.entry.cli import main
 from app.study.session import new_session_dir, run_headless
 
 ROOT = Path(__file__).resolve().parents[1]

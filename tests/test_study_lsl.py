@@ -74,7 +74,7 @@ def test_markers_and_focus_reach_an_lsl_inlet(tmp_path):
 
 def test_lsl_without_pylsl_is_a_clear_error(tmp_path):
     (tmp_path / "lsl.toml").write_text(PROTOCOL, encoding="utf-8")
-    code = ("import sys; sys.modules['pylsl'] = None; from app.cli import main; "
+    code = ("import sys; sys.modules['pylsl'] = None; from app.entry.cli import main; "
             f"sys.exit(main(['study', '--participant', 'P12', '--protocol', {str(tmp_path / 'lsl.toml')!r}, "
             f"'--headless', '--lsl', '--sessions', {str(tmp_path / 'sessions')!r}]))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60)

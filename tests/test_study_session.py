@@ -230,8 +230,8 @@ def test_crash_mid_session_keeps_rows_and_can_be_closed_and_exported(files, tmp_
 
 def test_rendered_video_has_the_frames_and_size_asked_for(session, tmp_path):
     pytest.importorskip("imageio_ffmpeg")
+    from app.entry.video import count_frames, render_video
     from app.render.common import RenderUnavailable
-    from app.study.video import count_frames, render_video
 
     out = tmp_path / "clip.mp4"
     try:

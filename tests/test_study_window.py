@@ -84,7 +84,7 @@ def video_frame(session: Path, t: float, out: Path) -> np.ndarray:
     """The one frame `render-video` makes of the tick at `t` (50 fps: one frame per tick)."""
     import imageio_ffmpeg
 
-    from app.study.video import render_video
+    from app.entry.video import render_video
 
     render_video(session, out, t, t + 0.02, SIZE, 50.0, progress=False)
     reader = imageio_ffmpeg.read_frames(str(out))

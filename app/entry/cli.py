@@ -8,36 +8,11 @@ from pathlib import Path
 
 from app.bounds import MAX_DURATION
 from app.devices.base import DeviceError
+from app.entry.terminal import Progress, os_error_line, parse_size
 from app.render.common import RenderUnavailable
 from app.settings import SettingsError
 
 DEMO = Path(__file__).resolve().parents[1] / "config" / "scenarios" / "demo.toml"
-
-
-class Progress:
-    """A one-line progress bar on a terminal (nothing when output is not a terminal)."""
-
-    def __init__(self, total: float, stream: object = sys.stderr) -> None:
-        self.total = total
-        self.stream = stream
-        self.enabled = total > 3.0 and getattr(stream, "isatty", lambda: False)()
-        self.shown = -1
-
-    def update(self, done: float) -> None:
-        """Redraw when the percentage changes."""
-        if not self.enabled:
-            return
-        percent = int(100 * done / self.total)
-        if percent != self.shown:
-            self.shown = percent
-            bar = "#" * (percent // 4)
-            self.stream.write(f"\r[{bar:<25}] {percent:3d}%  t={done:6.2f}s")  # type: ignore[attr-defined]
-            self.stream.flush()  # type: ignore[attr-defined]
-
-    def close(self) -> None:
-        """End the line."""
-        if self.enabled:
-            self.stream.write("\n")  # type: ignore[attr-defined]
 
 
 def cmd_scenario(args: argparse.Namespace) -> int:
@@ -54,26 +29,13 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         raise SettingsError(str(out), "", "is a directory; --trace needs a file path")
     if not out.parent.is_dir():
         raise SettingsError(str(out), "", f"its folder {out.parent} does not exist")
-    progress = Progress(scenario.duration)
+    progress = Progress(scenario.duration, f"scenario {Path(args.file).name}")
     with whole_file(out) as handle:  # a run that fails part-way leaves an existing trace as it was
         for runtime, snapshot in play(scenario, config):
             write_line(handle, trace_line(snapshot, runtime.world.creature, runtime.driver.markers_now))
             progress.update(snapshot.state.t)
     progress.close()
     return 0
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """'1280x720' to (1280, 720); anything else is a SettingsError naming the flag."""
-    try:
-        if not text.isascii():
-            raise ValueError(text)
-        width, height = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise SettingsError("--size", "", f"{text!r} is not WIDTHxHEIGHT, e.g. 1280x720") from None
-    if not (16 <= width <= 8192 and 16 <= height <= 8192):
-        raise SettingsError("--size", "", f"{text!r}: width and height must be 16 to 8192 pixels")
-    return width, height
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -142,13 +104,6 @@ def run_headless(args: argparse.Namespace) -> int:
     return 0
 
 
-def os_error_line(error: OSError) -> str:
-    """An operating-system error as one line naming the file: `PATH: what went wrong`."""
-    where = error.filename if error.filename is not None else "a file"
-    also = f" -> {error.filename2}" if getattr(error, "filename2", None) else ""
-    return f"{where}{also}: {error.strerror or error}"
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point: parse the command line and run; bad input exits with code 2."""
     from app import arguments
@@ -200,10 +155,10 @@ def main(argv: list[str] | None = None) -> int:
                    help="decode raw reports (hex, report id first) with profile NAME (or vvvv:pppp): "
                         "one JSON line each, axes in the device's own counts")
     p.set_defaults(func=cmd_devices)
-    from app.study.commands import add_commands as add_study_commands
+    from app.entry.study_commands import add_commands as add_study_commands
 
     add_study_commands(sub)
-    from app.kiosk.commands import add_commands as add_kiosk_commands
+    from app.entry.kiosk_commands import add_commands as add_kiosk_commands
 
     add_kiosk_commands(sub)
     args = parser.parse_args(argv)

@@ -1,4 +1,4 @@
-"""`python -m app.devices.bench`: the device loop's timing while the window renders and the physics runs.
+"""`python -m app.entry.devices_bench`: the device loop's timing while the window renders and the physics runs.
 
 Opens the exhibit window as `vcreature run --device simulated` does (glfw, under Xvfb when
 there is no display: a server is started on a free display number; the overlay shown; the
@@ -116,9 +116,9 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the options, start Xvfb when needed, run the bench and print the figures."""
-    from app.window.bench import bench_display
+    from app.entry.window_bench import bench_display
 
-    parser = argparse.ArgumentParser(prog="python -m app.devices.bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m app.entry.devices_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT")
     parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
     parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))

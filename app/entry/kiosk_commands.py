@@ -75,7 +75,7 @@ def cmd_kiosk(args: argparse.Namespace) -> int:
     """Run the kiosk: the exhibit window until the operator quits; with --headless, simulated
     visitors for --seconds of simulated time."""
     if not args.headless:
-        from app.cli import parse_size
+        from app.entry.terminal import parse_size
         from app.window.kiosk_app import run_kiosk_window
 
         width, height = parse_size(args.size)
@@ -158,14 +158,3 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--physics", default="process", choices=("process", "inline"),
                    help="the simulation in its own process (default) or in the window's")
     p.set_defaults(func=cmd_kiosk)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """`python -m app.kiosk.commands ...` is `vcreature ...` (one place turns bad input into exit 2)."""
-    from app.cli import main as cli_main
-
-    return cli_main(argv)
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -1,4 +1,4 @@
-"""`python -m app.study.bench`: what session logging costs, and how fast a session replays.
+"""`python -m app.entry.study_bench`: what session logging costs, and how fast a session replays.
 
 Two runtimes play a scripted hand (wave, dropped apple) side by side in one process, one bare and one recorded
 into a session database (schedule, input record, tick log, writer thread), in alternating

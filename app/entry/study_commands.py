@@ -31,6 +31,7 @@ Handler = Callable[[argparse.Namespace], int]
 
 def _errors() -> tuple[type[BaseException], ...]:
     """The errors that mean bad input (exit 2), not a bug."""
+    from app.entry.video import VideoError
     from app.render.common import RenderUnavailable
     from app.scenario import ScenarioError
     from app.study.export import ExportError
@@ -38,7 +39,6 @@ def _errors() -> tuple[type[BaseException], ...]:
     from app.study.report import ReportError
     from app.study.store import SessionError
     from app.study.streams import StreamsUnavailable
-    from app.study.video import VideoError
 
     return (SettingsError, SessionError, ExportError, ReportError, VideoError, ReplayError, ScenarioError,
             RenderUnavailable, StreamsUnavailable, sqlite3.DatabaseError)
@@ -53,7 +53,7 @@ def guarded(handler: Handler) -> Handler:
             print(f"vcreature {getattr(args, 'command', 'study')}: {error}", file=sys.stderr)
             return 2
         except OSError as error:  # a folder that cannot be written, a file in the way, a full disk
-            from app.cli import os_error_line
+            from app.entry.terminal import os_error_line
 
             print(f"vcreature {getattr(args, 'command', 'study')}: {os_error_line(error)}", file=sys.stderr)
             return 2
@@ -97,9 +97,9 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 def _study_window(args: argparse.Namespace, protocol_path: Path, root: Path) -> int:
     """The windowed session: the exhibit window with the experimenter panel; prints the folder."""
-    from app.cli import parse_size
     from app.devices.base import DeviceError
     from app.devices.choice import choose_device
+    from app.entry.terminal import parse_size
     from app.host.child import StartError
     from app.study.live import StudySpec
     from app.study.store import SessionError
@@ -161,13 +161,13 @@ def cmd_replay(args: argparse.Namespace) -> int:
     """Re-simulate a session headless; with --check compare with the log (exit 1 on any difference)."""
     import time
 
+    from app.entry.terminal import Progress
     from app.study.replay import Replay, check
-    from app.study.video import Progress
 
     if args.window:
         if args.check:
             raise SettingsError("--window", "", "plays the session to watch; leave --check out (or --window)")
-        from app.cli import parse_size
+        from app.entry.terminal import parse_size
         from app.study.store import database_path
         from app.window.replay_app import run_replay_window
 
@@ -212,7 +212,7 @@ def _size(text: str) -> tuple[int, int]:
 
 def cmd_render_video(args: argparse.Namespace) -> int:
     """Render a session to MP4 offline."""
-    from app.study.video import render_video
+    from app.entry.video import render_video
 
     path, frames = render_video(args.session, Path(args.out), args.start, args.end, _size(args.size), args.fps,
                                 args.overlay, args.force)

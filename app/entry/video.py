@@ -13,10 +13,11 @@ from __future__ import annotations
 import os
 import sys
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 import numpy as np
 
+from app.entry.terminal import Progress
 from app.study.replay import Replay
 from app.study.store import SessionError
 
@@ -25,30 +26,6 @@ FFMPEG_HINT = "render-video needs the imageio-ffmpeg package (pip install imagei
 
 class VideoError(Exception):
     """A video that cannot be made as asked (bad range or size, output exists, no encoder)."""
-
-
-class Progress:
-    """A one-line progress bar on a terminal; silent when the stream is not one."""
-
-    def __init__(self, total: int, label: str, stream: IO[str] | None = None) -> None:
-        stream = stream if stream is not None else sys.stderr  # the stderr of now, not of the import
-        self.total, self.label, self.stream = max(total, 1), label, stream
-        self.enabled = bool(getattr(stream, "isatty", lambda: False)())
-        self.shown = -1
-
-    def update(self, done: int) -> None:
-        """Redraw when the percentage changes."""
-        percent = int(100 * done / self.total)
-        if self.enabled and percent != self.shown:
-            self.shown = percent
-            self.stream.write(f"\r{self.label} [{'#' * (percent // 4):<25}] {percent:3d}%")
-            self.stream.flush()
-
-    def close(self) -> None:
-        """End the line."""
-        if self.enabled:
-            self.stream.write("\n")
-            self.stream.flush()
 
 
 def time_bar(image: np.ndarray, share: float) -> np.ndarray:

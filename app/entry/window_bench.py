@@ -1,4 +1,4 @@
-"""`python -m app.window.bench`: the exhibit window's frame rate with the overlay shown.
+"""`python -m app.entry.window_bench`: the exhibit window's frame rate with the overlay shown.
 
 Opens the real window (glfw; under Xvfb when there is no display: the bench starts one on a
 free display number itself) with the overlay shown (F1) and the physics in its own process,
@@ -163,7 +163,7 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the options, start Xvfb when needed, run the bench and print the figures."""
-    parser = argparse.ArgumentParser(prog="python -m app.window.bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m app.entry.window_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT (1920x1080 on a GPU)")
     parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
     parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))

@@ -2,6 +2,6 @@
 
 import sys
 
-from app.study.commands import main
+from app.entry.study_commands import main
 
 sys.exit(main())
