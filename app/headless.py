@@ -12,15 +12,22 @@ from app.settings import SettingsError
 from app.world.scene import SpawnError
 
 
-def configure(scenario: Scenario, profile: str | None = None, seed: int | None = None) -> Config:
-    """The config a scenario runs with: profile (CLI over file), `[set]`, then the seed."""
-    config = load_config(profile or scenario.profile)
-    if scenario.set:
+def resolve_config(profile: str | None, scenario: Scenario | None, seed: int | None) -> Config:
+    """The one way a run's config is set up: the profile, a scenario's `[set]`, then the seed
+    (None: the profile's); checked against the scenario (`check_scenario`)."""
+    config = load_config(profile)
+    if scenario is not None and scenario.set:
         config = config.with_overrides(scenario.set, f"{scenario.source} [set]")
-    chosen = seed if seed is not None else scenario.seed
-    config = replace(config, seed=chosen) if chosen is not None else config
-    check_scenario(scenario, config)
+    if seed is not None:
+        config = replace(config, seed=seed)
+    if scenario is not None:
+        check_scenario(scenario, config)
     return config
+
+
+def configure(scenario: Scenario, profile: str | None = None, seed: int | None = None) -> Config:
+    """The config a scenario runs with: profile (CLI over file), `[set]`, then the seed (CLI over file)."""
+    return resolve_config(profile or scenario.profile, scenario, seed if seed is not None else scenario.seed)
 
 
 def check_scenario(scenario: Scenario, config: Config) -> None:
@@ -91,14 +98,18 @@ def start_runtime(scenario: Scenario | None, config: Config, driver: Driver) -> 
         raise SettingsError(source, key, str(error)) from None
 
 
-def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot]]:
-    """Yield the runtime and its snapshot at t=0 and after every control tick to the end."""
+def scenario_runtime(scenario: Scenario, config: Config) -> Runtime:
+    """The runtime a scenario starts: its objects, its inputs driving, the hand where they start it."""
     driver = ScenarioDriver(scenario, config.pointer.start)
     runtime = start_runtime(scenario, config, driver)
+    runtime.world.place_pointer(driver.target(0.0))
+    return runtime
+
+
+def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot]]:
+    """Yield the runtime and its snapshot at t=0 and after every control tick to the end."""
+    runtime = scenario_runtime(scenario, config)
     try:
-        start = driver.target(0.0)
-        runtime.world.set_pointer_target(start)
-        runtime.physics.resetBasePositionAndOrientation(runtime.world.pointer.body_id, list(start), [0, 0, 0, 1])
         ticks = round(scenario.duration / config.physics.control_dt)
         for _ in range(ticks):
             yield runtime, runtime.tick()

@@ -178,6 +178,13 @@ def merge(base: dict[str, Any], overlay: Mapping[str, Any]) -> dict[str, Any]:
     return merged
 
 
+def get_dotted(node: Any, dotted: str) -> Any:
+    """The value at a dotted key ('mind.t_look') of a plain dict or a settings dataclass (a Config)."""
+    for part in dotted.split("."):
+        node = node[part] if isinstance(node, Mapping) else getattr(node, part)
+    return node
+
+
 def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> dict[str, Any]:
     """A copy of `data` with the value at a dotted key replaced (tables created as needed)."""
     head, _, rest = dotted.partition(".")

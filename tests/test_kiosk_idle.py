@@ -9,11 +9,12 @@ import numpy as np
 import pytest
 
 from app.config import load_config
-from app.kiosk.controller import KioskDriver, dotted_value
+from app.kiosk.controller import KioskDriver
 from app.kiosk.idle import IdleBehaviour, IdleMonitor, Input
 from app.kiosk.kiosk_config import load_kiosk_config
 from app.kiosk.reset import RESET_OVERRIDES, InitialScene, SceneReset
 from app.runtime import Runtime
+from app.settings import get_dotted
 from app.world.state import ContactReading, WorldState
 
 IDLE = load_kiosk_config().idle
@@ -80,10 +81,10 @@ def test_driver_restores_config_it_changed() -> None:
         runtime.tick()
         assert runtime.config.attention.k_T == config.attention.k_T
         for key, value in RESET_OVERRIDES.items():
-            assert dotted_value(runtime.config, key) == value
+            assert get_dotted(runtime.config, key) == value
         driver.reset = None
         runtime.tick()
         for key in RESET_OVERRIDES:
-            assert dotted_value(runtime.config, key) == dotted_value(config, key)
+            assert get_dotted(runtime.config, key) == get_dotted(config, key)
     finally:
         runtime.close()

@@ -28,7 +28,7 @@ from app.kiosk.notify import Heartbeat, NullNotifier, watchdog_interval
 from app.kiosk.operator import KeyPress, MenuView, OperatorMenu, is_quit_key
 from app.kiosk.reset import InitialScene, SceneReset, joint_deviation_deg, restored
 from app.runtime import Driver, NoInput, Runtime
-from app.settings import SettingsError
+from app.settings import SettingsError, get_dotted
 from app.world.scene import World
 
 log = logging.getLogger("vcreature.kiosk")
@@ -37,14 +37,6 @@ MAX_CRASHES = 5
 CRASH_WINDOW = 60.0
 #: A body not yet home after the settle time is given this much longer (s) before the runtime is rebuilt.
 SETTLE_GRACE = 1.0
-
-
-def dotted_value(config: Config, key: str) -> Any:
-    """The value of a dotted key ('mind.t_look') in a Config."""
-    node: Any = config
-    for part in key.split("."):
-        node = node[part] if isinstance(node, Mapping) else getattr(node, part)
-    return node
 
 
 class KioskDriver:
@@ -74,7 +66,7 @@ class KioskDriver:
         return self.mode == "active"
 
     def _base_value(self, world: World, key: str) -> Any:
-        return self._base[key] if key in self._base else dotted_value(world.config, key)
+        return self._base[key] if key in self._base else get_dotted(world.config, key)
 
     def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
         """Run whoever has the hand now; return config changes (the visitor's and the kiosk's)."""
@@ -90,7 +82,7 @@ class KioskDriver:
                 wanted = dict(self.idle.overrides(lambda key: self._base_value(world, key)))
         for key, value in wanted.items():
             if key not in self._base:
-                self._base[key] = dotted_value(world.config, key)
+                self._base[key] = get_dotted(world.config, key)
             if self._applied.get(key) != value:
                 changes[key] = self._applied[key] = value
         for key in [k for k in self._applied if k not in wanted]:

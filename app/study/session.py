@@ -19,15 +19,15 @@ import signal
 import sys
 import time
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 import app
-from app.config import Config, ObjectSpec, load_config
-from app.headless import check_scenario
+from app.config import Config, ObjectSpec
+from app.headless import resolve_config
 from app.runtime import Driver, NoInput, Runtime, Snapshot
 from app.scenario import Scenario, ScenarioDriver, load_scenario
 from app.settings import SettingsError, to_plain
@@ -99,9 +99,7 @@ def build_runtime(setup: Setup, driver: Driver) -> Runtime:
     """A runtime as a session starts it: the config, the objects, and the hand put at its start."""
     runtime = Runtime(setup.config, setup.objects, driver)
     if setup.start_pointer is not None:
-        start = list(setup.start_pointer)
-        runtime.world.set_pointer_target(start)
-        runtime.physics.resetBasePositionAndOrientation(runtime.world.pointer.body_id, start, [0, 0, 0, 1])
+        runtime.world.place_pointer(setup.start_pointer)
     return runtime
 
 
@@ -369,16 +367,10 @@ def _version(module: str) -> str:
 def setup_for(protocol: Protocol, scenario: Scenario | None, seed: int | None = None) -> Setup:
     """The config and objects a session runs with: the protocol's profile, a scenario's `[set]` and
     objects, then the seed (--seed over the protocol's); the hand starts where the scenario puts it."""
-    config = load_config(protocol.profile)
-    if scenario is not None and scenario.set:
-        config = config.with_overrides(scenario.set, f"{scenario.source} [set]")
-    chosen = seed if seed is not None else protocol.seed
-    if chosen is not None:
-        config = replace(config, seed=chosen)
+    config = resolve_config(protocol.profile, scenario, seed if seed is not None else protocol.seed)
     objects = None
     start = None
     if scenario is not None:
-        check_scenario(scenario, config)
         objects = scenario.objects
         start = tuple(float(v) for v in ScenarioDriver(scenario, config.pointer.start).target(0.0))
     return Setup(config, objects, start)

@@ -28,7 +28,7 @@ from imgui_bundle import imgui, implot
 
 from app.config import CONFIG_DIR, Config, load_config
 from app.runtime import Snapshot
-from app.settings import SettingsError
+from app.settings import SettingsError, get_dotted
 from app.ui.colors import T_LOOK_COL, T_TOUCH_COL, item_color
 
 HISTORY_S = 10.0
@@ -119,14 +119,6 @@ def item_label(kind: str, name: str, part: str) -> str:
 def col32(rgba: tuple[float, float, float, float]) -> int:
     """An ImGui packed colour from floats."""
     return imgui.color_convert_float4_to_u32(imgui.ImVec4(*rgba))
-
-
-def get_dotted(plain: Mapping[str, Any], dotted: str) -> Any:
-    """The value of a dotted key in a plain config dict."""
-    node: Any = plain
-    for part in dotted.split("."):
-        node = node[part]
-    return node
 
 
 def tuning_values(config: Config) -> dict[str, float]:

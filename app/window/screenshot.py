@@ -24,17 +24,13 @@ def play_to(scenario_path: Path | None, at: float, profile: str | None = None,
     """A runtime advanced to `at` seconds (a scenario's events, or nobody at the exhibit) and the
     snapshots of the last 10 s.  The caller closes the runtime."""
     from app.config import load_config
-    from app.headless import configure
-    from app.scenario import ScenarioDriver, load_scenario
+    from app.headless import configure, scenario_runtime
+    from app.scenario import load_scenario
 
     if scenario_path is not None:
         scenario = load_scenario(scenario_path)
         config = configure(scenario, profile, seed)
-        driver = ScenarioDriver(scenario, config.pointer.start)
-        runtime = Runtime(config, scenario.objects, driver)
-        start = driver.target(0.0)
-        runtime.world.set_pointer_target(start)
-        runtime.physics.resetBasePositionAndOrientation(runtime.world.pointer.body_id, list(start), [0, 0, 0, 1])
+        runtime = scenario_runtime(scenario, config)
     else:
         config = load_config(profile)
         runtime = Runtime(config)
