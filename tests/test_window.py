@@ -280,3 +280,24 @@ def test_real_window_under_xvfb(xvfb: str, tmp_path: Path) -> None:
     assert panel_mask(left[15:80, 700:940]).mean() > 0.4  # the Tuning panel, top right
     xs = [np.nonzero(hand_mask(img[:, 300:680]))[1].mean() for img in (left, right)]
     assert xs[1] > xs[0] + 30, f"the hand did not follow the mouse: {xs}"
+
+
+def test_key_table_binds_over_the_base_and_falls_through() -> None:
+    """A key bound later wins while its condition holds, else the earlier binding runs; repeats and
+    typing only reach the bindings that take them (Tab while typing in a field does nothing)."""
+    from app.window.keys import InputMap
+
+    done: list[str] = []
+    keys = InputMap()
+    orbit = [False]
+    keys.bind(glfw.KEY_LEFT, lambda: done.append("turn"), "turn", repeat=True, when=lambda: orbit[0])
+    keys.bind(glfw.KEY_LEFT, lambda: done.append("seek"), "seek", when=lambda: not orbit[0])
+    keys.bind(glfw.KEY_F1, lambda: done.append("overlay"), "overlay", typing=True)
+    keys.bind(glfw.KEY_TAB, lambda: done.append("overlay"), "overlay")
+    assert keys.press(glfw.KEY_LEFT, first=True) and done == ["seek"]
+    assert not keys.press(glfw.KEY_LEFT, first=False)  # seeking takes no repeats
+    orbit[0] = True
+    assert keys.press(glfw.KEY_LEFT, first=False) and done == ["seek", "turn"]
+    assert not keys.press(glfw.KEY_TAB, first=True, typing=True)
+    assert keys.press(glfw.KEY_F1, first=True, typing=True) and done[-1] == "overlay"
+    assert not keys.press(glfw.KEY_Q, first=True)

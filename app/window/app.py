@@ -44,6 +44,7 @@ from app.study.live import StudySpec
 from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
+from app.window.keys import InputMap
 from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
@@ -52,6 +53,9 @@ SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
 #: Shown to visitors in the exhibit view when nobody has moved the mouse for HINT_AFTER_S.
 HINT = "Move the mouse: the blue hand is yours. Press on an apple to take it."
 HINT_AFTER_S = 20.0
+#: Degrees of (yaw, pitch) an arrow key turns the orbit camera by.
+ORBIT_KEYS = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
+              glfw.KEY_DOWN: (0.0, -3.0)}
 #: Shown at the top while simulated time stands still (Space), overlay or not.
 PAUSED_CAPTION = "Paused - press Space to go on"
 
@@ -169,6 +173,8 @@ class ExhibitApp:
         self.overlay: Any = None
         self.gui: Any = None
         self._init_overlay()
+        self.keys = InputMap()
+        self.bind_keys()
 
     def _init_overlay(self) -> None:
         """Create the overlay and its moderngl ImGui renderer."""
@@ -193,7 +199,7 @@ class ExhibitApp:
         """Route events to the overlay, the keys and the mouse hand."""
         from imgui_bundle import imgui
 
-        from app.ui.platform import feed
+        from app.window.imgui_platform import feed
 
         io = imgui.get_io()
         for event in events:
@@ -207,14 +213,7 @@ class ExhibitApp:
             if event.kind == "close":
                 self.window.request_close()
             elif event.kind == "key" and event.action in (glfw.PRESS, glfw.REPEAT):
-                if event.key == glfw.KEY_F1 or (event.key == glfw.KEY_TAB and not gui_keys):
-                    if event.action == glfw.PRESS:
-                        self.overlay_shown = not self.overlay_shown
-                elif event.key == glfw.KEY_F2:
-                    if event.action == glfw.PRESS:
-                        self.panels_shown = not self.panels_shown
-                elif not gui_keys:
-                    self._key(event)
+                self.keys.press(event.key, event.action == glfw.PRESS, typing=gui_keys)
             elif event.kind == "move":
                 if self._right_drag is not None and self.orbit_view:
                     x0, y0 = self._right_drag
@@ -271,27 +270,42 @@ class ExhibitApp:
         if self._cursor_seen is None or time.perf_counter() - self._last_move < 1.0:
             self._cursor_seen = (x, y)
 
-    def _key(self, event: Event) -> None:
-        """The exhibit's keys (see the module docstring)."""
-        key, press = event.key, event.action == glfw.PRESS
-        if key == glfw.KEY_ESCAPE and press:
-            self.window.request_close()
-        elif key == glfw.KEY_O and press:
-            self.orbit_view = not self.orbit_view
-        elif key == glfw.KEY_SPACE and press:
-            self.set_paused(not self.paused)
-        elif key == glfw.KEY_PERIOD and self.paused:
-            self.step_once = True
-        elif key == glfw.KEY_V and press:
-            self.aids_shown = not self.aids_shown
-        elif key == glfw.KEY_F12 and press:
-            self.screenshot()
-        elif key == glfw.KEY_R and press:
-            self.reset_scene()
-        elif self.orbit_view and key in (glfw.KEY_LEFT, glfw.KEY_RIGHT, glfw.KEY_UP, glfw.KEY_DOWN):
-            d = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
-                 glfw.KEY_DOWN: (0.0, -3.0)}[key]
-            self.orbit.orbit(*d)
+    def bind_keys(self) -> None:
+        """The exhibit's keys (see the module docstring), as one table."""
+        keys = self.keys
+        keys.bind(glfw.KEY_F1, self.toggle_overlay, "show or hide the operator overlay", typing=True)
+        keys.bind(glfw.KEY_TAB, self.toggle_overlay, "show or hide the operator overlay")
+        keys.bind(glfw.KEY_F2, self.toggle_panels, "show or hide the extra panels (a study's)", typing=True)
+        keys.bind(glfw.KEY_ESCAPE, self.window.request_close, "quit")
+        keys.bind(glfw.KEY_O, self.toggle_orbit, "exhibit or orbit camera")
+        keys.bind(glfw.KEY_SPACE, lambda: self.set_paused(not self.paused), "pause or go on")
+        keys.bind(glfw.KEY_PERIOD, self.step_tick, "one control tick", repeat=True, when=lambda: self.paused)
+        keys.bind(glfw.KEY_V, self.toggle_aids, "show or hide the visual aids")
+        keys.bind(glfw.KEY_F12, self.screenshot, "save a screenshot")
+        keys.bind(glfw.KEY_R, self.reset_scene, "put the scene back as it started")
+        for key, (yaw, pitch) in ORBIT_KEYS.items():
+            keys.bind(key, lambda yaw=yaw, pitch=pitch: self.orbit.orbit(yaw, pitch), "turn the orbit camera",
+                      repeat=True, when=lambda: self.orbit_view)
+
+    def toggle_overlay(self) -> None:
+        """F1 / Tab: the operator overlay."""
+        self.overlay_shown = not self.overlay_shown
+
+    def toggle_panels(self) -> None:
+        """F2: the extra panels."""
+        self.panels_shown = not self.panels_shown
+
+    def toggle_orbit(self) -> None:
+        """O: the exhibit camera or the orbit camera."""
+        self.orbit_view = not self.orbit_view
+
+    def toggle_aids(self) -> None:
+        """V: the visual aids."""
+        self.aids_shown = not self.aids_shown
+
+    def step_tick(self) -> None:
+        """Period: one control tick at the next frame (while paused)."""
+        self.step_once = True
 
     def reset_scene(self) -> None:
         """R: the apples and the hand glide home and the body relaxes (the kiosk's reset); the

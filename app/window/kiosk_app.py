@@ -48,6 +48,9 @@ class KioskApp(ExhibitApp):
         self._cursor_shown: bool | None = None
         self._show_cursor()
 
+    def bind_keys(self) -> None:
+        """None of the window's own: every key press goes to the controller (`handle`)."""
+
     def _show_cursor(self) -> None:
         """The cursor is shown only while the mouse is the input device (a device that went away
         leaves the hand to the mouse: the cursor comes back)."""

@@ -15,7 +15,6 @@ from app.host.protocol import ReplayingSim
 from app.host.remote_replay import ReplaySim
 from app.ui.replay_panel import JUMP_S, ReplayPanel
 from app.window.app import ExhibitApp, Options, run_in_window
-from app.window.backends import Event
 
 
 class ReplayApp(ExhibitApp):
@@ -32,24 +31,19 @@ class ReplayApp(ExhibitApp):
         self.sim.set_paused(paused)
         self.paused = self.sim.paused
 
-    def _key(self, event: Event) -> None:
-        """The replay's keys, then the exhibit's."""
-        key, press = event.key, event.action == glfw.PRESS
-        sim = self.sim
-        if key == glfw.KEY_SPACE and press:
-            self.set_paused(not sim.paused)
-        elif key == glfw.KEY_PERIOD and sim.paused:
-            sim.step()
-        elif key in (glfw.KEY_LEFT, glfw.KEY_RIGHT) and not self.orbit_view:
-            sim.seek(sim.head + (JUMP_S if key == glfw.KEY_RIGHT else -JUMP_S))
-        elif key == glfw.KEY_HOME and press:
-            sim.seek(0.0)
-        elif key == glfw.KEY_END and press:
-            sim.seek(sim.duration)
-        elif key in (glfw.KEY_LEFT_BRACKET, glfw.KEY_RIGHT_BRACKET) and press:
-            sim.faster(1 if key == glfw.KEY_RIGHT_BRACKET else -1)
-        else:
-            super()._key(event)
+    def bind_keys(self) -> None:
+        """The exhibit's keys, and the replay's over them."""
+        super().bind_keys()
+        keys, sim = self.keys, self.sim
+        exhibit_view = lambda: not self.orbit_view  # noqa: E731 - the arrows turn the orbit camera there
+        keys.bind(glfw.KEY_SPACE, lambda: self.set_paused(not sim.paused), "play or pause")
+        keys.bind(glfw.KEY_PERIOD, sim.step, "one tick forward", repeat=True, when=lambda: sim.paused)
+        keys.bind(glfw.KEY_LEFT, lambda: sim.seek(sim.head - JUMP_S), "5 s back", repeat=True, when=exhibit_view)
+        keys.bind(glfw.KEY_RIGHT, lambda: sim.seek(sim.head + JUMP_S), "5 s on", repeat=True, when=exhibit_view)
+        keys.bind(glfw.KEY_HOME, lambda: sim.seek(0.0), "to the start")
+        keys.bind(glfw.KEY_END, lambda: sim.seek(sim.duration), "to the end")
+        keys.bind(glfw.KEY_LEFT_BRACKET, lambda: sim.faster(-1), "slower")
+        keys.bind(glfw.KEY_RIGHT_BRACKET, lambda: sim.faster(1), "faster")
 
     def draw_front(self, snapshot: object, dt: float) -> None:
         """Draw as the exhibit does, the status line saying whether the replay plays."""
