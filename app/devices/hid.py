@@ -26,8 +26,8 @@ import numpy as np
 
 from app.devices.base import IDENTITY_QUAT, Device, DeviceDisconnected, DeviceError, DeviceReading, DeviceSpec
 from app.devices.descriptor import layout_family, parse_descriptor
-from app.devices.layouts import layout_of, with_layout
-from app.devices.profiles import Profile, SpaceMouseSettings, match_profile
+from app.devices.layouts import layout_of
+from app.devices.profiles import Profile, SpaceMouseSettings, match_profile, with_layout
 from app.devices.reports import ReportCounter, build_reports, input_table, parse_report
 from app.rotations import quat_multiply, rotvec_to_quat
 

@@ -72,15 +72,3 @@ def expand_layout(data: dict[str, Any], source: str) -> dict[str, Any]:
 def layout_of(lengths: dict[int, int]) -> str | None:
     """Which layout a profile's pinned report lengths ({report: bytes}) are: "split", "single" or None."""
     return {(1, 7, 2, 7): "split", (1, 13): "single"}.get(tuple(v for item in sorted(lengths.items()) for v in item))
-
-
-def with_layout(profile: Any, name: str) -> Any:
-    """The profile read with layout `name` instead of its own (buttons, battery, known kept)."""
-    from dataclasses import replace
-
-    from app.devices.profiles import InputLayout
-    from app.settings import build, to_plain
-
-    own = {key: to_plain(getattr(profile.input, key)) for key in ("buttons", "battery", "known")
-           if getattr(profile.input, key)}
-    return replace(profile, input=build(InputLayout, {**LAYOUTS[name], **own}, profile.source or profile.name))

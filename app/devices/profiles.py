@@ -19,8 +19,8 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from app.devices.base import DeviceSpec
-from app.devices.layouts import expand_layout
-from app.settings import SettingsError, build, read_toml, rule
+from app.devices.layouts import LAYOUTS, expand_layout
+from app.settings import SettingsError, build, read_toml, rule, to_plain
 
 PROFILE_DIR = Path(__file__).resolve().parents[2] / "config" / "devices"
 
@@ -310,6 +310,13 @@ def load_profile(path: Path) -> Profile:
     profile = build(Profile, data, source)
     _check(profile, source)
     return replace(profile, source=source)
+
+
+def with_layout(profile: Profile, name: str) -> Profile:
+    """The profile read with layout `name` instead of its own (buttons, battery, known kept)."""
+    own = {key: to_plain(getattr(profile.input, key)) for key in ("buttons", "battery", "known")
+           if getattr(profile.input, key)}
+    return replace(profile, input=build(InputLayout, {**LAYOUTS[name], **own}, profile.source or profile.name))
 
 
 def load_profiles(directory: Path = PROFILE_DIR) -> tuple[Profile, ...]:
