@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from app.kiosk import commands
+from app.entry import cli
 from app.kiosk.kiosk_config import KIOSK_PROFILE, load_kiosk_config, parse_chord
 from app.kiosk.pin import hash_pin
 from app.settings import SettingsError
@@ -65,7 +65,7 @@ def test_syntax_error_and_missing_file(tmp_path: Path) -> None:
 def test_cli_exits_2_with_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     site = tmp_path / "site.toml"
     site.write_text("[counters]\nretention_days = 0\n")
-    assert commands.main(["kiosk-stats", "--kiosk-config", str(site)]) == 2
+    assert cli.main(["kiosk-stats", "--kiosk-config", str(site)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1
     assert str(site) in err and "counters.retention_days" in err

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from app.kiosk import commands
+from app.entry import cli
 from app.kiosk.counters import NAMES, Counters, hour_key
 
 HOUR = 3600.0
@@ -72,7 +72,7 @@ def test_kiosk_stats_prints(tmp_path: Path, capsys: pytest.CaptureFixture[str]) 
     counters.add("touches", 7)
     counters.add("idle_resets", 2)
     counters.close()
-    assert commands.main(["kiosk-stats", "--db", str(path), "--hours", "5"]) == 0
+    assert cli.main(["kiosk-stats", "--db", str(path), "--hours", "5"]) == 0
     out = capsys.readouterr().out
     assert "touches" in out and " 7 " in out and "idle_resets" in out
-    assert commands.main(["kiosk-stats", "--db", str(tmp_path / "none.sqlite3")]) == 2
+    assert cli.main(["kiosk-stats", "--db", str(tmp_path / "none.sqlite3")]) == 2

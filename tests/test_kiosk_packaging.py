@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from app.kiosk import commands
+from app.entry import cli
 from app.kiosk.kiosk_config import load_kiosk_config
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -113,9 +113,9 @@ def test_install_refuses_bad_options(tmp_path: Path) -> None:
 
 def test_headless_kiosk_command(tmp_path: Path, capsys: pytest.CaptureFixture[str],
                                 monkeypatch: pytest.MonkeyPatch) -> None:
-    assert commands.main(["kiosk", "--headless", "--seconds", "0.5", "--scratch"]) == 0
+    assert cli.main(["kiosk", "--headless", "--seconds", "0.5", "--scratch"]) == 0
     assert "simulated" in capsys.readouterr().out
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    assert commands.main(["kiosk"]) == 2  # the window kiosk without a display: a clear error, exit code 2
+    assert cli.main(["kiosk"]) == 2  # the window kiosk without a display: a clear error, exit code 2
     assert "display" in capsys.readouterr().err

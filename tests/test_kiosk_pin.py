@@ -6,7 +6,7 @@ import io
 
 import pytest
 
-from app.kiosk import commands
+from app.entry import cli
 from app.kiosk.pin import PinFormatError, hash_pin, parse_hash, verify_pin
 
 
@@ -43,9 +43,9 @@ def test_refuses_weak_settings() -> None:
 
 def test_kiosk_pin_command(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     monkeypatch.setattr("sys.stdin", io.StringIO("86420\n"))
-    assert commands.main(["kiosk-pin", "--stdin", "--iterations", "10000"]) == 0
+    assert cli.main(["kiosk-pin", "--stdin", "--iterations", "10000"]) == 0
     line = capsys.readouterr().out.strip()
     assert line.startswith('pin_hash = "pbkdf2_sha256$10000$')
     assert verify_pin("86420", line.split('"')[1])
     monkeypatch.setattr("sys.stdin", io.StringIO("12ab\n"))
-    assert commands.main(["kiosk-pin", "--stdin"]) == 2
+    assert cli.main(["kiosk-pin", "--stdin"]) == 2

@@ -176,7 +176,7 @@ def test_no_display_is_one_clear_message(tmp_path: Path) -> None:
 
 def test_failing_shader_is_one_clear_message(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
     """A shader the driver refuses: exit code 2 and a message, not a moderngl traceback."""
-    from app import cli
+    from app.entry import cli
     from app.render import renderer
 
     monkeypatch.setattr(renderer, "SCENE_FS", "#version 330\nvoid main() { not glsl }\n")
@@ -193,7 +193,7 @@ def test_failing_shader_is_one_clear_message(monkeypatch: pytest.MonkeyPatch, ca
 
 def test_bad_size_is_a_clear_error(capsys: pytest.CaptureFixture) -> None:
     """--size must be WIDTHxHEIGHT."""
-    from app import cli
+    from app.entry import cli
 
     assert cli.main(["run", "--size", "huge"]) == 2
     assert "WIDTHxHEIGHT" in capsys.readouterr().err
