@@ -41,7 +41,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """Open the exhibit window (or, with --headless, play the demo scenario and print the focus)."""
     if args.headless:
-        return run_headless(args)
+        return cmd_run_headless(args)
     from app.config import load_config
     from app.devices.choice import choose_device
     from app.window.app import run_window
@@ -83,7 +83,7 @@ def cmd_screenshot(args: argparse.Namespace) -> int:
     return 0
 
 
-def run_headless(args: argparse.Namespace) -> int:
+def cmd_run_headless(args: argparse.Namespace) -> int:
     """Run the demo scenario headless and print what the creature attends to."""
     from app.headless import configure, play
     from app.scenario import load_scenario

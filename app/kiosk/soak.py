@@ -28,7 +28,7 @@ from app.settings import SettingsError
 MAX_RSS_GROWTH = 0.05
 
 
-class Progress:
+class SoakStatus:
     """Prints one line every `every` simulated seconds, so a long soak shows it is alive."""
 
     def __init__(self, total: float, every: float = 300.0) -> None:
@@ -84,7 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         setup_logging(Path(scratch) / "logs", kiosk.logs.max_bytes, kiosk.logs.backups)
         counters = Counters(Path(scratch) / "counters.sqlite3", kiosk.counters.retention_days)
         visitor = RandomVisitor(away_mean=args.away, stay=(10.0, 120.0))
-        progress = Progress(seconds)
+        progress = SoakStatus(seconds)
         try:
             report = run_headless(config, kiosk, seconds, counters=counters, visitor=visitor, sample_every=30.0,
                                   on_frame=progress)
