@@ -56,6 +56,13 @@ class Child:
             raise StartError(message.error)
         return message
 
+    def wait(self, timeout: float = START_TIMEOUT_S) -> bool:
+        """Whether a message is waiting, or comes within `timeout` seconds."""
+        try:
+            return bool(self.conn.poll(timeout))
+        except (EOFError, ConnectionResetError, OSError):
+            return False
+
     def send(self, message: ToChild) -> None:
         """Send one request; ChildGone if the child is gone."""
         try:

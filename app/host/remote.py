@@ -31,7 +31,7 @@ import numpy as np
 from app.config import Config
 from app.devices.loop import DeviceLoop
 from app.devices.mouse import MouseDriver
-from app.host.child import Child
+from app.host.child import Child, StartError
 from app.host.messages import (
     EndStudy,
     FromChild,
@@ -108,7 +108,10 @@ class RemoteHost:
         except BaseException:
             self._physics.close()  # the device loop is the caller's to stop (`start.start_sim`)
             raise
-        assert isinstance(first, Snap), first
+        if not isinstance(first, Snap):
+            self.child.stop()
+            self._physics.close()
+            raise StartError(f"the physics process began with {type(first).__name__}, not a snapshot")
         self.snapshot = first.snapshot
         self._pending.append(first.snapshot)
 

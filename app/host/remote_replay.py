@@ -41,7 +41,7 @@ class ReplaySim(PlaybackSim):
         self.child = Child(serve, (ReplayMode, str(session)), "replay")
         self.take(self.child.first())
         while 0 not in self.frames:
-            if self.done or not self.child.conn.poll(START_TIMEOUT_S):
+            if self.done or not self.child.wait(START_TIMEOUT_S):
                 self.child.stop()
                 raise RuntimeError("the replay process did not start")
             self.receive()
