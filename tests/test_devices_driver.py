@@ -16,11 +16,11 @@ from app.devices.coupling import Workspace, coupling_for_pointer
 from app.devices.driver import EXHIBIT_BASIS, LOST, DeviceDriver, exhibit_workspace
 from app.devices.hid import UNPLUG
 from app.devices.loop import DeviceLoop, LoopSettings
+from app.devices.mouse import MouseDriver
 from app.devices.profiles import PROFILE_DIR, load_profile
 from app.devices.safety import SafetySettings
 from app.devices.simulated import SIMULATED_SPEC, HandScript
 from app.runtime import Runtime
-from app.window.pointer import MouseDriver
 
 HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
 
@@ -169,8 +169,8 @@ def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None
 
 def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
     """`vcreature devices` with nothing plugged in: says so, exit 0."""
-    from app.cli import main
     from app.devices import hid as hidmod
+    from app.entry.cli import main
 
     backend = hidmod._hid()  # hidraw on Linux
     monkeypatch.setattr(backend, "enumerate", lambda *args: [])
@@ -182,7 +182,7 @@ def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys
 
 def test_devices_test_runs_the_simulated_device_and_stops_at_zero_force(capsys: pytest.CaptureFixture) -> None:
     """`vcreature devices --test simulated`: live readings with the force, zero force at the end."""
-    from app.cli import main
+    from app.entry.cli import main
 
     assert main(["devices", "--test", "simulated", "--seconds", "0.6"]) == 0
     out = capsys.readouterr().out
@@ -192,7 +192,7 @@ def test_devices_test_runs_the_simulated_device_and_stops_at_zero_force(capsys: 
 
 def test_bad_device_name_is_one_message_and_exit_2(capsys: pytest.CaptureFixture) -> None:
     """`vcreature run --device nosuch` and `devices --test nosuch`: the choices, exit 2, no window."""
-    from app.cli import main
+    from app.entry.cli import main
 
     for argv in (["run", "--device", "nosuch", "--backend", "null"], ["devices", "--test", "nosuch"]):
         assert main(argv) == 2
@@ -207,7 +207,7 @@ def test_physics_process_with_a_device_follows_it_and_keeps_its_state_fresh() ->
     clock, drives the hand to the device's target, publishes the hand's state every step (the
     loop sees it young), and says what drives the hand; closing stops the loop at zero force."""
     from app.devices.choice import SIMULATED_CHOICE
-    from app.window.app import start_sim
+    from app.host.start import start_sim
 
     sim = start_sim(None, "process", SIMULATED_CHOICE)
     try:
@@ -251,9 +251,9 @@ class Link:
 
 def test_window_shows_the_device_and_the_lost_notice(monkeypatch: pytest.MonkeyPatch) -> None:
     """The status line names the device; unplugged, visitors see 'device lost: using the mouse'."""
+    from app.host.local import LocalSim
     from app.window.app import ExhibitApp, Options
     from app.window.backends import WindowUnavailable, open_window
-    from app.window.sim import InlineSim
 
     try:
         window = open_window("null", (320, 180))
@@ -264,7 +264,7 @@ def test_window_shows_the_device_and_the_lost_notice(monkeypatch: pytest.MonkeyP
     mouse = MouseDriver(config.pointer.start)
     spacemouse = load_profile(PROFILE_DIR / "spacemouse-compact.toml")
     runtime = Runtime(config, driver=DeviceDriver(link, mouse, spacemouse.spec))
-    sim = InlineSim(runtime, mouse)
+    sim = LocalSim(runtime, mouse)
     app = ExhibitApp(sim, window, Options(max_frames=3))
     hints: list[str] = []
     statuses: list[str] = []

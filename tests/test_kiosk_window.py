@@ -11,7 +11,7 @@ import time
 from pathlib import Path
 
 from app.kiosk.pin import MIN_ITERATIONS, hash_pin
-from tests.test_window import ROOT, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+from tests.test_window import ROOT, wait_for_window, xdo
 
 PIN = "2468"
 
@@ -48,7 +48,7 @@ def send_wm_delete(display: str, window: int) -> None:
         x11.XCloseDisplay(dpy)
 
 
-def test_kiosk_window_ignores_quit_keys_and_quits_from_the_menu(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
+def test_kiosk_window_ignores_quit_keys_and_quits_from_the_menu(xvfb: str, tmp_path: Path) -> None:
     """Esc, Alt+F4, Ctrl+Q, Ctrl+W and a close request leave the kiosk running; chord + PIN + Quit exits 0."""
     site = tmp_path / "kiosk.toml"
     site.write_text(f'[operator]\npin_hash = "{hash_pin(PIN, MIN_ITERATIONS)}"\n'
@@ -96,13 +96,14 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
     import pytest
 
     from app.config import load_config
+    from app.devices.mouse import MouseDriver
+    from app.host.local import LocalKiosk
     from app.kiosk.controller import KioskController
     from app.kiosk.inputs import InputSwitch
     from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
     from app.window.app import Options
     from app.window.backends import Event, WindowUnavailable, open_window
-    from app.window.kiosk_app import KioskApp, KioskSim
-    from app.window.pointer import MouseDriver
+    from app.window.kiosk_app import KioskApp
     from tests.test_window import panel_mask
 
     kiosk = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin(PIN, MIN_ITERATIONS)},
@@ -115,7 +116,7 @@ def test_operator_menu_and_caption_drawn_on_the_null_backend(tmp_path: Path) -> 
     mouse = MouseDriver(config.pointer.start)
     switch = InputSwitch(mouse, config.pointer)
     controller = KioskController(config, kiosk, switch)
-    sim = KioskSim(controller, switch)
+    sim = LocalKiosk(controller, switch)
     app = KioskApp(sim, window, Options(max_frames=3))
     try:
         def press(k: int, mods: int = 0) -> None:
@@ -151,12 +152,12 @@ def test_operator_switches_to_a_device_and_back_in_the_physics_process(tmp_path:
     import glfw
     import pytest
 
+    from app.host.remote_kiosk import RemoteKiosk
     from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
     from app.kiosk.notify import NullNotifier
     from app.window.app import Options
     from app.window.backends import Event, WindowUnavailable, open_window
     from app.window.kiosk_app import KioskApp
-    from app.window.kiosk_process import KioskProcess
 
     kiosk = with_kiosk_overrides(load_kiosk_config(), operator={"pin_hash": hash_pin(PIN, MIN_ITERATIONS)},
                                  input={"devices": ("mouse", "simulated")},
@@ -166,7 +167,7 @@ def test_operator_switches_to_a_device_and_back_in_the_physics_process(tmp_path:
         window = open_window("null", (480, 270))
     except WindowUnavailable as exc:
         pytest.skip(str(exc))
-    sim = KioskProcess(kiosk, None, ["default"], ["mouse", "simulated"], "mouse", NullNotifier())
+    sim = RemoteKiosk(kiosk, None, ["default"], ["mouse", "simulated"], "mouse", NullNotifier())
     app = KioskApp(sim, window, Options(max_seconds=1.0))
 
     def press(k: int, mods: int = 0) -> None:

@@ -18,7 +18,7 @@ from app.render.offscreen import read_png
 from app.study.live import COMPLETE, STOPPED, StudySpec
 from app.study.replay import check
 from app.window.backends import Event, WindowUnavailable
-from tests.test_window import wait_for_file, wait_for_window, xdo, xvfb  # noqa: F401 - xvfb is a fixture
+from tests.test_window import wait_for_file, wait_for_window, xdo
 
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (640, 360)
@@ -53,8 +53,9 @@ def panel_pixels(img) -> int:
 
 def open_app(spec: StudySpec, physics: str) -> tuple[object, object]:
     """A study's ExhibitApp on the null backend with the experimenter panel (skips without EGL)."""
+    from app.host.start import start_sim
     from app.ui.study_panel import StudyPanel
-    from app.window.app import ExhibitApp, Options, start_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import open_window
 
     try:
@@ -83,7 +84,7 @@ def video_frame(session: Path, t: float, out: Path) -> np.ndarray:
     """The one frame `render-video` makes of the tick at `t` (50 fps: one frame per tick)."""
     import imageio_ffmpeg
 
-    from app.study.video import render_video
+    from app.entry.video import render_video
 
     render_video(session, out, t, t + 0.02, SIZE, 50.0, progress=False)
     reader = imageio_ffmpeg.read_frames(str(out))
@@ -239,7 +240,7 @@ def test_windowed_study_command_runs_and_bad_options_exit_2(protocols):
 
 @pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_replay_window_seeks_pauses_and_changes_speed(protocols):
-    from app.study.player import ReplaySim
+    from app.host.remote_replay import ReplaySim
     from app.study.session import run_headless, state_digest
     from app.window.app import Options
     from app.window.backends import open_window
@@ -293,7 +294,7 @@ def button_mask(img: np.ndarray) -> np.ndarray:
     return (b > 110) & (b - r > 60) & (g > 60) & (g < b) & (r < 110)
 
 
-def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(xvfb, tmp_path):  # noqa: F811
+def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(xvfb, tmp_path):
     """`vcreature study` in a real glfw window: clicking the panel's note field, typing and
     pressing Enter logs the marker; clicking Pause pauses; Esc closes and the session ends."""
     import os

@@ -4,12 +4,10 @@ real `vcreature run` window under Xvfb driven by xdotool."""
 from __future__ import annotations
 
 import os
-import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
 from pathlib import Path
 
 import glfw
@@ -128,11 +126,11 @@ def test_overlay_saves_and_reloads_a_profile(app, tmp_path: Path) -> None:
 @pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_physics_process_keeps_time_and_takes_input() -> None:
     """The physics process advances by wall time, follows the hand, tuning, pause and single steps."""
-    from app.window.pointer import MouseDriver
-    from app.window.sim import PhysicsProcess
+    from app.devices.mouse import MouseDriver
+    from app.host.remote import RemoteSim
 
     config = load_config()
-    sim = PhysicsProcess(None, MouseDriver(config.pointer.start))
+    sim = RemoteSim(None, config, MouseDriver(config.pointer.start))
     try:
         sim.mouse.target = np.array([0.5, 0.1, -0.1])
         sim.send_pointer()
@@ -178,7 +176,7 @@ def test_no_display_is_one_clear_message(tmp_path: Path) -> None:
 
 def test_failing_shader_is_one_clear_message(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
     """A shader the driver refuses: exit code 2 and a message, not a moderngl traceback."""
-    from app import cli
+    from app.entry import cli
     from app.render import renderer
 
     monkeypatch.setattr(renderer, "SCENE_FS", "#version 330\nvoid main() { not glsl }\n")
@@ -195,7 +193,7 @@ def test_failing_shader_is_one_clear_message(monkeypatch: pytest.MonkeyPatch, ca
 
 def test_bad_size_is_a_clear_error(capsys: pytest.CaptureFixture) -> None:
     """--size must be WIDTHxHEIGHT."""
-    from app import cli
+    from app.entry import cli
 
     assert cli.main(["run", "--size", "huge"]) == 2
     assert "WIDTHxHEIGHT" in capsys.readouterr().err
@@ -217,33 +215,6 @@ def test_screenshot_command_writes_a_frame(tmp_path: Path) -> None:
 
 
 # -- the real window under Xvfb ----------------------------------------------------------------
-def free_display() -> int:
-    """A display number no X server uses."""
-    for n in range(120, 220):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            return n
-    pytest.skip("no free X display number")
-
-
-@pytest.fixture()
-def xvfb() -> Iterator[str]:
-    """An Xvfb server on a free display, started and stopped by the test."""
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb is not installed (apt-get install xvfb xdotool)")
-    if shutil.which("xdotool") is None:
-        pytest.skip("xdotool is not installed (apt-get install xdotool)")
-    n = free_display()
-    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x640x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(100):
-        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            break
-        time.sleep(0.05)
-    yield f":{n}"
-    proc.terminate()
-    proc.wait(timeout=10)
-
-
 def xdo(display: str, *args: str) -> str:
     """Run xdotool on the display."""
     result = subprocess.run(["xdotool", *args], capture_output=True, text=True, timeout=30,
@@ -309,3 +280,24 @@ def test_real_window_under_xvfb(xvfb: str, tmp_path: Path) -> None:
     assert panel_mask(left[15:80, 700:940]).mean() > 0.4  # the Tuning panel, top right
     xs = [np.nonzero(hand_mask(img[:, 300:680]))[1].mean() for img in (left, right)]
     assert xs[1] > xs[0] + 30, f"the hand did not follow the mouse: {xs}"
+
+
+def test_key_table_binds_over_the_base_and_falls_through() -> None:
+    """A key bound later wins while its condition holds, else the earlier binding runs; repeats and
+    typing only reach the bindings that take them (Tab while typing in a field does nothing)."""
+    from app.window.keys import InputMap
+
+    done: list[str] = []
+    keys = InputMap()
+    orbit = [False]
+    keys.bind(glfw.KEY_LEFT, lambda: done.append("turn"), "turn", repeat=True, when=lambda: orbit[0])
+    keys.bind(glfw.KEY_LEFT, lambda: done.append("seek"), "seek", when=lambda: not orbit[0])
+    keys.bind(glfw.KEY_F1, lambda: done.append("overlay"), "overlay", typing=True)
+    keys.bind(glfw.KEY_TAB, lambda: done.append("overlay"), "overlay")
+    assert keys.press(glfw.KEY_LEFT, first=True) and done == ["seek"]
+    assert not keys.press(glfw.KEY_LEFT, first=False)  # seeking takes no repeats
+    orbit[0] = True
+    assert keys.press(glfw.KEY_LEFT, first=False) and done == ["seek", "turn"]
+    assert not keys.press(glfw.KEY_TAB, first=True, typing=True)
+    assert keys.press(glfw.KEY_F1, first=True, typing=True) and done[-1] == "overlay"
+    assert not keys.press(glfw.KEY_Q, first=True)

@@ -150,11 +150,11 @@ def test_physics_process_grabs_and_releases() -> None:
     """The grasp messages reach the mouse driver in the physics process."""
     import time
 
-    from app.window.pointer import MouseDriver
-    from app.window.sim import PhysicsProcess
+    from app.devices.mouse import MouseDriver
+    from app.host.remote import RemoteSim
 
     config = load_config()
-    sim = PhysicsProcess(None, MouseDriver(config.pointer.start))
+    sim = RemoteSim(None, config, MouseDriver(config.pointer.start))
     try:
         apple = next(o.position for o in config.scene.objects if o.label == "redapple")
         sim.mouse.target = np.asarray(apple) + np.array([0.0, 0.0, 0.075])
@@ -215,9 +215,9 @@ def test_a_press_then_a_lift_before_the_next_tick_still_takes_the_apple(app) -> 
 def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
     """In a study the mouse's inputs are recorded: the jump to a picked apple, the hand passing
     through apples, the grasp and the throw's velocity replay into the same run, bit for bit."""
+    from app.devices.mouse import MouseDriver
     from app.runtime import Runtime
     from app.study.recording import RecordingDriver, ReplayDriver, TickInput
-    from app.window.pointer import MouseDriver
 
     config = load_config()
     mouse = MouseDriver(config.pointer.start)

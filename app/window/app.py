@@ -30,20 +30,21 @@ import glfw
 import moderngl
 
 from app.devices.choice import DeviceChoice
-from app.devices.driver import LOST, DeviceDriver, start_device_loop
-from app.devices.loop import DeviceLoop, LoopSettings
+from app.devices.driver import LOST
+from app.devices.mouse import PICK_SLACK, MouseDriver
+from app.host.protocol import Resettable, Sim, Studied, Tunable
+from app.host.remote import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, favour_physics
+from app.host.start import start_sim
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.render.face import look_of
 from app.render.hand_cues import HandCues
-from app.runtime import Runtime, Snapshot
-from app.study.live import LiveStudy, StudySpec
+from app.runtime import Snapshot
+from app.study.live import StudySpec
 from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
-from app.window.pointer import PICK_SLACK, MouseDriver
-from app.window.scene_reset import ResettableDriver
-from app.window.sim import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, InlineSim, PhysicsProcess, favour_physics
+from app.window.keys import InputMap
 from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
@@ -52,6 +53,9 @@ SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
 #: Shown to visitors in the exhibit view when nobody has moved the mouse for HINT_AFTER_S.
 HINT = "Move the mouse: the blue hand is yours. Press on an apple to take it."
 HINT_AFTER_S = 20.0
+#: Degrees of (yaw, pitch) an arrow key turns the orbit camera by.
+ORBIT_KEYS = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
+              glfw.KEY_DOWN: (0.0, -3.0)}
 #: Shown at the top while simulated time stands still (Space), overlay or not.
 PAUSED_CAPTION = "Paused - press Space to go on"
 
@@ -125,7 +129,7 @@ class Meter:
 class ExhibitApp:
     """The windowed exhibit: one sim (the runtime), one window, the renderer and the overlay."""
 
-    def __init__(self, sim: InlineSim | PhysicsProcess, window: Window, options: Options | None = None) -> None:
+    def __init__(self, sim: Sim, window: Window, options: Options | None = None) -> None:
         self.sim = sim
         self.window = window
         self.mouse: MouseDriver = sim.mouse
@@ -169,6 +173,8 @@ class ExhibitApp:
         self.overlay: Any = None
         self.gui: Any = None
         self._init_overlay()
+        self.keys = InputMap()
+        self.bind_keys()
 
     def _init_overlay(self) -> None:
         """Create the overlay and its moderngl ImGui renderer."""
@@ -193,7 +199,7 @@ class ExhibitApp:
         """Route events to the overlay, the keys and the mouse hand."""
         from imgui_bundle import imgui
 
-        from app.ui.platform import feed
+        from app.window.imgui_platform import feed
 
         io = imgui.get_io()
         for event in events:
@@ -207,14 +213,7 @@ class ExhibitApp:
             if event.kind == "close":
                 self.window.request_close()
             elif event.kind == "key" and event.action in (glfw.PRESS, glfw.REPEAT):
-                if event.key == glfw.KEY_F1 or (event.key == glfw.KEY_TAB and not gui_keys):
-                    if event.action == glfw.PRESS:
-                        self.overlay_shown = not self.overlay_shown
-                elif event.key == glfw.KEY_F2:
-                    if event.action == glfw.PRESS:
-                        self.panels_shown = not self.panels_shown
-                elif not gui_keys:
-                    self._key(event)
+                self.keys.press(event.key, event.action == glfw.PRESS, typing=gui_keys)
             elif event.kind == "move":
                 if self._right_drag is not None and self.orbit_view:
                     x0, y0 = self._right_drag
@@ -271,32 +270,47 @@ class ExhibitApp:
         if self._cursor_seen is None or time.perf_counter() - self._last_move < 1.0:
             self._cursor_seen = (x, y)
 
-    def _key(self, event: Event) -> None:
-        """The exhibit's keys (see the module docstring)."""
-        key, press = event.key, event.action == glfw.PRESS
-        if key == glfw.KEY_ESCAPE and press:
-            self.window.request_close()
-        elif key == glfw.KEY_O and press:
-            self.orbit_view = not self.orbit_view
-        elif key == glfw.KEY_SPACE and press:
-            self.set_paused(not self.paused)
-        elif key == glfw.KEY_PERIOD and self.paused:
-            self.step_once = True
-        elif key == glfw.KEY_V and press:
-            self.aids_shown = not self.aids_shown
-        elif key == glfw.KEY_F12 and press:
-            self.screenshot()
-        elif key == glfw.KEY_R and press:
-            self.reset_scene()
-        elif self.orbit_view and key in (glfw.KEY_LEFT, glfw.KEY_RIGHT, glfw.KEY_UP, glfw.KEY_DOWN):
-            d = {glfw.KEY_LEFT: (-4.0, 0.0), glfw.KEY_RIGHT: (4.0, 0.0), glfw.KEY_UP: (0.0, 3.0),
-                 glfw.KEY_DOWN: (0.0, -3.0)}[key]
-            self.orbit.orbit(*d)
+    def bind_keys(self) -> None:
+        """The exhibit's keys (see the module docstring), as one table."""
+        keys = self.keys
+        keys.bind(glfw.KEY_F1, self.toggle_overlay, "show or hide the operator overlay", typing=True)
+        keys.bind(glfw.KEY_TAB, self.toggle_overlay, "show or hide the operator overlay")
+        keys.bind(glfw.KEY_F2, self.toggle_panels, "show or hide the extra panels (a study's)", typing=True)
+        keys.bind(glfw.KEY_ESCAPE, self.window.request_close, "quit")
+        keys.bind(glfw.KEY_O, self.toggle_orbit, "exhibit or orbit camera")
+        keys.bind(glfw.KEY_SPACE, lambda: self.set_paused(not self.paused), "pause or go on")
+        keys.bind(glfw.KEY_PERIOD, self.step_tick, "one control tick", repeat=True, when=lambda: self.paused)
+        keys.bind(glfw.KEY_V, self.toggle_aids, "show or hide the visual aids")
+        keys.bind(glfw.KEY_F12, self.screenshot, "save a screenshot")
+        keys.bind(glfw.KEY_R, self.reset_scene, "put the scene back as it started")
+        for key, (yaw, pitch) in ORBIT_KEYS.items():
+            keys.bind(key, lambda yaw=yaw, pitch=pitch: self.orbit.orbit(yaw, pitch), "turn the orbit camera",
+                      repeat=True, when=lambda: self.orbit_view)
+
+    def toggle_overlay(self) -> None:
+        """F1 / Tab: the operator overlay."""
+        self.overlay_shown = not self.overlay_shown
+
+    def toggle_panels(self) -> None:
+        """F2: the extra panels."""
+        self.panels_shown = not self.panels_shown
+
+    def toggle_orbit(self) -> None:
+        """O: the exhibit camera or the orbit camera."""
+        self.orbit_view = not self.orbit_view
+
+    def toggle_aids(self) -> None:
+        """V: the visual aids."""
+        self.aids_shown = not self.aids_shown
+
+    def step_tick(self) -> None:
+        """Period: one control tick at the next frame (while paused)."""
+        self.step_once = True
 
     def reset_scene(self) -> None:
         """R: the apples and the hand glide home and the body relaxes (the kiosk's reset); the
         mouse's hand starts again where the scene's hand starts.  Not in a study."""
-        if not getattr(self.sim, "resettable", False):
+        if not isinstance(self.sim, Resettable):
             return
         self.mouse.hold(self.sim.config.pointer.start)
         self._left_down = False
@@ -378,8 +392,8 @@ class ExhibitApp:
 
     @property
     def tunable(self) -> Any:
-        """What the overlay's tuning panel changes: the sim (a replay has none to change)."""
-        return self.sim if getattr(self.sim, "tunable", True) else None
+        """What the overlay's tuning panel changes: the sim, if it takes tuning (a replay does not)."""
+        return self.sim if isinstance(self.sim, Tunable) else None
 
     def draw(self, dt: float) -> None:
         """Draw the latest snapshot and the overlay into the window's framebuffer."""
@@ -467,41 +481,6 @@ class ExhibitApp:
         self.window.close()
 
 
-def inline_sim(config: Any, device: DeviceLoop | None = None, study: StudySpec | None = None) -> InlineSim:
-    """The default scene's runtime in this process, the mouse (or `device`, the mouse its fallback)
-    as the player's hand; with `study`, a session logging every tick (its config the protocol's)."""
-    live = LiveStudy(study) if study is not None else None
-    if live is not None:
-        config = live.config
-    mouse = MouseDriver(config.pointer.start)
-    driver = DeviceDriver(device, mouse, device.choice.spec) if device is not None else mouse
-    runtime = live.build_runtime(driver) if live is not None else Runtime(config, None, ResettableDriver(driver, mouse))
-    runtime.world.set_pointer_target(mouse.target)
-    return InlineSim(runtime, mouse, device, live)
-
-
-def start_sim(profile: str | None, physics: str = "process", device: DeviceChoice | None = None,
-              loop_settings: LoopSettings | None = None, study: StudySpec | None = None) -> InlineSim | PhysicsProcess:
-    """The sim a window runs: 'process' (its own physics process) or 'inline'; with a `device`
-    that needs one, its device loop is started first (a child of this process, at its priority);
-    with `study`, the session runs with the runtime."""
-    from app.config import load_config
-    from app.window.sim import study_config
-
-    config = study_config(study) if study is not None else load_config(profile)
-    loop = None
-    if device is not None and device.uses_loop:
-        loop = start_device_loop(device, config.pointer, settings=loop_settings)
-    try:
-        if physics == "inline":
-            return inline_sim(config, loop, study)
-        return PhysicsProcess(profile, MouseDriver(config.pointer.start), loop, study)
-    except BaseException:
-        if loop is not None:
-            loop.stop()
-        raise
-
-
 def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), fullscreen: bool = False,
                operator: bool = False, backend: str = "glfw", render_scale: float | None = None,
                physics: str = "process", device: DeviceChoice | None = None, study: StudySpec | None = None,
@@ -515,24 +494,25 @@ def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), 
         terminate_on_sigterm()  # a session stopped while it starts still ends with its end row
     sim = start_sim(profile, physics, device, study=study)  # first: the physics process starts meanwhile
     if physics == "process":
-        favour_physics(DEVICE_WINDOW_NICENESS if sim.device is not None else WINDOW_NICENESS)
+        favour_physics(DEVICE_WINDOW_NICENESS if device is not None and device.uses_loop else WINDOW_NICENESS)
     title = "vcreature" if study is None else f"vcreature study {study.participant}"
 
     def make_app(window: Window) -> ExhibitApp:
         app = ExhibitApp(sim, window, Options(operator=operator, render_scale=render_scale, profile=profile,
                                               max_seconds=max_seconds, hint=study is None))
-        if study is not None:
+        if isinstance(sim, Studied):
             app.panels.append(StudyPanel(sim.study, app.set_paused))
         return app
 
-    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, title), make_app, sim.study.close)
+    on_end = sim.study.close if isinstance(sim, Studied) else no_end
+    return run_in_window(sim, lambda: open_window(backend, size, fullscreen, title), make_app, on_end)
 
 
 def no_end(reason: str) -> None:
     """Nothing to tell when the window's loop ends (no session)."""
 
 
-def run_in_window(sim: Any, open_it: Callable[[], Window], make_app: Callable[[Window], ExhibitApp],
+def run_in_window(sim: Sim, open_it: Callable[[], Window], make_app: Callable[[Window], ExhibitApp],
                   on_end: Callable[[str], None] = no_end) -> int:
     """Open the window, make the app and run it until it ends; returns its exit code.  Whatever
     fails on the way, the app, the window and the sim are released (the sim last); `on_end` hears

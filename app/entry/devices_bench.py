@@ -1,4 +1,4 @@
-"""`python -m app.devices.bench`: the device loop's timing while the window renders and the physics runs.
+"""`python -m app.entry.devices_bench`: the device loop's timing while the window renders and the physics runs.
 
 Opens the exhibit window as `vcreature run --device simulated` does (glfw, under Xvfb when
 there is no display: a server is started on a free display number; the overlay shown; the
@@ -36,9 +36,10 @@ TARGETS = {"rate_hz": 950.0, "period_p99_ms": 2.0, "age_p99_ms": 3.0}
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, physics: str,
           realtime: bool = True) -> dict[str, Any]:
     """Run the window with the simulated device for WARMUP_S + `seconds`; the figures."""
-    from app.window.app import ExhibitApp, Options, start_sim
+    from app.host.remote import DEVICE_WINDOW_NICENESS, favour_physics
+    from app.host.start import start_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import open_window
-    from app.window.sim import DEVICE_WINDOW_NICENESS, favour_physics
 
     samples: list[tuple[float, LoopStats, str]] = []
     levels: list[tuple[float, str]] = []  # the force ramp and the safety filter's reason, every frame
@@ -115,9 +116,9 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the options, start Xvfb when needed, run the bench and print the figures."""
-    from app.window.bench import bench_display
+    from app.entry.window_bench import bench_display
 
-    parser = argparse.ArgumentParser(prog="python -m app.devices.bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m app.entry.devices_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT")
     parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
     parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))

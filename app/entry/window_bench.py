@@ -1,4 +1,4 @@
-"""`python -m app.window.bench`: the exhibit window's frame rate with the overlay shown.
+"""`python -m app.entry.window_bench`: the exhibit window's frame rate with the overlay shown.
 
 Opens the real window (glfw; under Xvfb when there is no display: the bench starts one on a
 free display number itself) with the overlay shown (F1) and the physics in its own process,
@@ -92,9 +92,10 @@ def bench_display(backend: str, size: tuple[int, int]) -> Iterator[tuple[str, bo
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
           render_scale: float | None, physics: str, aids: bool = False) -> dict[str, float | str]:
     """Run the window for WARMUP_S + `seconds` and return the figures."""
-    from app.window.app import ExhibitApp, Options, start_sim
+    from app.host.remote import favour_physics
+    from app.host.start import start_sim
+    from app.window.app import ExhibitApp, Options
     from app.window.backends import open_window
-    from app.window.sim import favour_physics
 
     class CircleApp(ExhibitApp):
         """The exhibit with the hand moved along `circle` as if by a steady mouse, with a sideways
@@ -162,7 +163,7 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the options, start Xvfb when needed, run the bench and print the figures."""
-    parser = argparse.ArgumentParser(prog="python -m app.window.bench", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(prog="python -m app.entry.window_bench", description=__doc__.splitlines()[0])
     parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT (1920x1080 on a GPU)")
     parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
     parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))
