@@ -21,10 +21,10 @@ def test_paper_profile_holds_table_1() -> None:
 
 
 def test_control_period_is_a_whole_number_of_physics_steps() -> None:
-    """4 kHz physics, 50 Hz control (80 steps a tick), in both shipped configs."""
+    """2 kHz physics, 50 Hz control (40 steps a tick), in both shipped configs."""
     for config in (load_config(), load_config("paper")):
-        assert config.physics.dt <= 0.002
-        assert config.physics.control_steps == 80 and config.physics.control_dt == pytest.approx(0.02)
+        assert config.physics.dt == pytest.approx(0.0005)
+        assert config.physics.control_steps == 40 and config.physics.control_dt == pytest.approx(0.02)
 
 
 @pytest.mark.parametrize(("override", "words"), [

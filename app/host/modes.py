@@ -57,9 +57,9 @@ from app.study.live import LiveStudy, NoStudy, StudySpec, worth_sending
 
 log = logging.getLogger("vcreature.kiosk")
 
-#: With a device, the runtime runs the steps it owes in chunks of this many (0.5 ms at 4 kHz):
-#: fresh enough for the device loop, a third of the wake-ups' cost of single steps.
-PACE_STEPS = 2
+#: With a device, the runtime runs the steps it owes in chunks of this many (0.5 ms at 2 kHz):
+#: the device loop's 1 kHz reads a coupling state at most a step old.
+PACE_STEPS = 1
 #: Wall seconds between kiosk controller frames while no tick runs (menus and captions stay live).
 FRAME_EVERY_S = 1 / 60
 #: Sleep while nothing is due (paused, a finished session or replay, no tick owed yet).
