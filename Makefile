@@ -18,7 +18,7 @@ run: $(STAMP)
 
 test: $(STAMP)
 	@.ci/system-deps
-	$(BIN)/python -m pytest -q -rs
+	$(BIN)/python -m pytest -q -rs -n 2 --dist loadfile
 
 bench: $(STAMP)
 	$(BIN)/python -m app.entry.bench

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import select
 import shutil
 import subprocess
 import sys
@@ -65,28 +66,33 @@ def null_exhibit() -> Iterator[Callable[..., object]]:
         sim.close()
 
 
-def free_display() -> int:
-    """A display number no X server uses."""
-    for n in range(120, 220):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            return n
-    pytest.skip("no free X display number")
-
-
 @pytest.fixture()
 def xvfb() -> Iterator[str]:
-    """An Xvfb server on a free display, started and stopped by the test."""
+    """An Xvfb server on a display it picks itself (`-displayfd`, so tests running side by side
+    never race for a number), started and stopped by the test."""
     if shutil.which("Xvfb") is None:
         pytest.skip("Xvfb is not installed (apt-get install xvfb xdotool)")
     if shutil.which("xdotool") is None:
         pytest.skip("xdotool is not installed (apt-get install xdotool)")
-    n = free_display()
-    proc = subprocess.Popen(["Xvfb", f":{n}", "-screen", "0", "1024x640x24", "-nolisten", "tcp"],
+    read_end, write_end = os.pipe()
+    proc = subprocess.Popen(["Xvfb", "-displayfd", str(write_end), "-screen", "0", "1024x640x24",
+                             "-nolisten", "tcp"], pass_fds=(write_end,),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    for _ in range(100):
-        if os.path.exists(f"/tmp/.X11-unix/X{n}"):
-            break
-        time.sleep(0.05)
-    yield f":{n}"
+    os.close(write_end)
+    number = b""
+    deadline = time.monotonic() + 60.0
+    while not number.endswith(b"\n") and time.monotonic() < deadline:
+        ready, _, _ = select.select([read_end], [], [], 1.0)
+        if ready:
+            chunk = os.read(read_end, 16)
+            if not chunk:
+                break
+            number += chunk
+    os.close(read_end)
+    if not number.strip().isdigit():
+        proc.kill()
+        proc.wait(timeout=10)
+        raise RuntimeError("Xvfb did not start (no display number within 60 s)")
+    yield f":{int(number)}"
     proc.terminate()
     proc.wait(timeout=10)
