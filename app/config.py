@@ -257,6 +257,7 @@ class HandsConfig:
     offered_grip: float = field(metadata=rule(0.0, 1e4))
     sated_drop: float = field(metadata=rule(0.0, 100.0))
     sated_recovery: float = field(metadata=rule(0.1, 1e5))
+    led_relax: float = field(metadata=rule(0.0, 1.0))
 
 
 @dataclass(frozen=True)

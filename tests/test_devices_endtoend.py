@@ -175,3 +175,68 @@ def test_a_recorded_twist_replays_bit_for_bit() -> None:
     replay.close()
     for (position, orientation), (p2, q2) in zip(live, again, strict=True):
         assert position.tolist() == list(p2) and orientation.tolist() == list(q2)
+
+
+def test_a_haptic_grab_takes_the_creature_by_the_hand_and_the_hand_feels_the_arm() -> None:
+    """The simulated haptic handle (the whole force path: loop tick, coupling, safety filter, the
+    handle's own dynamics), its centre on the back of the creature's left hand: its grab button
+    takes the hand (the nearest part within pointer.grab_gap, no apple near); held still, the
+    device is pulled down by the relaxed arm's weight (hands.led_relax of its 1.3 kg); lifted
+    and drawn towards the visitor, it is pulled back towards where the creature's hand rests."""
+    from app.devices.coupling import CouplingState, Workspace, coupling_for_pointer
+    from app.devices.safety import SafetySettings
+    from app.devices.simulated import SIMULATED_BUTTONS, SIMULATED_SPEC, HandScript, SimulatedDevice
+
+    clock = Clock()
+    config = load_config().with_overrides({"attention.top_down.pointer": 0.0}, "test")  # it does not reach for it
+    grip = (0.14, 0.195, -0.17)  # resting on the back of the left hand (take_by_the_hand.toml)
+    script = HandScript(stiffness=300.0, damping=6.0, grab_from=0.6)
+    device = SimulatedDevice(script, clock=clock)
+    workspace = Workspace(scale=1.0, offset=grip, basis=EXHIBIT_BASIS)
+    p = config.pointer
+    core = LoopCore(device, workspace, coupling_for_pointer(p.stiffness, p.damping_ratio, p.mass),
+                    SafetySettings(ramp_time=0.2, engage_below=100.0, engage_hold=0.0),
+                    buttons=SIMULATED_BUTTONS)
+    out, state = SeqBlock(OUT), SeqBlock(STATE)
+    driver = DeviceDriver(DeviceLink(out.raw, state.raw), MouseDriver(p.start), SIMULATED_SPEC)
+    runtime = Runtime(config, objects=(), driver=driver)
+    driver.attach(runtime.world, runtime.clock)
+    steps = round(0.001 / config.physics.dt)
+    world = runtime.world
+    log: list[tuple[float, np.ndarray, np.ndarray]] = []  # (t, world force on the device / gain, palm)
+
+    def run(seconds: float) -> None:
+        for _ in range(round(seconds / 0.001)):
+            clock.t += 0.001
+            position, velocity = driver._last if driver._last is not None else (p.start, (0.0, 0.0, 0.0))
+            core.step(clock.t, CouplingState(np.asarray(position), np.asarray(velocity), runtime.clock.t, clock.t))
+            _publish(out, core, 0, 0, {})
+            for _ in range(steps):
+                runtime.step()
+            log.append((clock.t - 50.0, workspace.matrix @ core.force / core.coupling.gain,
+                        runtime.snapshot.thought.motion.palms["left"]))
+
+    run(0.55)
+    rest = runtime.snapshot.thought.motion.palms["left"].copy()
+    assert world.held is None
+    run(1.0)
+    assert world.held == "hand_left", "the grab button takes the hand within reach"
+    still = np.mean([f for t, f, _ in log if 1.1 <= t < 1.55], axis=0)
+    device.script = replace(script, centre=(0.0, -0.06, 0.05))  # drawn towards the visitor (+x) and up
+    run(1.0)
+    moved = np.mean([f for t, f, _ in log if 2.2 <= t < 2.55], axis=0)
+    hand = np.asarray(driver._last[0])
+    led = runtime.snapshot.thought.motion.palms["left"]
+    reason = core.safety.reason
+    runtime.close()
+    weight = config.hands.led_relax * 1.32 * 9.81
+    back = (rest - hand) / np.linalg.norm(rest - hand)
+    print(f"\nheld still: device force / gain {np.round(still, 2)} N (relaxed weight {weight:.1f} N); "
+          f"led {np.linalg.norm(led - rest):.3f} m: {np.round(moved, 2)} N, towards the hand's rest "
+          f"{moved @ back:.2f} N; gain {core.coupling.gain:.2f}, safety {reason}")
+    assert reason == "ok"
+    assert still[2] < -0.3 * weight and abs(still[2]) > 2.0 * np.linalg.norm(still[:2]), "held still: its weight"
+    assert abs(still[2]) < 3.0 * weight
+    assert np.linalg.norm(led - rest) > 0.03, "the hand is led"
+    assert moved @ back > 0.5 * np.linalg.norm(moved) and np.linalg.norm(moved) > np.linalg.norm(still), \
+        "led away, the arm pulls back towards where it rests"

@@ -246,3 +246,60 @@ def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
     assert np.array_equal(a.obj_pos, b.obj_pos) and np.array_equal(a.link_com, b.link_com)
     live.close()
     again.close()
+
+
+ARM_LEFT = ("hand_left", "lower_arm_left", "upper_arm_left")
+
+
+def part_position(app, part: str) -> np.ndarray:
+    """Where a body part's centre of mass is in the latest snapshot."""
+    return app.sim.runtime.snapshot.state.link_com[app.sim.runtime.world.creature.part_link[part] + 1].copy()
+
+
+def test_a_left_drag_on_its_hand_leads_it_and_it_feels_it_then_recovers(app) -> None:
+    """A press on the creature's left hand where the window shows it picks the hand (the ray test),
+    the visitor's hand goes to it and takes it; dragging leads the hand along within 8 cm of the
+    visitor's, the creature's focus is the touch on that arm at least half of the drag, and after
+    the button comes up the hand is back where it rested within 3 s."""
+    from app.trace import bend_degrees
+
+    runtime = app.sim.runtime
+    runtime.world.remove("redapple")  # nothing it wants to reach for: what its arm does is the grip's
+    runtime.reconfigure({"attention.top_down.pointer": 0.0}, "test")  # nor the visitor's hand
+    app.mouse.target = np.array([0.45, 0.25, -0.05])  # the hand waits aside, over the table
+    ticks(app, 40)
+    rest = app.sim.runtime.snapshot.thought.motion.palms["left"].copy()
+    x, y = pixel_of(app, part_position(app, "hand_left"))
+    assert app.pick_at(x, y).name == "hand_left", "the window's ray meets the creature's left hand"
+    send(app, Event("move", x=x, y=y), button(glfw.PRESS))
+    ticks(app, 10)
+    world = app.sim.runtime.world
+    assert world.held == "hand_left"
+    grip = app.mouse.target.copy()
+    gaps, felt, led = [], 0, 0
+    for k in range(1, 61):  # up and towards the visitor (+x), then across, over 2.4 s
+        if k <= 30:
+            at = grip + np.array([0.005, 0.0, 0.005]) * k
+        else:
+            at = grip + np.array([0.15, 0.0, 0.15]) + np.array([0.0, -0.005, -0.002]) * (k - 30)
+        send(app, move_to(app, at))
+        ticks(app, 2)
+        hand = app.sim.runtime.snapshot.thought.motion.palms["left"]
+        gaps.append(world.part_gap("hand_left") + world.pointer.radius)  # visitor's hand to the paw
+        decision = app.sim.runtime.snapshot.thought.decision
+        felt += decision.focus_kind == "touch" and decision.focus_part in ARM_LEFT
+        led = max(led, float(np.linalg.norm(hand - rest)))
+        assert world.held == "hand_left"
+    went = float(np.linalg.norm(body(app, "pointer")[0] - grip))
+    print(f"\nvisitor's hand went {went:.3f} m; led {led:.3f} m, farthest from the visitor's hand {max(gaps):.3f} m, "
+          f"focus on the touch in {felt} of 60 ticks")
+    assert led > 0.1, "the hand was led"
+    assert max(gaps) < 0.08, "the led hand stays within 8 cm of the visitor's"
+    assert felt >= 30, "the focus is the touch on that arm at least half the time"
+    send(app, button(glfw.RELEASE), move_to(app, np.array([0.6, -0.3, 0.0])))  # and goes away
+    ticks(app, 150)
+    assert world.held is None
+    back = float(np.linalg.norm(app.sim.runtime.snapshot.thought.motion.palms["left"] - rest))
+    bend = bend_degrees(app.sim.runtime.snapshot, world.creature)
+    print(f"3 s after letting go: {back:.3f} m from rest, upper arm bent {bend['upper_arm_left']:.1f} deg")
+    assert back < 0.05 and bend["upper_arm_left"] < 5.0, "let go, it recovers"

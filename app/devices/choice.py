@@ -12,8 +12,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from app.devices.base import MOUSE, Device, DeviceError, DeviceSpec, NullDevice
-from app.devices.profiles import Profile, find_profile, load_profiles, match_profile
-from app.devices.simulated import SIMULATED_SPEC, HandScript, SimulatedDevice
+from app.devices.profiles import ButtonActions, Profile, find_profile, load_profiles, match_profile
+from app.devices.simulated import SIMULATED_BUTTONS, SIMULATED_SPEC, HandScript, SimulatedDevice
 
 CHOICES_HELP = "auto (the first connected device with a profile, through spacenavd where its own node " \
                "cannot be opened, else the mouse), mouse, simulated, spacenavd, a force-device backend " \
@@ -38,6 +38,14 @@ class DeviceChoice:
     replay: tuple[bytes | str | None, ...] | None = None
     replay_fail_opens: int = 2
     backend: str = "hid"
+
+    @property
+    def buttons(self) -> ButtonActions | None:
+        """What the device's buttons do: its profile's, the simulated handle's grab button, or
+        None (no buttons)."""
+        if self.profile is not None:
+            return self.profile.buttons
+        return SIMULATED_BUTTONS if self.script is not None else None
 
     @property
     def uses_loop(self) -> bool:

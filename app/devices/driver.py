@@ -147,13 +147,13 @@ class DeviceDriver:
         return self.mouse.before_tick(t, world, rng)
 
     def _apply_grasp(self, world: World, wanted: bool) -> None:
-        """While the grab button asks for it, grasp the apple in reach (as soon as there is one);
-        when it no longer does, let go of what it grasped."""
-        from app.window.pointer import nearest_apple  # the mouse's rule for what is in reach
+        """While the grab button asks for it, grasp the apple or body part in reach (as soon as
+        there is one: the nearest); when it no longer does, let go of what it grasped."""
+        from app.window.pointer import nearest_to_grab
         from app.world.scene import GrabError
 
         if wanted:
-            if world.held is None and (name := nearest_apple(world)) is not None:
+            if world.held is None and (name := nearest_to_grab(world)) is not None:
                 try:
                     world.grab(name)
                     self._grabbed = True

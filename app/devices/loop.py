@@ -321,8 +321,7 @@ def run_child(choice: DeviceChoice, workspace: Workspace, coupling: CouplingSett
     stop = np.frombuffer(stop_raw, dtype=np.int32)
     signal.signal(signal.SIGTERM, lambda *_: stop.__setitem__(0, 1))
     out, state_block = SeqBlock(OUT, out_raw), SeqBlock(STATE, state_raw)
-    core = LoopCore(choice.create(), workspace, coupling, safety, settings.reopen_every,
-                    choice.profile.buttons if choice.profile is not None else None)
+    core = LoopCore(choice.create(), workspace, coupling, safety, settings.reopen_every, choice.buttons)
     realtime = float(raise_priority(settings.realtime_priority))
     spin = settings.realtime_spin if realtime else settings.spin
     parent = mp.parent_process()

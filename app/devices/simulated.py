@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.devices.base import Device, DeviceReading, DeviceSpec
+from app.devices.profiles import ButtonActions
 from app.devices.safety import clamp
 from app.settings import rule
 
@@ -20,11 +21,16 @@ SIMULATED_SPEC = DeviceSpec("simulated", has_position=True, has_rotation=False, 
                             max_force=5.0, max_stiffness=2000.0, max_damping=10.0, workspace_radius=0.1)
 
 
+#: The handle's grab button: bit 0, held to hold (what `--device simulated` grasps with).
+SIMULATED_BUTTONS = ButtonActions(grab=0, mode="hold")
+
+
 @dataclass(frozen=True)
 class HandScript:
     """The player's hand: a spring-damper pulling the handle towards a target that circles
     `centre` (radius `circle_radius`, `circle_hz` turns per second in the x-y plane), plus a
-    constant `push` force."""
+    constant `push` force; it holds the grab button down from `grab_from` to `grab_until` s
+    (a negative `grab_from`: never)."""
 
     centre: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(length=3))
     circle_radius: float = field(default=0.0, metadata=rule(0.0, 1.0))
@@ -32,6 +38,12 @@ class HandScript:
     stiffness: float = field(default=200.0, metadata=rule(0.0, 1e5))
     damping: float = field(default=5.0, metadata=rule(0.0, 1e3))
     push: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(length=3))
+    grab_from: float = field(default=-1.0, metadata=rule(-1.0, 1e6))
+    grab_until: float = field(default=1e6, metadata=rule(0.0, 1e6))
+
+    def buttons(self, t: float) -> int:
+        """The button mask the hand holds at time t (s since open): bit 0 while grabbing."""
+        return int(0.0 <= self.grab_from <= t < self.grab_until)
 
     def target(self, t: float) -> np.ndarray:
         """Where the hand holds the handle at time t (s since open)."""
@@ -98,7 +110,8 @@ class SimulatedDevice(Device):
         """The handle's pose now."""
         now = self.clock()
         self.advance(now - self._start)
-        return DeviceReading.make(self.position, velocity=self.velocity, timestamp=now)
+        return DeviceReading.make(self.position, velocity=self.velocity, buttons=self.script.buttons(self._t),
+                                  timestamp=now)
 
     def set_wrench(self, force: np.ndarray, torque: np.ndarray) -> None:
         """The motors push the handle (capped at max_force, as real amplifiers are)."""

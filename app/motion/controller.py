@@ -34,6 +34,27 @@ TRUNK_PARTS = ("abdomen", "chest")
 HEAD_PARTS = ("neck", "head")
 
 
+def limb_rows(creature: Creature, part: str) -> np.ndarray:
+    """Link rows (into masses (L+1,), the waist at 0) of the limb `part` belongs to: from the
+    first part off the trunk (waist, abdomen, chest) on its way to the waist, with every part
+    beyond it; none for a trunk part.  Taking the creature by the hand holds the whole arm."""
+    trunk = {"waist", *TRUNK_PARTS}
+    link = creature.part_link.get(part, -1)
+    if part in trunk or link < 0:
+        return np.zeros(0, dtype=int)
+    parent = creature.link_parent
+    while creature.link_part.get(int(parent[link]), "waist") not in trunk:
+        link = int(parent[link])
+    rows = [link]
+    for child in range(len(parent)):
+        up = child
+        while up >= 0 and up != link:
+            up = int(parent[up])
+        if up == link and child != link:
+            rows.append(child)
+    return np.asarray(sorted(rows), dtype=int) + 1
+
+
 @dataclass(frozen=True)
 class MotionReport:
     """What the controllers are doing, for traces, visual aids and the creature's look.
@@ -106,6 +127,8 @@ class BodyController:
         self.lean_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in (*TRUNK_PARTS, "neck")]
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
+        #: Per body part, the link rows of its limb (`limb_rows`): the weight a held limb relaxes.
+        self.limbs = {p.name: limb_rows(creature, p.name) for p in creature.parts}
 
     def _mask(self, pick: object) -> np.ndarray:
         mask = np.zeros(self.creature.ndof)
@@ -231,6 +254,18 @@ class BodyController:
                          self.hinge_range[:, 0].copy(), self.hinge_range[:, 1].copy(), hinge_k, hinge_c,
                          float(np.radians(act.limit_soft_deg)))
 
+    def _carried(self, state: WorldState) -> np.ndarray:
+        """The link masses (L+1,) the joints hold up: all of them, but of a limb the visitor holds
+        (`WorldState.held` a body part) only 1 - `hands.led_relax` of each: it relaxes into the
+        visitor's hand, which bears the rest (a haptic device's user feels it)."""
+        rows = self.limbs.get(state.held or "")
+        relax = self.config.hands.led_relax
+        if rows is None or not len(rows) or relax <= 0.0:
+            return self.masses
+        masses = self.masses.copy()
+        masses[rows] *= 1.0 - relax
+        return masses
+
     def _rest_error(self) -> np.ndarray:
         """Per-DOF displacement of the reference from rest (rotation vectors, angles)."""
         err = np.zeros(self.creature.ndof)
@@ -256,7 +291,8 @@ class BodyController:
         gravity feed-forward, per body joint (the -kd * qdot part acts inside the physics step)."""
         act = self.config.actuation
         feed = self.kd * qdot_ref
-        feed += act.gravity_compensation * gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
+        feed += act.gravity_compensation * gravity_torques(state, self.table, self._carried(state), GRAVITY,
+                                                           axes, origins)
         b, h = self.ball_dofs, self.hinge_dofs
         ref = quat_multiply(self.ball_ref, rotvec_to_quat(self.lean)) if self.lean.any() else self.ball_ref
         ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), ref))

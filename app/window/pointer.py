@@ -170,6 +170,19 @@ class MouseDriver:
         return {}
 
 
+def nearest_to_grab(world: World) -> str | None:
+    """The apple or body part whose surface is nearest the hand's, within its grasp gap, or None:
+    what a device's grab button takes (it has no picking ray; the hand is where it is)."""
+    kinds = world.config.scene.kinds
+    gaps = [(world.gap(name), name) for name in world.object_names if world.thing(name).label in kinds
+            and name not in world.held_still]
+    part = world.nearest_part()
+    if part is not None:
+        gaps.append((part[1], part[0]))
+    gaps = [g for g in gaps if g[0] <= world.config.pointer.grab_gap]
+    return min(gaps)[1] if gaps else None
+
+
 def nearest_apple(world: World) -> str | None:
     """The name of the apple (any spawned object: not the hand, not the table) nearest the hand
     and within its grasp gap, or None."""

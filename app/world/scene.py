@@ -387,6 +387,16 @@ class World:
                                                -1, link)
         return min((float(p[8]) for p in points), default=math.inf)
 
+    def nearest_part(self) -> tuple[str, float] | None:
+        """The body part whose surface is nearest the hand's within `pointer.grab_gap`, and that
+        gap (m), or None: what a device's grab button takes when no apple is nearer."""
+        points = self.physics.getClosestPoints(self.pointer.body_id, self.creature.body_id,
+                                               self.config.pointer.grab_gap)
+        if not points:
+            return None
+        nearest = min(points, key=lambda p: p[8])
+        return self.creature.link_part.get(nearest[4], "waist"), float(nearest[8])
+
     def grab(self, name: str) -> None:
         """Grasp an object, or a body part of the creature (`hand_left`, `head`, ...), within
         `pointer.grab_gap` of the hand, holding it where it is."""
@@ -430,10 +440,17 @@ class World:
             part_pos, part_orn = ls[0], ls[1]
         else:
             part_pos, part_orn = ph.getBasePositionAndOrientation(cr.body_id)
+        # The grip is where the hand meets the part (the part's surface point nearest it), so a
+        # paw taken by its fingertips hangs from them instead of swinging on a lever to its centre.
+        points = ph.getClosestPoints(self.pointer.body_id, cr.body_id, self.config.pointer.grab_gap + 0.01,
+                                     -1, link)
+        grip = min(points, key=lambda p: p[8])[6] if points else part_pos
         inv_pos, inv_orn = ph.invertTransform(hand_pos, hand_orn)
-        rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, part_pos, part_orn)
+        on_hand, _ = ph.multiplyTransforms(inv_pos, inv_orn, grip, (0.0, 0.0, 0.0, 1.0))
+        inv_part, inv_part_orn = ph.invertTransform(part_pos, part_orn)
+        on_part, _ = ph.multiplyTransforms(inv_part, inv_part_orn, grip, (0.0, 0.0, 0.0, 1.0))
         self._grasp = ph.createConstraint(self.pointer.body_id, -1, cr.body_id, link,
-                                          ph.JOINT_POINT2POINT, [0, 0, 0], rel_pos, [0, 0, 0])
+                                          ph.JOINT_POINT2POINT, [0, 0, 0], on_hand, on_part)
         ph.changeConstraint(self._grasp, maxForce=self.config.pointer.grab_max_force)
         ph.setCollisionFilterPair(self.pointer.body_id, cr.body_id, -1, link, 0)
         self._held_part = part
