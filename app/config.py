@@ -258,6 +258,8 @@ class HandsConfig:
     sated_drop: float = field(metadata=rule(0.0, 100.0))
     sated_recovery: float = field(metadata=rule(0.1, 1e5))
     led_relax: float = field(metadata=rule(0.0, 1.0))
+    both_hands_radius: float = field(metadata=rule(0.0, 10.0))
+    both_hands_mass: float = field(metadata=rule(0.0, 1e4))
 
 
 @dataclass(frozen=True)

@@ -142,3 +142,40 @@ def test_a_session_logs_grasps_and_returns_and_replays_them_identically(tmp_path
     assert "grasp" in kinds and "return" in kinds, "the creature's grasp and the apple's return are logged"
     ticks, mismatch = check(session)
     assert ticks == 150 and mismatch is None, "and a replay re-creates them tick for tick"
+
+
+def _both(trace: tuple[dict, ...], name: str) -> list[dict]:
+    return [line for line in trace if line["holding"] == {"left": name, "right": name}]
+
+
+def test_an_apple_is_held_in_both_hands_before_its_face_and_eaten() -> None:
+    trace = trace_of("eat_red_apple")
+    both = _both(trace, "redapple")
+    first = next(line["t"] for line in trace if "redapple" in line["holding"].values())
+    assert both and both[0]["t"] - first <= 2.0, "the free hand joins within 2 s of the first grasp"
+    eaten = _events(trace, "eat")[0][0]
+    assert eaten - both[0]["t"] >= 3.0 and both[-1]["t"] >= eaten - 0.05, "both hold it until it is eaten"
+    sides = [(line["hands"]["left"][1] - line["objects"]["redapple"][1],
+              line["hands"]["right"][1] - line["objects"]["redapple"][1]) for line in both]
+    assert all(left > 0.02 and right < -0.02 for left, right in sides), "one paw on each side of it"
+    before_eyes = [line for line in both if np.linalg.norm(np.subtract(line["objects"]["redapple"],
+                                                                       [0.20, 0.0, -0.07])) < 0.08]
+    assert len(before_eyes) * 0.02 >= 0.5, "held in both hands before the eyes for at least half a second"
+    after = [line for line in trace if line["t"] > eaten]
+    assert all(line["holding"] == {"left": None, "right": None} for line in after)
+    assert [e["hand"] for _, e in _events(trace, "let_go")] == ["left", "right"]
+
+
+def test_a_thing_it_may_not_eat_is_held_in_both_hands_and_put_back_down() -> None:
+    trace = trace_of("two_hands_put_down")
+    both = _both(trace, "greenapple")
+    assert both and both[-1]["t"] - both[0]["t"] >= 2.0, "held in both hands for a while"
+    let_go = _events(trace, "let_go")
+    assert sorted(e["hand"] for _, e in let_go) == ["left", "right"] and all(e["why"] == "open" for _, e in let_go)
+    assert not _events(trace, "eat") and not _events(trace, "bite")
+    end = trace[-1]
+    assert end["holding"] == {"left": None, "right": None}
+    taken = np.array([0.40, -0.10, -0.26])
+    print(f"\nput down {np.linalg.norm(np.subtract(end['objects']['greenapple'], taken)):.3f} m from where it was")
+    assert abs(end["objects"]["greenapple"][2] - taken[2]) < 0.005, "back on the table"
+    assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], taken)[:2]) < 0.12, "near where it was"

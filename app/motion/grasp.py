@@ -8,7 +8,10 @@ each a minimum-jerk path of every holding palm that carries the object to a poin
 
     close -> lift (to `look_point`) -> look (`look_time`) -> mouth -> eat (bites) | put_down
 
-A second hand that arrives at the held object grasps it too and carries it along.  The
+An object big or heavy enough (`hands.both_hands_radius`, `both_hands_mass`: an apple) is held
+in both hands: while it is lifted, looked at and brought to the mouth, the free hand comes to
+its other side and closes on it too, and both carry it.  A second hand that arrives at the held
+object grasps it too and carries it along.  The
 handling's actions (grasp, grip, release, bite, eat) are carried out by the world after the
 tick; it reads back what each hand holds from `WorldState.holding`.
 """
@@ -31,6 +34,13 @@ ARRIVED_WITHIN = 0.04
 SETTLE_AFTER = 0.5
 #: Held objects are brought a little in front of the mouth's surface (m) past their radius.
 MOUTH_CLEARANCE = 0.005
+#: The joining hand's palm centre aims this far (m) beside the held object's surface: half a
+#: palm's thickness and a little, inside `hands.arrive_gap`, so it closes as it gets there.
+JOIN_CLEARANCE = 0.015
+#: Which way (+y or -y) each hand lies from the midline: the side of the object it comes to.
+SIDE = {"left": 1.0, "right": -1.0}
+#: Stages in which a free hand comes to help hold the object (not while it is bitten or put down).
+JOIN_STAGES = ("lift", "look", "mouth")
 
 
 @dataclass(frozen=True)
@@ -76,6 +86,7 @@ class Hands:
         self.radius0 = 0.0
         self.bites = 0
         self.plans: dict[str, Plan] = {}
+        self.joining: dict[str, Plan] = {}      # a free hand's path to the held object's other side
         self.rest_until: dict[str, float] = {}  # name -> time before which it is not grasped again
         self.speed = 1.0                        # how quickly the arms move (the mood sets it)
 
@@ -138,6 +149,7 @@ class Hands:
     def _enter(self, stage: str | None, t: float) -> None:
         self.stage, self.stage_t0 = stage, t
         self.plans.clear()
+        self.joining.clear()
 
     def _finish(self) -> None:
         self.item = None
@@ -204,6 +216,8 @@ class Hands:
                 return goal, actions
         for hand in holders:
             goals[hand] = self._follow(hand, t, palms[hand], obj, goal)
+        if self.stage in JOIN_STAGES and state.held != name and self._two_handed(state, i):
+            actions += self._join(t, state, palms, obj, radius, goal, goals)
         if self.stage in ("mouth", "eat"):
             look = np.asarray(hc.look_point, dtype=float)  # too near to fixate: it looks past it
         elif self.stage == "put_down":
@@ -211,6 +225,36 @@ class Hands:
         else:
             look = obj.copy()
         return look, actions
+
+    def _two_handed(self, state: WorldState, i: int) -> bool:
+        """Whether object row i is big or heavy enough to be held in both hands."""
+        hc = self.config.hands
+        kind = self.config.scene.kinds[state.labels[i]]
+        radius = float(state.obj_radius[i])
+        return radius >= hc.both_hands_radius or kind.mass * (radius / kind.radius) ** 3 >= hc.both_hands_mass
+
+    def _join(self, t: float, state: WorldState, palms: dict[str, np.ndarray], obj: np.ndarray, radius: float,
+              goal: np.ndarray | None, goals: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+              ) -> list[HandAction]:
+        """Bring each free hand to the held object's side towards it (where the object is going
+        in this stage) and close it there once its palm is within `arrive_gap` of the surface."""
+        out = []
+        for hand in HANDS:
+            if state.holding.get(hand) is not None or hand in self.closing:
+                continue
+            if float(np.linalg.norm(palms[hand] - obj)) - radius < self.config.hands.arrive_gap:
+                out.append(HandAction("grasp", hand, self.item, 1e-3))
+                self.closing[hand] = t
+                self.joining.pop(hand, None)
+                continue
+            aim = (obj if goal is None else goal) + np.array([0.0, SIDE[hand] * (radius + JOIN_CLEARANCE), 0.0])
+            plan = self.joining.get(hand)
+            if plan is None:
+                rc = self.config.reach
+                duration = (rc.duration_min + rc.duration_per_m * float(np.linalg.norm(aim - palms[hand]))) / self.speed
+                plan = self.joining[hand] = Plan(palms[hand].copy(), aim - palms[hand], t, duration, aim)
+            goals[hand] = (*plan.at(t), plan.aim)
+        return out
 
     def _arrived(self, t: float, obj: np.ndarray, goal: np.ndarray) -> bool:
         """Every palm's path has ended, and the object is at the goal or has had time to settle."""
