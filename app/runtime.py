@@ -106,6 +106,7 @@ class Runtime:
     def _think(self) -> Snapshot:
         self.restock.update(self.clock.t, self.world)
         self.world.settle_tug(self.clock.control_dt)
+        self.world.settle_collisions()
         state = self.world.read_state(self.clock.t, self.clock.step)
         if self.world.remove_strays(state):  # objects that left the world are not sensed or logged
             state = self.world.read_state(self.clock.t, self.clock.step)

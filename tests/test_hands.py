@@ -152,7 +152,7 @@ def test_an_apple_is_held_in_both_hands_before_its_face_and_eaten() -> None:
     trace = trace_of("eat_red_apple")
     both = _both(trace, "redapple")
     first = next(line["t"] for line in trace if "redapple" in line["holding"].values())
-    assert both and both[0]["t"] - first <= 2.0, "the free hand joins within 2 s of the first grasp"
+    assert both and both[0]["t"] - first <= 2.5, "the free hand joins while it is lifted and looked at"
     eaten = _events(trace, "eat")[0][0]
     assert eaten - both[0]["t"] >= 3.0 and both[-1]["t"] >= eaten - 0.05, "both hold it until it is eaten"
     sides = [(line["hands"]["left"][1] - line["objects"]["redapple"][1],
@@ -178,4 +178,4 @@ def test_a_thing_it_may_not_eat_is_held_in_both_hands_and_put_back_down() -> Non
     taken = np.array([0.40, -0.10, -0.26])
     print(f"\nput down {np.linalg.norm(np.subtract(end['objects']['greenapple'], taken)):.3f} m from where it was")
     assert abs(end["objects"]["greenapple"][2] - taken[2]) < 0.005, "back on the table"
-    assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], taken)[:2]) < 0.12, "near where it was"
+    assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], taken)[:2]) < 0.10, "near where it was"

@@ -237,17 +237,18 @@ class Hands:
               goal: np.ndarray | None, goals: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
               ) -> list[HandAction]:
         """Bring each free hand to the held object's side towards it (where the object is going
-        in this stage) and close it there once its palm is within `arrive_gap` of the surface."""
+        in this stage) and close it there once its palm is within ARRIVED_WITHIN of that side."""
         out = []
         for hand in HANDS:
             if state.holding.get(hand) is not None or hand in self.closing:
                 continue
-            if float(np.linalg.norm(palms[hand] - obj)) - radius < self.config.hands.arrive_gap:
+            beside = np.array([0.0, SIDE[hand] * (radius + JOIN_CLEARANCE), 0.0])
+            if float(np.linalg.norm(palms[hand] - (obj + beside))) < ARRIVED_WITHIN:  # at its side, not under it
                 out.append(HandAction("grasp", hand, self.item, 1e-3))
                 self.closing[hand] = t
                 self.joining.pop(hand, None)
                 continue
-            aim = (obj if goal is None else goal) + np.array([0.0, SIDE[hand] * (radius + JOIN_CLEARANCE), 0.0])
+            aim = (obj if goal is None else goal) + beside
             plan = self.joining.get(hand)
             if plan is None:
                 rc = self.config.reach

@@ -177,6 +177,8 @@ class World:
         self._held_part: str | None = None  # a body part the hand holds instead of an object
         #: The creature's own grasps: hand ("left"/"right") -> (the object, its constraint).
         self._hand_holds: dict[str, tuple[Thing, int]] = {}
+        #: (object, creature link) pairs a release left without collisions until they are apart.
+        self._unfiltered: list[tuple[Thing, int]] = []
         self._tug_for = 0.0                   # s both the hand and the creature have held one object
         self._tug = (0.0, 0.0, 0.0)           # N: the creature's pull on the player's hand
         self._events: list[tuple[str, str | None, dict]] = []
@@ -537,11 +539,31 @@ class World:
             return
         thing, cid = held
         self.physics.removeConstraint(cid)
-        for link in self._arm_links(hand):
-            self.physics.setCollisionFilterPair(self.creature.body_id, thing.body_id, link, -1, 1)
+        still = {link for h, (other, _) in self._hand_holds.items() if other is thing for link in self._arm_links(h)}
+        self._unfiltered += [(thing, link) for link in self._arm_links(hand) if link not in still]
+        self.settle_collisions()
         if not any(held is thing for held, _ in self._hand_holds.values()):
             self.physics.changeDynamics(thing.body_id, -1, mass=self._mass(thing))
         self._events.append(("let_go", thing.name, {"hand": hand, "why": why}))
+
+    def settle_collisions(self) -> None:
+        """Let the creature's links and the objects its hands let go of collide again, each pair
+        once they no longer overlap: a palm still inside a released apple (two hands held it)
+        would otherwise throw it across the room.  Called on a release and once per control tick."""
+        if not self._unfiltered:
+            return
+        ph, body = self.physics, self.creature.body_id
+        waiting = []
+        for thing, link in self._unfiltered:
+            if self._by_name.get(thing.name) is not thing:
+                continue  # eaten, removed or rebuilt (a bite): nothing to restore
+            if any(held is thing and link in self._arm_links(h) for h, (held, _) in self._hand_holds.items()):
+                continue  # held again: the grasp keeps it filtered
+            if min((p[8] for p in ph.getClosestPoints(body, thing.body_id, 0.0, link, -1)), default=1.0) < 0.0:
+                waiting.append((thing, link))
+            else:
+                ph.setCollisionFilterPair(body, thing.body_id, link, -1, 1)
+        self._unfiltered = waiting
 
     def bite(self, name: str, radius: float) -> None:
         """Shrink an object to `radius` (a bite), keeping its pose, velocity and whoever holds it.
