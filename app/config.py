@@ -169,6 +169,13 @@ class ReachConfig:
     replan_distance: float = field(metadata=rule(0.0, 1.0))
     wait_speed: float = field(metadata=rule(0.0, 100.0))
     grasp_offset: float = field(metadata=rule(0.0, 1.0))
+    gesture: bool = False
+    gesture_beyond: float = field(default=0.08, metadata=rule(0.0, 10.0))
+    gesture_range: float = field(default=1.2, metadata=rule(0.0, 10.0))
+    gesture_cone_deg: float = field(default=45.0, metadata=rule(0.0, 180.0))
+    gesture_reach: float = field(default=0.58, metadata=rule(0.0, 10.0))
+    gesture_open_time: float = field(default=0.6, metadata=rule(0.01, 10.0))
+    gesture_lean_deg: float = field(default=0.0, metadata=rule(0.0, 30.0))
 
 
 @dataclass(frozen=True)

@@ -106,3 +106,35 @@ def test_posture_is_back_within_5_degrees_of_an_undisturbed_run_3_s_after_a_shak
             worst_after = max(worst_after, off)
     assert worst_during > 15.0      # the shake did bend it
     assert worst_after <= 5.0
+
+
+def test_an_apple_out_of_reach_in_front_gets_an_open_hand_held_out_and_a_lean_not_a_reach() -> None:
+    scenario = load_scenario(SCENARIOS / "apple_out_of_reach.toml")
+    rows = []
+    for runtime, snapshot in play(scenario, configure(scenario)):
+        motion, state = snapshot.thought.motion, snapshot.state
+        chest = state.frame_rot[runtime.world.creature.part_link["chest"] + 1]
+        rows.append((state.t, motion.palms["left"].copy(), motion.palms["right"].copy(), motion.grip,
+                     float(np.degrees(np.linalg.norm(quat_to_rotvec(_quat_of(chest))))), float(chest[0, 2]),
+                     snapshot.thought.decision.focus, snapshot.thought.gaze_error_deg,
+                     [e[0] for e in state.events], state.obj_pos[state.names.index("redapple")].copy()))
+    apple = rows[0][9]
+    rest = rows[0][1]
+    late = [r for r in rows if r[0] >= 3.0]
+    left = np.asarray([r[1] for r in late])
+    right = np.asarray([r[2] for r in late])
+    out = left.mean(axis=0) - rest
+    toward = (apple - rest) / np.linalg.norm(apple - rest)
+    speed = max(float(np.linalg.norm(np.diff(p, axis=0), axis=1).mean()) / 0.02 for p in (left, right))
+    trunk = max(r[4] for r in late)
+    lean = np.degrees(np.arcsin(np.mean([r[5] for r in late])))
+    print(f"\nleft palm held out {np.linalg.norm(out):.3f} m ({out @ toward / np.linalg.norm(out):.2f} of it towards "
+          f"the apple), {np.linalg.norm(apple - left.mean(axis=0)):.3f} m short of it; grip {late[-1][3]}; mean palm "
+          f"speed {speed:.3f} m/s; trunk {trunk:.1f} deg at most, leaning {lean:.1f} deg forwards; worst trunk "
+          f"in the first 3 s {max(r[4] for r in rows if r[0] < 3.0):.1f} deg")
+    assert all(r[6] == "redapple" for r in late) and np.median([r[7] for r in late]) < 5.0, "watched"
+    assert not any("grasp" in r[8] for r in rows) and np.linalg.norm(late[-1][9] - apple) < 0.01, "not reached"
+    assert np.linalg.norm(out) > 0.15 and out @ toward > 0.8 * np.linalg.norm(out), "a hand held out towards it"
+    assert all(r[3][0] <= -0.9 and r[3][1] == 0.0 for r in late), "its fingers open, the other hand relaxed"
+    assert speed <= 0.15 and trunk <= 12.0, "no flailing"
+    assert lean >= 2.0, "a gentle lean towards it"

@@ -389,6 +389,21 @@ def test_fingers_close_on_a_grasp(world: World, off: Offscreen, state: WorldStat
     assert np.array_equal(a, c)
 
 
+def test_fingers_stretch_open_on_a_hand_held_out(world: World, off: Offscreen, state: WorldState) -> None:
+    """A negative grip (a hand held out towards what it cannot reach) straightens the fingers, so
+    their tips reach further ahead and stay higher than the relaxed curl, the thumb spread out; the
+    frame shows it."""
+    relaxed, stretched = features.fingers(1.0, 0.0), features.fingers(1.0, -1.0)
+    assert stretched.positions[:, 0].max() > relaxed.positions[:, 0].max() + 0.002
+    assert stretched.positions[:, 2].min() > relaxed.positions[:, 2].min() + 0.002
+    assert stretched.positions[:, 1].min() < relaxed.positions[:, 1].min() - 0.008  # the left thumb, spread to -y
+    assert features.grip_level(-1.0) == -features.GRIP_LEVELS
+    cam = Camera.looking((0.35, 0.05, -0.05), (0.14, 0.195, -0.22), SIZE[0] / SIZE[1])
+    a = off.render(state, cam, look=CreatureLook(grip=(0.0, 0.0)))
+    b = off.render(state, cam, look=CreatureLook(grip=(-1.0, 0.0)))
+    assert (np.abs(a.astype(int) - b.astype(int)).max(axis=2) > 40).mean() > 0.003
+
+
 def test_antialiasing_smooths_edges_without_moving_anything(world: World, off: Offscreen,
                                                             state: WorldState) -> None:
     """Multisampling (llvmpipe offers 4 samples) and FXAA both add in-between colours along edges,

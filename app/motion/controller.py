@@ -60,7 +60,8 @@ class MotionReport:
     """What the controllers are doing, for traces, visual aids and the creature's look.
 
     eyelid: how closed the eyelids are, 0 open .. 1 closed (blinks).
-    grip: how closed the (left, right) hands are, 0 open .. 1 closed (grasps).
+    grip: how closed the (left, right) hands are: -1 fingers stretched open (a hand held out
+    towards what it cannot reach) .. 0 relaxed .. 1 closed (grasps).
     """
 
     gaze_mode: str
@@ -68,7 +69,7 @@ class MotionReport:
     reach_targets: dict[str, np.ndarray]
     palms: dict[str, np.ndarray]
     eyelid: float = 0.0  # both eyes' lids: 0 open .. 1 closed
-    grip: tuple[float, float] = (0.0, 0.0)  # (left, right) hand closing: 0 open .. 1 closed
+    grip: tuple[float, float] = (0.0, 0.0)  # (left, right) hand closing: -1 stretched, 0 relaxed .. 1 closed
 
 
 def _group(name: str) -> str:
@@ -125,6 +126,10 @@ class BodyController:
         #: reference (the feelings' drawing back); not integrated, so it goes when set to zero.
         self.lean = np.zeros((len(self.ball), 3))
         self.lean_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in (*TRUNK_PARTS, "neck")]
+        #: The trunk's lean towards a target out of reach that a hand is held out to (rotation
+        #: vectors (B, 3), on top of `lean`), eased in and out with the fingers' opening.
+        self.toward = np.zeros((len(self.ball), 3))
+        self.trunk_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in TRUNK_PARTS]
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
         #: Per body part, the link rows of its limb (`limb_rows`): the weight a held limb relaxes.
@@ -197,7 +202,9 @@ class BodyController:
             lin, _ = jacobian(state, self.table, hand_rows, points, axes, origins)
             for k, hand in enumerate(reaching):
                 want, velocity, _ = reaching[hand]
-                carried = handling is not None and hand in handling.goals
+                # A palm carrying something, or held out towards what it cannot reach, moves by its
+                # arm alone (a held-out hand would otherwise bend the trunk further and further).
+                carried = (handling is not None and hand in handling.goals) or hand in self.reach.gesturing
                 rows.append(lin[k] * (self.arm_only[hand] if carried else self.arm_weight[hand]))
                 errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
         if gaze.head_omega is not None:
@@ -223,9 +230,24 @@ class BodyController:
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
         grip = handling.grip if handling is not None else (0.0, 0.0)
+        stretched = self.reach.open_hands(t)  # a hand held out towards what it cannot reach opens
+        self._lean_towards(max(stretched.values()))
+        grip = tuple(g if g > 0.0 or stretched[h] <= 0.0 else -stretched[h]  # type: ignore[assignment]
+                     for g, h in zip(grip, ("left", "right"), strict=True))
         report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms,
                               eyelid=idle.eyelid, grip=grip)
         return torques, gaze, report
+
+    def _lean_towards(self, share: float) -> None:
+        """Lean the trunk (abdomen and chest) forwards by `reach.gesture_lean_deg` each, times
+        `share` (0..1: how far the hand held out has opened), towards the side of the hand held out."""
+        self.toward[:] = 0.0
+        if share <= 0.0 or not self.reach.gesturing:
+            return
+        side = 1.0 if "left" in self.reach.gesturing else -1.0
+        angle = np.radians(self.config.reach.gesture_lean_deg) * share
+        self.toward[self.trunk_rows, 1] = angle           # forwards (+x)
+        self.toward[self.trunk_rows, 0] = -0.5 * side * angle  # and a little to that side (+y for the left)
 
     def set_lean(self, degrees: float) -> None:
         """Draw trunk and neck back (towards -x) by `degrees` each; 0 stands straight again."""
@@ -294,7 +316,8 @@ class BodyController:
         feed += act.gravity_compensation * gravity_torques(state, self.table, self._carried(state), GRAVITY,
                                                            axes, origins)
         b, h = self.ball_dofs, self.hinge_dofs
-        ref = quat_multiply(self.ball_ref, rotvec_to_quat(self.lean)) if self.lean.any() else self.ball_ref
+        lean = self.lean + self.toward
+        ref = quat_multiply(self.ball_ref, rotvec_to_quat(lean)) if lean.any() else self.ball_ref
         ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), ref))
         breath, sway = self._posture  # idle life: the chest lifts with a breath, the weight shifts
         ball_error[self.chest_index, 1] -= breath

@@ -5,6 +5,12 @@ from the palm's current position to a point `grasp_offset` short of the target, 
 the arm's length; a target farther than the arm's length plus `lean_distance` is not reached
 for at all; it is re-planned from the current state when the target moves by more
 than `replan_distance`, and not while the target moves faster than `wait_speed`.
+
+A target out of reach in front (`reach.gesture`: beyond arm + lean by `gesture_beyond`, within
+`gesture_range` and `gesture_cone_deg` of straight ahead) gets a gesture instead: the nearer
+hand is held out towards it, `gesture_reach` from the shoulder's rest position (fixed, so the
+lean it brings cannot carry the aim further on), its fingers opening (`open_hands`).  Behind
+or beside it, or far away, a target is only watched.
 """
 
 from __future__ import annotations
@@ -52,7 +58,13 @@ class Reach:
         self.config = config
         self.palm_rows = {h: creature.part_link[f"hand_{h}"] + 1 for h in HANDS}
         self.shoulder_rows = {h: creature.part_link[f"upper_arm_{h}"] + 1 for h in HANDS}
+        by_name = {p.name: p for p in creature.parts}
+        #: The shoulders at rest (3,): where a gesture's aim is measured from.
+        self.rest_shoulders = {h: np.asarray(by_name[f"upper_arm_{h}"].at, dtype=float) for h in HANDS}
         self.plans: dict[str, Plan] = {}
+        self.gesturing: set[str] = set()            # hands held out towards a target out of reach
+        self.openness = {h: 0.0 for h in HANDS}     # 0 relaxed .. 1 fingers stretched open
+        self._open_t: float | None = None
         self.last_target: np.ndarray | None = None
         self.last_t = 0.0
         self.speed = 1.0  # how quickly it reaches, over the configured speed (the mood sets it)
@@ -66,6 +78,7 @@ class Reach:
         """Desired (position, velocity, final aim) per reaching hand; empty when not reaching."""
         if target is None:
             self.plans.clear()
+            self.gesturing = set()
             self.last_target = None
             return {}
         speed = 0.0
@@ -80,14 +93,20 @@ class Reach:
         # Only what the arm can reach, with the little a lean adds: beyond that a hand would only
         # flail (the eyes and head still follow the target).
         limit = self.config.max_distance + self.config.lean_distance
-        hands = tuple(h for h in hands
-                      if np.linalg.norm(target - shoulders[h]) - size - self.config.grasp_offset <= limit)
+        # Decided from the shoulders at rest, so the lean a gesture brings never turns it into a reach.
+        gesture = self._gesture(target, size, limit)
+        if gesture is not None:
+            hands = (gesture[0],)
+        else:
+            hands = tuple(h for h in hands
+                          if np.linalg.norm(target - shoulders[h]) - size - self.config.grasp_offset <= limit)
+        self.gesturing = {gesture[0]} if gesture is not None else set()
         for hand in [h for h in self.plans if h not in hands]:
             del self.plans[hand]
         palms = self.palms(state)
         out = {}
         for hand in hands:
-            aim = self._aim(shoulders[hand], target, size)
+            aim = gesture[1] if gesture is not None else self._aim(shoulders[hand], target, size)
             plan = self.plans.get(hand)
             if plan is None or (plan.done(t) and np.linalg.norm(aim - palms[hand]) > REPLAN_FROM_PALM):
                 plan = self.plans[hand] = self._plan(palms[hand], aim, t)
@@ -97,6 +116,32 @@ class Reach:
                 plan.duration = max(self._duration(plan.delta), t - plan.t0)
             out[hand] = (*plan.at(t), plan.aim)
         return out
+
+    def _gesture(self, target: np.ndarray, size: float, limit: float) -> tuple[str, np.ndarray] | None:
+        """(hand, palm aim (3,)) of an open hand held out towards a target out of reach in front,
+        or None where the target is only watched (too near the edge of reach, too far, not in front)."""
+        rc = self.config
+        if not rc.gesture:
+            return None
+        hand = "left" if target[1] > 0.0 else "right"
+        offset = target - self.rest_shoulders[hand]
+        distance = float(np.linalg.norm(offset))
+        ahead = np.degrees(np.arccos(np.clip(offset[0] / max(distance, 1e-9), -1.0, 1.0)))
+        beyond = distance - size - rc.grasp_offset - limit
+        if beyond < rc.gesture_beyond or distance > rc.gesture_range or ahead > rc.gesture_cone_deg:
+            return None
+        return hand, self.rest_shoulders[hand] + offset / distance * rc.gesture_reach
+
+    def open_hands(self, t: float) -> dict[str, float]:
+        """How far each hand's fingers are stretched open (0 relaxed .. 1 open) at time t: opening
+        over `gesture_open_time` while the hand is held out, closing back as fast after."""
+        step = 0.0 if self._open_t is None else max(t - self._open_t, 0.0) / self.config.gesture_open_time
+        self._open_t = t
+        for hand in HANDS:
+            goal = 1.0 if hand in self.gesturing else 0.0
+            now = self.openness[hand]
+            self.openness[hand] = min(now + step, goal) if goal > now else max(now - step, goal)
+        return dict(self.openness)
 
     def _duration(self, delta: np.ndarray) -> float:
         return (self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))) / self.speed

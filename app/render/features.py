@@ -1,7 +1,8 @@
 """Meshes of the creature's moving features and its chair: fingers, eyelids, brows, the seat.
 
 Fingers are built in the hand's link frame (at the wrist, +x along the hand, palm facing
--z) for a grip from 0 (open, relaxed curl) to 1 (a fist); lids are unit spherical shells
+-z) for a grip from -1 (stretched open: a hand held out) through 0 (open, relaxed curl) to 1
+(a fist); lids are unit spherical shells
 about the eye's centre whose edge the renderer tilts; a brow is a soft bar.  All are small
 meshes from `app.render.meshes`, cached by the renderer.
 """
@@ -21,6 +22,8 @@ KNUCKLE_X, PALM_HALF_WIDTH = 0.066, 0.036
 PHALANX = (0.42, 0.32, 0.26)
 CURL_OPEN = np.radians((12.0, 14.0, 10.0))
 CURL_CLOSED = np.radians((80.0, 88.0, 62.0))
+#: Stretched open (grip -1): the fingers straight, bent a little back at the knuckle.
+CURL_STRETCHED = np.radians((-6.0, 2.0, 2.0))
 #: Grip levels the finger meshes are cached at (a grasp is drawn within 1/16 of its value).
 GRIP_LEVELS = 16
 LASH = (0.30, 0.16, 0.10)
@@ -97,9 +100,11 @@ def _chain(start: np.ndarray, direction: np.ndarray, lengths: list[float], curls
 
 
 def fingers(side: float, grip: float) -> meshes.Mesh:
-    """Four fingers and a thumb of a hand (side +1 left, -1 right) closed by `grip` (0..1)."""
+    """Four fingers and a thumb of a hand (side +1 left, -1 right) closed by `grip` (0..1), or
+    stretched open by a negative one (-1: straight fingers, the thumb spread out)."""
+    stretch = float(np.clip(-grip, 0.0, 1.0))
     g = float(np.clip(grip, 0.0, 1.0))
-    curl = CURL_OPEN + (CURL_CLOSED - CURL_OPEN) * g
+    curl = CURL_OPEN + (CURL_CLOSED - CURL_OPEN) * g + (CURL_STRETCHED - CURL_OPEN) * stretch
     parts: list[meshes.Mesh] = []
     inward = -side  # the thumb is on the side towards the body's midline
     for across, length in FINGERS:
@@ -112,16 +117,17 @@ def fingers(side: float, grip: float) -> meshes.Mesh:
     base = np.array([0.020, inward * 0.030, -0.010])
     open_dir = np.array([0.62, inward * 0.70, -0.30])
     closed_dir = np.array([0.70, -inward * 0.15, -0.70])
-    direction = open_dir + (closed_dir - open_dir) * g
-    thumb_curl = np.radians((10.0, 15.0)) + np.radians((20.0, 45.0)) * g
+    spread_dir = np.array([0.45, inward * 0.88, -0.15])
+    direction = open_dir + (closed_dir - open_dir) * g + (spread_dir - open_dir) * stretch
+    thumb_curl = np.radians((10.0, 15.0)) + np.radians((20.0, 45.0)) * g - np.radians((8.0, 12.0)) * stretch
     parts.append(_chain(base, direction, [0.024, 0.020], thumb_curl, np.array([0.0, 0.0, -inward]),
                         FINGER_RADIUS * 1.12))
     return meshes.merge(*parts)
 
 
 def grip_level(grip: float) -> int:
-    """The cached grip level (0..GRIP_LEVELS) nearest to `grip`."""
-    return int(round(float(np.clip(grip, 0.0, 1.0)) * GRIP_LEVELS))
+    """The cached grip level (-GRIP_LEVELS..GRIP_LEVELS: stretched open .. a fist) nearest to `grip`."""
+    return int(round(float(np.clip(grip, -1.0, 1.0)) * GRIP_LEVELS))
 
 
 def lid(upper: bool, segments: int = 18, rings: int = 8) -> meshes.Mesh:
