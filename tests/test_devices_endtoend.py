@@ -233,7 +233,7 @@ def test_a_haptic_grab_takes_the_creature_by_the_hand_and_the_hand_feels_the_arm
     back = (rest - hand) / np.linalg.norm(rest - hand)
     print(f"\nheld still: device force / gain {np.round(still, 2)} N (relaxed weight {weight:.1f} N); "
           f"led {np.linalg.norm(led - rest):.3f} m: {np.round(moved, 2)} N, towards the hand's rest "
-          f"{moved @ back:.2f} N; gain {core.coupling.gain:.2f}, safety {reason}")
+          f"{moved @ back:.2f} N; gain {core.coupling.gain:.2f}, safety {reason}; physics step {config.physics.dt} s")
     assert reason == "ok"
     assert still[2] < -0.3 * weight and abs(still[2]) > 2.0 * np.linalg.norm(still[:2]), "held still: its weight"
     assert abs(still[2]) < 3.0 * weight
