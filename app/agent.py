@@ -113,6 +113,9 @@ class Agent:
         moving = decision
         if handling.item is not None and handling.item == decision.focus:
             moving = replace(decision, reach=False)  # the handling carries it; the free hand stays out
+        # How much it wants what it reaches for: only a strong want gets a hand held out when out of reach.
+        wanted = [a for n, a in zip(attention.names, attention.a_top, strict=True) if n == moving.focus]
+        self.body.reach.want = float(max(wanted)) if wanted and moving.reach else 0.0
         torques, gaze, report = self.body.update(state.t, state, moving, handling)
         error = None
         if decision.target is not None:

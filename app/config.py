@@ -170,6 +170,7 @@ class ReachConfig:
     wait_speed: float = field(metadata=rule(0.0, 100.0))
     grasp_offset: float = field(metadata=rule(0.0, 1.0))
     gesture: bool = False
+    gesture_interest: float = field(default=0.8, metadata=rule(-100.0, 100.0))
     gesture_beyond: float = field(default=0.08, metadata=rule(0.0, 10.0))
     gesture_range: float = field(default=1.2, metadata=rule(0.0, 10.0))
     gesture_cone_deg: float = field(default=45.0, metadata=rule(0.0, 180.0))

@@ -6,8 +6,9 @@ the arm's length; a target farther than the arm's length plus `lean_distance` is
 for at all; it is re-planned from the current state when the target moves by more
 than `replan_distance`, and not while the target moves faster than `wait_speed`.
 
-A target out of reach in front (`reach.gesture`: beyond arm + lean by `gesture_beyond`, within
-`gesture_range` and `gesture_cone_deg` of straight ahead) gets a gesture instead: the nearer
+A target out of reach in front that it wants much (`reach.gesture`: top-down interest at least
+`gesture_interest`, beyond arm + lean by `gesture_beyond`, within `gesture_range` and
+`gesture_cone_deg` of straight ahead) gets a gesture instead: the nearer
 hand is held out towards it, `gesture_reach` from the shoulder's rest position (fixed, so the
 lean it brings cannot carry the aim further on), its fingers opening (`open_hands`).  Behind
 or beside it, or far away, a target is only watched.
@@ -68,6 +69,7 @@ class Reach:
         self.last_target: np.ndarray | None = None
         self.last_t = 0.0
         self.speed = 1.0  # how quickly it reaches, over the configured speed (the mood sets it)
+        self.want = 1.0   # the top-down interest in what it reaches for (the agent sets it each tick)
 
     def palms(self, state: WorldState) -> dict[str, np.ndarray]:
         """Palm centres (3,) of both hands."""
@@ -121,7 +123,7 @@ class Reach:
         """(hand, palm aim (3,)) of an open hand held out towards a target out of reach in front,
         or None where the target is only watched (too near the edge of reach, too far, not in front)."""
         rc = self.config
-        if not rc.gesture:
+        if not rc.gesture or self.want < rc.gesture_interest:
             return None
         hand = "left" if target[1] > 0.0 else "right"
         offset = target - self.rest_shoulders[hand]
