@@ -34,12 +34,34 @@ TRUNK_PARTS = ("abdomen", "chest")
 HEAD_PARTS = ("neck", "head")
 
 
+def limb_rows(creature: Creature, part: str) -> np.ndarray:
+    """Link rows (into masses (L+1,), the waist at 0) of the limb `part` belongs to: from the
+    first part off the trunk (waist, abdomen, chest) on its way to the waist, with every part
+    beyond it; none for a trunk part.  Taking the creature by the hand holds the whole arm."""
+    trunk = {"waist", *TRUNK_PARTS}
+    link = creature.part_link.get(part, -1)
+    if part in trunk or link < 0:
+        return np.zeros(0, dtype=int)
+    parent = creature.link_parent
+    while creature.link_part.get(int(parent[link]), "waist") not in trunk:
+        link = int(parent[link])
+    rows = [link]
+    for child in range(len(parent)):
+        up = child
+        while up >= 0 and up != link:
+            up = int(parent[up])
+        if up == link and child != link:
+            rows.append(child)
+    return np.asarray(sorted(rows), dtype=int) + 1
+
+
 @dataclass(frozen=True)
 class MotionReport:
     """What the controllers are doing, for traces, visual aids and the creature's look.
 
     eyelid: how closed the eyelids are, 0 open .. 1 closed (blinks).
-    grip: how closed the (left, right) hands are, 0 open .. 1 closed (grasps).
+    grip: how closed the (left, right) hands are: -1 fingers stretched open (a hand held out
+    towards what it cannot reach) .. 0 relaxed .. 1 closed (grasps).
     """
 
     gaze_mode: str
@@ -47,7 +69,7 @@ class MotionReport:
     reach_targets: dict[str, np.ndarray]
     palms: dict[str, np.ndarray]
     eyelid: float = 0.0  # both eyes' lids: 0 open .. 1 closed
-    grip: tuple[float, float] = (0.0, 0.0)  # (left, right) hand closing: 0 open .. 1 closed
+    grip: tuple[float, float] = (0.0, 0.0)  # (left, right) hand closing: -1 stretched, 0 relaxed .. 1 closed
 
 
 def _group(name: str) -> str:
@@ -104,8 +126,14 @@ class BodyController:
         #: reference (the feelings' drawing back); not integrated, so it goes when set to zero.
         self.lean = np.zeros((len(self.ball), 3))
         self.lean_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in (*TRUNK_PARTS, "neck")]
+        #: The trunk's lean towards a target out of reach that a hand is held out to (rotation
+        #: vectors (B, 3), on top of `lean`), eased in and out with the fingers' opening.
+        self.toward = np.zeros((len(self.ball), 3))
+        self.trunk_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in TRUNK_PARTS]
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
+        #: Per body part, the link rows of its limb (`limb_rows`): the weight a held limb relaxes.
+        self.limbs = {p.name: limb_rows(creature, p.name) for p in creature.parts}
 
     def _mask(self, pick: object) -> np.ndarray:
         mask = np.zeros(self.creature.ndof)
@@ -174,7 +202,9 @@ class BodyController:
             lin, _ = jacobian(state, self.table, hand_rows, points, axes, origins)
             for k, hand in enumerate(reaching):
                 want, velocity, _ = reaching[hand]
-                carried = handling is not None and hand in handling.goals
+                # A palm carrying something, or held out towards what it cannot reach, moves by its
+                # arm alone (a held-out hand would otherwise bend the trunk further and further).
+                carried = (handling is not None and hand in handling.goals) or hand in self.reach.gesturing
                 rows.append(lin[k] * (self.arm_only[hand] if carried else self.arm_weight[hand]))
                 errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
         if gaze.head_omega is not None:
@@ -200,9 +230,24 @@ class BodyController:
         self._integrate(step, state)
         torques = self._torques(state, step / self.dt, axes, origins)
         grip = handling.grip if handling is not None else (0.0, 0.0)
+        stretched = self.reach.open_hands(t)  # a hand held out towards what it cannot reach opens
+        self._lean_towards(max(stretched.values()))
+        grip = tuple(g if g > 0.0 or stretched[h] <= 0.0 else -stretched[h]  # type: ignore[assignment]
+                     for g, h in zip(grip, ("left", "right"), strict=True))
         report = MotionReport(gaze.mode, look_at, {h: reaching[h][2] for h in reaching}, palms,
                               eyelid=idle.eyelid, grip=grip)
         return torques, gaze, report
+
+    def _lean_towards(self, share: float) -> None:
+        """Lean the trunk (abdomen and chest) forwards by `reach.gesture_lean_deg` each, times
+        `share` (0..1: how far the hand held out has opened), towards the side of the hand held out."""
+        self.toward[:] = 0.0
+        if share <= 0.0 or not self.reach.gesturing:
+            return
+        side = 1.0 if "left" in self.reach.gesturing else -1.0
+        angle = np.radians(self.config.reach.gesture_lean_deg) * share
+        self.toward[self.trunk_rows, 1] = angle           # forwards (+x)
+        self.toward[self.trunk_rows, 0] = -0.5 * side * angle  # and a little to that side (+y for the left)
 
     def set_lean(self, degrees: float) -> None:
         """Draw trunk and neck back (towards -x) by `degrees` each; 0 stands straight again."""
@@ -231,6 +276,18 @@ class BodyController:
                          self.hinge_range[:, 0].copy(), self.hinge_range[:, 1].copy(), hinge_k, hinge_c,
                          float(np.radians(act.limit_soft_deg)))
 
+    def _carried(self, state: WorldState) -> np.ndarray:
+        """The link masses (L+1,) the joints hold up: all of them, but of a limb the visitor holds
+        (`WorldState.held` a body part) only 1 - `hands.led_relax` of each: it relaxes into the
+        visitor's hand, which bears the rest (a haptic device's user feels it)."""
+        rows = self.limbs.get(state.held or "")
+        relax = self.config.hands.led_relax
+        if rows is None or not len(rows) or relax <= 0.0:
+            return self.masses
+        masses = self.masses.copy()
+        masses[rows] *= 1.0 - relax
+        return masses
+
     def _rest_error(self) -> np.ndarray:
         """Per-DOF displacement of the reference from rest (rotation vectors, angles)."""
         err = np.zeros(self.creature.ndof)
@@ -256,9 +313,11 @@ class BodyController:
         gravity feed-forward, per body joint (the -kd * qdot part acts inside the physics step)."""
         act = self.config.actuation
         feed = self.kd * qdot_ref
-        feed += act.gravity_compensation * gravity_torques(state, self.table, self.masses, GRAVITY, axes, origins)
+        feed += act.gravity_compensation * gravity_torques(state, self.table, self._carried(state), GRAVITY,
+                                                           axes, origins)
         b, h = self.ball_dofs, self.hinge_dofs
-        ref = quat_multiply(self.ball_ref, rotvec_to_quat(self.lean)) if self.lean.any() else self.ball_ref
+        lean = self.lean + self.toward
+        ref = quat_multiply(self.ball_ref, rotvec_to_quat(lean)) if lean.any() else self.ball_ref
         ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), ref))
         breath, sway = self._posture  # idle life: the chest lifts with a breath, the weight shifts
         ball_error[self.chest_index, 1] -= breath

@@ -177,6 +177,8 @@ class World:
         self._held_part: str | None = None  # a body part the hand holds instead of an object
         #: The creature's own grasps: hand ("left"/"right") -> (the object, its constraint).
         self._hand_holds: dict[str, tuple[Thing, int]] = {}
+        #: (object, creature link) pairs a release left without collisions until they are apart.
+        self._unfiltered: list[tuple[Thing, int]] = []
         self._tug_for = 0.0                   # s both the hand and the creature have held one object
         self._tug = (0.0, 0.0, 0.0)           # N: the creature's pull on the player's hand
         self._events: list[tuple[str, str | None, dict]] = []
@@ -388,6 +390,16 @@ class World:
                                                -1, link)
         return min((float(p[8]) for p in points), default=math.inf)
 
+    def nearest_part(self) -> tuple[str, float] | None:
+        """The body part whose surface is nearest the hand's within `pointer.grab_gap`, and that
+        gap (m), or None: what a device's grab button takes when no apple is nearer."""
+        points = self.physics.getClosestPoints(self.pointer.body_id, self.creature.body_id,
+                                               self.config.pointer.grab_gap)
+        if not points:
+            return None
+        nearest = min(points, key=lambda p: p[8])
+        return self.creature.link_part.get(nearest[4], "waist"), float(nearest[8])
+
     def grab(self, name: str) -> None:
         """Grasp an object, or a body part of the creature (`hand_left`, `head`, ...), within
         `pointer.grab_gap` of the hand, holding it where it is."""
@@ -431,10 +443,17 @@ class World:
             part_pos, part_orn = ls[0], ls[1]
         else:
             part_pos, part_orn = ph.getBasePositionAndOrientation(cr.body_id)
+        # The grip is where the hand meets the part (the part's surface point nearest it), so a
+        # paw taken by its fingertips hangs from them instead of swinging on a lever to its centre.
+        points = ph.getClosestPoints(self.pointer.body_id, cr.body_id, self.config.pointer.grab_gap + 0.01,
+                                     -1, link)
+        grip = min(points, key=lambda p: p[8])[6] if points else part_pos
         inv_pos, inv_orn = ph.invertTransform(hand_pos, hand_orn)
-        rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, part_pos, part_orn)
+        on_hand, _ = ph.multiplyTransforms(inv_pos, inv_orn, grip, (0.0, 0.0, 0.0, 1.0))
+        inv_part, inv_part_orn = ph.invertTransform(part_pos, part_orn)
+        on_part, _ = ph.multiplyTransforms(inv_part, inv_part_orn, grip, (0.0, 0.0, 0.0, 1.0))
         self._grasp = ph.createConstraint(self.pointer.body_id, -1, cr.body_id, link,
-                                          ph.JOINT_POINT2POINT, [0, 0, 0], rel_pos, [0, 0, 0])
+                                          ph.JOINT_POINT2POINT, [0, 0, 0], on_hand, on_part)
         ph.changeConstraint(self._grasp, maxForce=self.config.pointer.grab_max_force)
         ph.setCollisionFilterPair(self.pointer.body_id, cr.body_id, -1, link, 0)
         self._held_part = part
@@ -521,11 +540,31 @@ class World:
             return
         thing, cid = held
         self.physics.removeConstraint(cid)
-        for link in self._arm_links(hand):
-            self.physics.setCollisionFilterPair(self.creature.body_id, thing.body_id, link, -1, 1)
+        still = {link for h, (other, _) in self._hand_holds.items() if other is thing for link in self._arm_links(h)}
+        self._unfiltered += [(thing, link) for link in self._arm_links(hand) if link not in still]
+        self.settle_collisions()
         if not any(held is thing for held, _ in self._hand_holds.values()):
             self.physics.changeDynamics(thing.body_id, -1, mass=self._mass(thing))
         self._events.append(("let_go", thing.name, {"hand": hand, "why": why}))
+
+    def settle_collisions(self) -> None:
+        """Let the creature's links and the objects its hands let go of collide again, each pair
+        once they no longer overlap: a palm still inside a released apple (two hands held it)
+        would otherwise throw it across the room.  Called on a release and once per control tick."""
+        if not self._unfiltered:
+            return
+        ph, body = self.physics, self.creature.body_id
+        waiting = []
+        for thing, link in self._unfiltered:
+            if self._by_name.get(thing.name) is not thing:
+                continue  # eaten, removed or rebuilt (a bite): nothing to restore
+            if any(held is thing and link in self._arm_links(h) for h, (held, _) in self._hand_holds.items()):
+                continue  # held again: the grasp keeps it filtered
+            if min((p[8] for p in ph.getClosestPoints(body, thing.body_id, 0.0, link, -1)), default=1.0) < 0.0:
+                waiting.append((thing, link))
+            else:
+                ph.setCollisionFilterPair(body, thing.body_id, link, -1, 1)
+        self._unfiltered = waiting
 
     def bite(self, name: str, radius: float) -> None:
         """Shrink an object to `radius` (a bite), keeping its pose, velocity and whoever holds it.
