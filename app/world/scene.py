@@ -478,7 +478,11 @@ class World:
     def set_pointer_solid(self, solid: bool) -> None:
         """Whether the hand bumps into the apples (every spawned object but the one it holds) or
         passes through them: a mouse's hand moving with no button down must not push away the
-        apple a visitor is about to take.  The creature it always touches."""
+        apple a visitor is about to take.  The creature it always touches.  Nothing is done when
+        nothing changes: pybullet drops the hand's contact manifolds on every filter change, so
+        setting the same filter each tick would change the hand's contacts (and a replay's)."""
+        if bool(solid) == self._solid:
+            return
         self._solid = bool(solid)
         for thing in self._things:
             if thing.label in self.config.scene.kinds and thing is not self._held:
