@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import json
 import os
+import re
 import shutil
 import signal
 import sqlite3
@@ -14,6 +15,7 @@ import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from app.study.export import TABLES, export
@@ -313,3 +315,42 @@ def test_sigterm_ends_the_session_with_its_end_row(files, tmp_path):
     assert child.wait(timeout=20) != 0
     (info,) = find_sessions(sessions)
     assert info.finished and info.end_reason == "terminated (SIGTERM)" and info.ticks > 0
+
+
+def svg_texts(figure: ET.Element, group: str) -> list[list[str]]:
+    """The texts under each group whose id ends in `group` followed by a number (e.g. xtick_3)."""
+    found = []
+    for g in figure.iter("{http://www.w3.org/2000/svg}g"):
+        if re.search(rf"{group}_\d+$", g.get("id", "")):
+            found.append([t.text or "" for t in g.iter("{http://www.w3.org/2000/svg}text")])
+    return found
+
+
+def test_report_figures_have_round_ticks_units_and_a_legend(session, tmp_path):
+    """The attention figure reads in round seconds and round attention values (0, 0.5, 1.0 s; not
+    0 / 1.59 / 3.18), names its units, and has a legend naming the objects, steps and markers."""
+    out = tmp_path / "report"
+    result = study("report", str(session), str(out), "--pdf")
+    assert result.returncode == 0, result.stderr
+    page = (out / "index.html").read_text()
+    figures = [ET.fromstring(page[s:page.find("</svg>", s) + 6]) for s in
+               [m.start() for m in re.finditer("<svg", page)]]
+    attention = figures[0]
+    for axis in ("xtick", "ytick"):
+        labels = [t for texts in svg_texts(attention, axis) for t in texts]
+        values = [float(t.replace("\u2212", "-")) for t in labels]
+        assert len(values) >= 3, labels
+        steps = np.diff(values)
+        assert np.allclose(steps, steps[0]), labels  # evenly spaced
+        mantissa = steps[0] / 10 ** np.floor(np.log10(steps[0]))
+        assert any(np.isclose(mantissa, m) for m in (1, 2, 2.5, 5)), labels  # a round step
+        assert all(np.isclose(v / steps[0], round(v / steps[0])) for v in values), labels  # multiples of it
+    x_labels = [t for texts in svg_texts(attention, "xtick") for t in texts]
+    assert x_labels[:3] == ["0.0", "0.5", "1.0"] and x_labels[-1] == "3.0"  # the 3 s session in half seconds
+    words = " ".join(t.text or "" for t in attention.iter("{http://www.w3.org/2000/svg}text"))
+    assert "(s)" in words and "attention" in words
+    legend = [t for texts in svg_texts(attention, "legend") for t in texts]
+    assert {"redapple", "greenapple", "given", "pointer", "schedule step", "marker"} <= set(legend), legend
+    touches = [t for texts in svg_texts(figures[3], "xtick") for t in texts]
+    assert all(t.isdigit() for t in touches), touches  # counts are whole numbers
+    assert (out / "figures.pdf").read_bytes().startswith(b"%PDF")

@@ -4,7 +4,7 @@
     export SESSION --format csv|parquet OUT/
     replay SESSION [--check | --window [--speed X --size WxH --fullscreen]]
     render-video SESSION OUT.mp4 [--from S --to S --size WxH --fps N --overlay]
-    report SESSION [SESSION ...] OUT/
+    report SESSION [SESSION ...] OUT/ [--pdf] [--png]
     sessions [--close]
 
 Every handler turns a bad protocol, participant code, session path or output into one line
@@ -224,7 +224,7 @@ def cmd_report(args: argparse.Namespace) -> int:
     """Write the HTML report and the summary CSVs."""
     from app.study.report import write_report
 
-    for path in write_report(args.sessions_in, Path(args.out), args.bin, args.force):
+    for path in write_report(args.sessions_in, Path(args.out), args.bin, args.force, args.pdf, args.png):
         print(path)
     return 0
 
@@ -324,6 +324,8 @@ def add_commands(subparsers: Any) -> None:
     p.add_argument("--bin", type=_float("--bin", MIN_BIN, MAX_DURATION), default=60.0,
                    help=f"summary bin in seconds, {MIN_BIN:g} to {MAX_DURATION:g} (default 60)")
     p.add_argument("--force", action="store_true", help="overwrite existing files")
+    p.add_argument("--pdf", action="store_true", help="also figures.pdf: every session's figures, a page each")
+    p.add_argument("--png", action="store_true", help="also SESSION.png: each session's figures as one image")
     p.set_defaults(func=guarded(cmd_report))
     p = subparsers.add_parser("sessions", help="list sessions and flag unfinished ones")
     p.add_argument("--sessions", help="folder of session databases (default: $VCREATURE_SESSIONS or out/sessions)")
