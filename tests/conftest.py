@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Callable, Iterator
@@ -31,6 +32,20 @@ def vcreature(*args: str, cwd: Path | None = None) -> subprocess.CompletedProces
     """Run the real command line."""
     return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True,
                           cwd=cwd or ROOT, timeout=300)
+
+
+@pytest.fixture(autouse=True, scope="session")
+def config_home(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A config folder of the tests' own ($XDG_CONFIG_HOME, inherited by the windows the tests
+    start), so no test reads or writes the user's panel layouts."""
+    folder = tmp_path_factory.mktemp("config-home")
+    old = os.environ.get("XDG_CONFIG_HOME")
+    os.environ["XDG_CONFIG_HOME"] = str(folder)
+    yield folder
+    if old is None:
+        os.environ.pop("XDG_CONFIG_HOME", None)
+    else:
+        os.environ["XDG_CONFIG_HOME"] = old
 
 
 @pytest.fixture()

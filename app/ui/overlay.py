@@ -30,8 +30,13 @@ from app.config import CONFIG_DIR, Config, load_config
 from app.runtime import Snapshot
 from app.settings import SettingsError
 from app.ui.colors import T_LOOK_COL, T_TOUCH_COL, item_color
+from app.ui.panel_layout import GAP, MARGIN, EdgeDock, layout_path
 
 HISTORY_S = 10.0
+#: The docked panels' names (their keys in the layout file too).
+ATTENTION, HISTORY, TUNING = "Attention", "History (last 10 s)", "Tuning (live)"
+#: Panels move by their title bars (and dock at an edge when let go); sizes are the overlay's.
+PANEL_FLAGS = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_collapse
 #: (dotted key, slider low, slider high, printf format) of the gains and thresholds.
 GAINS = (
     ("attention.k_T", 0.0, 2.0, "%.3f"),
@@ -221,14 +226,31 @@ def load_caption_font(io: Any) -> Any:
     return None
 
 
+def layout_file(layout: str | None) -> Path | None:
+    """The panel layout file of app `layout`, its folder made; None for none (or a folder that
+    cannot be made: the panels start from the built-in layout)."""
+    if layout is None:
+        return None
+    path = layout_path(layout)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return path
+
+
 class Overlay:
     """Builds the overlay's panels each frame; owns the ImGui and ImPlot contexts."""
 
-    def __init__(self, profile: str | None = None) -> None:
+    def __init__(self, profile: str | None = None, layout: str | None = None) -> None:
+        """`layout`: the app's name under which the panels' places are kept between runs
+        (None: the built-in layout, nothing read or written: screenshots, videos, benches)."""
         self.imgui_ctx = imgui.create_context()
         self.implot_ctx = implot.create_context()
         io = imgui.get_io()
-        io.set_ini_filename("")
+        self.layout_file = layout_file(layout)
+        io.set_ini_filename(str(self.layout_file) if self.layout_file is not None else "")
+        self.dock = EdgeDock(self.imgui_ctx)
         io.config_flags &= ~imgui.ConfigFlags_.nav_enable_keyboard
         self._style()
         self.caption_font = load_caption_font(io)
@@ -255,7 +277,14 @@ class Overlay:
         style.set_color_(imgui.Col_.slider_grab_active, imgui.ImVec4(1.0, 0.78, 0.40, 1.0))
 
     def release(self) -> None:
-        """Destroy the ImPlot and ImGui contexts."""
+        """Keep the panels' layout (when the app has one), destroy the ImPlot and ImGui contexts."""
+        imgui.set_current_context(self.imgui_ctx)  # (another overlay may have been made since)
+        implot.set_current_context(self.implot_ctx)
+        if self.layout_file is not None:
+            try:
+                imgui.save_ini_settings_to_disk(str(self.layout_file))
+            except OSError:  # a read-only home: the layout is not kept, the exhibit runs on
+                pass
         implot.destroy_context(self.implot_ctx)
         imgui.destroy_context(self.imgui_ctx)
 
@@ -277,13 +306,15 @@ class Overlay:
         left_w = min(430.0, 0.36 * width)
         right_w = min(340.0, 0.30 * width)
         config = runtime.config if runtime is not None else None
-        bottom = self._attention(snapshot, config, (10.0, 10.0), left_w)
-        top = bottom + 8.0
-        room = TABLE_EDGE_SHARE * height - 6.0 - top  # above the table's far edge: the table stays clear
-        if room >= 110.0:  # small windows show the history only when it fits below the bars
-            self._history((10.0, top), (left_w, min(270.0, room)), config)
+        self.dock.begin_frame(size)
+        bottom = self._attention(snapshot, config, (MARGIN, MARGIN), left_w)
+        band = TABLE_EDGE_SHARE * height - 6.0  # above the table's far edge: the table stays clear
+        default = (MARGIN, bottom + GAP)
+        if band - default[1] >= 110.0:  # small windows show the history only when it fits below the bars
+            room = band - self.dock.top_of(HISTORY, default)
+            self._history(default, (left_w, min(270.0, max(110.0, room))), config)
         if runtime is not None:
-            self._tuning(runtime, (width - right_w - 10.0, 10.0), right_w)
+            self._tuning(runtime, (width - right_w - MARGIN, MARGIN), right_w)
         self._status(status, snapshot, size)
         if status.paused:
             self.caption(imgui.get_foreground_draw_list(), "Paused", size, top=True)
@@ -320,10 +351,10 @@ class Overlay:
         att, decision = snapshot.thought.attention, snapshot.thought.decision
         t_look = config.mind.t_look if config else 0.0
         t_touch = config.mind.t_touch if config else 0.0
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
+        self.dock.place(ATTENTION, pos)
         imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
-        flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
-        imgui.begin("Attention", None, flags)
+        imgui.begin(ATTENTION, None, PANEL_FLAGS)
+        self.dock.drawn(ATTENTION)
         imgui.text_colored(imgui.ImVec4(*TOP_DOWN_COL), "top-down")
         imgui.same_line(0, 4)
         imgui.text_colored(imgui.ImVec4(*BOTTOM_UP_COL), "+ bottom-up")
@@ -396,10 +427,10 @@ class Overlay:
         return float(bottom)
 
     def _history(self, pos: tuple[float, float], size: tuple[float, float], config: Config | None) -> None:
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
+        self.dock.place(HISTORY, pos)
         imgui.set_next_window_size(imgui.ImVec2(*size), imgui.Cond_.always)
-        flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
-        imgui.begin("History (last 10 s)", None, flags | imgui.WindowFlags_.no_scrollbar)
+        imgui.begin(HISTORY, None, PANEL_FLAGS | imgui.WindowFlags_.no_scrollbar)
+        self.dock.drawn(HISTORY)
         times, series, focus_rows = self.history.series()
         now = float(times[-1]) if len(times) else 0.0
         plot_h = max(60.0, 0.55 * (size[1] - 40.0))
@@ -442,10 +473,10 @@ class Overlay:
         imgui.end()
 
     def _tuning(self, runtime: Tunable, pos: tuple[float, float], width: float) -> None:
-        imgui.set_next_window_pos(imgui.ImVec2(*pos), imgui.Cond_.always)
+        self.dock.place(TUNING, pos)
         imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
-        flags = imgui.WindowFlags_.no_resize | imgui.WindowFlags_.no_move | imgui.WindowFlags_.no_collapse
-        imgui.begin("Tuning (live)", None, flags)
+        imgui.begin(TUNING, None, PANEL_FLAGS)
+        self.dock.drawn(TUNING)
         values = tuning_values(runtime.config)
         labels = dict.fromkeys(runtime.config.attention.top_down)
         labels.update(dict.fromkeys(runtime.snapshot.thought.attention.labels))

@@ -83,6 +83,7 @@ class Options:
     max_frames: int | None = None
     max_seconds: float | None = None
     hint: bool = True          # the visitors' idle hint (off in studies: every participant hears the same)
+    layout: str | None = None  # the app whose panel layout is kept between runs (None: built-in, not kept)
 
 
 def aids_for(snapshot: Snapshot) -> Aids:
@@ -175,7 +176,7 @@ class ExhibitApp:
         from app.ui.imgui_gl import ImGuiRenderer
         from app.ui.overlay import Overlay
 
-        self.overlay = Overlay(self.options.profile)
+        self.overlay = Overlay(self.options.profile, self.options.layout)
         try:
             self.gui = ImGuiRenderer(self.ctx)
         except moderngl.Error as exc:
@@ -519,7 +520,8 @@ def run_window(profile: str | None = None, size: tuple[int, int] = (1280, 720), 
 
     def make_app(window: Window) -> ExhibitApp:
         app = ExhibitApp(sim, window, Options(operator=operator, render_scale=render_scale, profile=profile,
-                                              max_seconds=max_seconds, hint=study is None))
+                                              max_seconds=max_seconds, hint=study is None,
+                                              layout="run" if study is None else "study"))
         if study is not None:
             app.panels.append(StudyPanel(sim.study, app.set_paused))
         return app

@@ -285,7 +285,7 @@ def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: b
     try:
         try:
             app = KioskApp(sim, window, Options(render_scale=render_scale, profile=profiles[0],
-                                                max_seconds=max_seconds))
+                                                max_seconds=max_seconds, layout="kiosk"))
         except BaseException:
             window.close()
             raise

@@ -65,4 +65,4 @@ def run_replay_window(session: str, size: tuple[int, int] = (1280, 720), fullscr
     sim.set_speed(speed)
     return run_in_window(sim, lambda: open_window(backend, size, fullscreen, f"vcreature replay {sim.path.name}"),
                          lambda window: ReplayApp(sim, window, Options(operator=operator, max_seconds=max_seconds,
-                                                                       hint=False)))
+                                                                       hint=False, layout="replay")))
