@@ -258,7 +258,7 @@ def wait_for_window(display: str, title: str, proc: subprocess.Popen, timeout: f
     while not window and time.monotonic() < deadline and proc.poll() is None:
         window = xdo(display, "search", "--name", f"^{title}$").strip()
         time.sleep(0.2)
-    assert window, f"no window appeared: {proc.stderr.read() if proc.poll() is not None else ''}"
+    assert window, f"no window appeared: {proc.stderr.read() if proc.stderr and proc.poll() is not None else ''}"
     return window.splitlines()[0]
 
 

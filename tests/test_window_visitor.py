@@ -14,7 +14,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from app.config import load_config
 from app.render.camera import exhibit_camera
@@ -75,7 +74,9 @@ class Visitor:
             time.sleep(pause)
 
     def button(self, down: bool) -> None:
-        xdo(self.display, "mousedown" if down else "mouseup", "--window", self.window, "1")
+        """The left button, as the X server's own input (XTEST) at the cursor: `--window` would send
+        a synthetic event instead, which is not what a visitor's mouse makes."""
+        xdo(self.display, "mousedown" if down else "mouseup", "1")
 
     def key(self, name: str) -> None:
         xdo(self.display, "key", "--window", self.window, name)
@@ -92,7 +93,7 @@ class Visitor:
                 time.sleep(0.1)
         return read_png(path)
 
-    def settled(self, label: str, timeout: float = 10.0) -> tuple[float, float] | None:
+    def settled(self, label: str, timeout: float = 40.0) -> tuple[float, float] | None:
         """Where the apple is seen once frames over a second and a half agree (it has stopped rolling
         or falling; a loaded machine runs the simulation slower than the wall clock, and a frame
         or two may show no new simulated time)."""
@@ -111,7 +112,7 @@ class Visitor:
         return seen[-1][1]
 
     def until_seen(self, label: str, test: Callable[[tuple[float, float]], bool],
-                   timeout: float = 15.0) -> bool:
+                   timeout: float = 30.0) -> bool:
         """Whether a frame within `timeout` s shows the apple where `test` says."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -124,7 +125,9 @@ class Visitor:
 
 def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
     """Wait with the cursor off to one side, go to the apple as seen and press there, lift; True
-    when a frame shows the apple well above where it was.  It is let go after, and comes to rest."""
+    when a frame shows the apple well above where it was.  Then it is put back down where it was
+    taken and let go once a frame shows it there (a placing, not a throw: the hand has stopped),
+    so the next attempt finds it on the table."""
     at = visitor.settled(label)
     assert at is not None, f"the {label} is not in view"
     start = (at[0] + side[0], at[1] + side[1])
@@ -132,24 +135,38 @@ def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
     time.sleep(0.5)
     visitor.glide(start, at, 4, 0.05)
     visitor.button(True)
-    visitor.glide(at, (at[0], at[1] - 90), 6, 0.05)
+    up = (at[0], at[1] - 90)
+    visitor.glide(at, up, 6, 0.05)
     lifted = visitor.until_seen(label, lambda now: now[1] < at[1] - 40)
     if lifted:
-        visitor.settled(label)  # still in the hand: let go of it at rest (a placing, not a throw)
+        visitor.glide(up, (at[0], at[1] - 8), 6, 0.05)
+        visitor.until_seen(label, lambda now: now[1] > at[1] - 25)  # down on the table again
     visitor.button(False)
     return lifted
 
 
-@pytest.mark.xfail(reason="not yet passing end to end under Xvfb on the software renderer", strict=False)
+#: The visitor's hand on its own: the creature looks at it and reaches, but takes no apple (its
+#: grasps, meals and tugs of war have tests of their own); otherwise it may eat the red apple
+#: before the visitor's first press, and an eaten apple is gone for `restock.after` (20 s).
+PROFILE = """[hands]
+grasp = false
+"""
+
+
 def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
     """Five presses on each apple from five sides lift it at least four times; a short swing
     throws the green apple over 25 cm from where the swing began (so at least 20 cm beyond where it
     was let go); R puts both apples back where the scene started them."""
-    env = {**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(ROOT), "VCREATURE_SCREENSHOT_DIR": str(tmp_path)}
-    proc = subprocess.Popen([sys.executable, "-m", "app", "run", "--size", f"{SIZE[0]}x{SIZE[1]}"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env, cwd=ROOT)
+    shots = tmp_path / "shots"
+    env = {**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(ROOT), "VCREATURE_SCREENSHOT_DIR": str(shots)}
+    profile = tmp_path / "visitor.toml"
+    profile.write_text(PROFILE, encoding="utf-8")
+    # Output to files: a pipe nobody reads fills up with a line per screenshot and stops the window.
+    out, err_file = (tmp_path / "stdout.txt").open("w"), (tmp_path / "stderr.txt").open("w")
+    proc = subprocess.Popen([sys.executable, "-m", "app", "run", "--size", f"{SIZE[0]}x{SIZE[1]}", "--profile",
+                             str(profile)], stdout=out, stderr=err_file, text=True, env=env, cwd=ROOT)
     try:
-        visitor = Visitor(xvfb, wait_for_window(xvfb, "vcreature", proc), tmp_path)
+        visitor = Visitor(xvfb, wait_for_window(xvfb, "vcreature", proc, timeout=120.0), shots)
         homes = {label: visitor.settled(label) for label in ("redapple", "greenapple")}
         lifts = {label: [attempt(visitor, label, side) for side in SIDES] for label in homes}
         # The throw: take the green apple, lift it, then a short quick swing to the right (8 cm),
@@ -173,10 +190,13 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
     finally:
         proc.send_signal(signal.SIGTERM)
         try:
-            _, err = proc.communicate(timeout=20)
+            proc.wait(timeout=60)
         except subprocess.TimeoutExpired:
             proc.kill()
-            _, err = proc.communicate()
+            proc.wait()
+        out.close()
+        err_file.close()
+    err = (tmp_path / "stderr.txt").read_text()
     assert proc.returncode == 0 and "Traceback" not in err, err
     for label, results in lifts.items():
         assert sum(results) >= 4, f"{label} lifted in {sum(results)} of 5 presses: {results}"
