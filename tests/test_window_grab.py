@@ -212,6 +212,34 @@ def test_a_press_then_a_lift_before_the_next_tick_still_takes_the_apple(app) -> 
     assert body(app, "greenapple")[0][2] > apple[2] + 0.05
 
 
+def test_a_flick_and_its_release_in_one_frame_still_throw_the_apple(app) -> None:
+    """On a loaded machine a whole flick and the button's release reach the world in one frame: the
+    apple still leaves from where the flick ended, with its speed, not dropped where it began."""
+    apple, _ = body(app, "greenapple")
+    app.mouse.target = apple + np.array([0.1, 0.0, 0.1])
+    ticks(app, 25)
+    send(app, move_to(app, apple), button(glfw.PRESS))
+    ticks(app, 15)
+    assert app.sim.runtime.world.held == "greenapple"
+    over = apple + np.array([0.0, 0.0, 0.1])
+    send(app, move_to(app, over))
+    ticks(app, 40)  # lifted 10 cm, at rest
+    start, _ = body(app, "greenapple")
+    side = np.array([0.0, 1.0 if apple[1] < 0.0 else -1.0, 0.0])  # towards the table's middle
+    send(app, *[move_to(app, over + 0.025 * k * side) for k in range(1, 5)], button(glfw.RELEASE))  # 10 cm
+    for _ in range(20):
+        ticks(app, 1)
+        if app.sim.runtime.world.held is None:
+            break
+    left_at, velocity = body(app, "greenapple")
+    assert app.sim.runtime.world.held is None
+    assert float((left_at - start) @ side) > 0.07, left_at - start  # let go near the flick's end
+    assert float(velocity @ side) > 0.5, velocity  # with the flick's speed
+    ticks(app, 75)
+    landed, _ = body(app, "greenapple")
+    assert float((landed - start) @ side) > 0.2, landed - start  # thrown on past it
+
+
 def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
     """In a study the mouse's inputs are recorded: the jump to a picked apple, the hand passing
     through apples, the grasp and the throw's velocity replay into the same run, bit for bit."""

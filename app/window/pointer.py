@@ -18,7 +18,10 @@ is at its target (ARRIVED).  Either tries for up to GRAB_WINDOW_S; nothing in re
 the world refuses (a body part the world cannot hold), is no error.  A release lets go
 with the velocity of the hand's target over the last THROW_WINDOW_S (a throw when it moved, a
 placing when still), not the hand's velocity at the instant the button came up: a visitor's
-flick slows before the button is let go.  With the button up the hand passes through the
+flick slows before the button is let go.  The apple leaves once the hand has carried out the
+moves that came before the release (at most RELEASE_WAIT_S later): a slow frame that brings a
+whole flick and the release together still throws from where the flick ended, not drops the
+apple where it began.  With the button up the hand passes through the
 apples (it still touches the creature): moving to an apple never pushes it out of reach.
 """
 
@@ -45,6 +48,11 @@ ARRIVED = 0.03
 #: Seconds of the target's motion a release's throw velocity is measured over: long enough to
 #: span three frames of a 30 fps window, short enough that the flick, not the carry, counts.
 THROW_WINDOW_S = 0.1
+#: Seconds a release waits at most for the hand to catch up with the target: a window that draws
+#: slowly (a loaded machine) hands over a whole flick and the button's release in one frame, and
+#: letting go at once would drop the apple where the flick began.  Twice the hand's ~0.1 s to
+#: cover a flick; a hand held back (by the creature) lets go then anyway.
+RELEASE_WAIT_S = 0.2
 #: Fastest throw (m/s): a wild flick still lands the apple near the table, not across the room.
 THROW_MAX_SPEED = 3.0
 #: Metres between the hand's surface and the point a press picked: the hand stops short of it,
@@ -66,6 +74,9 @@ class MouseDriver:
         self._grab_name: str | None = None  # what a pending grab is for (picked on screen); None: nearest
         self._jump: np.ndarray | None = None  # where a pending picked grab puts the hand first
         self._release = False
+        self._throw: np.ndarray | None = None  # a release's throw velocity, kept while the hand catches up
+        self._release_wait = 0.0  # seconds a release has waited for the hand to reach the target
+        self._jump_m = 0.0  # metres the target moved in the last tick (more than ARRIVED: moves came in a batch)
         self._button = False  # the button is down: the hand bumps into apples (World.set_pointer_solid)
         self._path: deque[tuple[float, np.ndarray]] = deque()  # (t, target) of recent ticks
 
@@ -111,7 +122,7 @@ class MouseDriver:
         self._grab_left = GRAB_WINDOW_S
         self._grab_name = name
         self._jump = None if name is None else np.asarray(self.target if at is None else at, dtype=float)
-        self._release = False
+        self._release, self._throw, self._release_wait = False, None, 0.0  # (pressed again: it keeps holding)
         self._button = True
 
     def release(self) -> None:
@@ -138,6 +149,7 @@ class MouseDriver:
         release; no config changes."""
         dt = world.config.physics.control_dt
         velocity = np.zeros(3) if self._sent is None else (self.target - self._sent) / dt
+        self._jump_m = float(np.linalg.norm(velocity)) * dt  # how far the target moved since the last tick
         world.set_pointer_target(self.target, velocity)
         world.set_pointer_solid(self._button)
         self._sent = self.target.copy()
@@ -145,8 +157,7 @@ class MouseDriver:
         while len(self._path) > 2 and self._path[1][0] <= t - THROW_WINDOW_S + 1e-9:
             self._path.popleft()
         if self._release:
-            self._release = False
-            world.release(self.throw_velocity() if world.held is not None else None)
+            self._let_go(world, dt)
         if self._grab_left is not None:
             if self._jump is not None:  # where the press was, even if later moves arrived with it
                 world.place_pointer(self._jump)
@@ -168,6 +179,27 @@ class MouseDriver:
                 self._grab_left = None
                 self._grab_name = None
         return {}
+
+
+    def _let_go(self, world: World, dt: float) -> None:
+        """Apply a release: with the throw velocity of the motion before it (measured when the
+        release came); when the release came with a batch of moves (the target jumped more than
+        ARRIVED in one tick), once the hand has carried them out (within ARRIVED of the target) or
+        RELEASE_WAIT_S has passed, so the apple leaves from where the flick ended."""
+        if world.held is None:
+            self._release, self._throw, self._release_wait = False, None, 0.0
+            world.release(None)
+            return
+        if self._throw is None:
+            self._throw = self.throw_velocity()
+            if self._jump_m <= ARRIVED:  # the hand has followed the moves (it trails by ~1 cm): let go now
+                self._release_wait = RELEASE_WAIT_S
+        hand = np.asarray(world.physics.getBasePositionAndOrientation(world.pointer.body_id)[0])
+        if float(np.linalg.norm(hand - self.target)) > ARRIVED and self._release_wait < RELEASE_WAIT_S - 1e-9:
+            self._release_wait += dt
+            return
+        world.release(self._throw)
+        self._release, self._throw, self._release_wait = False, None, 0.0
 
 
 def nearest_apple(world: World) -> str | None:
