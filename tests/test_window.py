@@ -3,13 +3,14 @@ real `vcreature run` window under Xvfb driven by xdotool."""
 
 from __future__ import annotations
 
+import math
 import os
 import shutil
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import glfw
@@ -285,15 +286,27 @@ def test_real_window_under_xvfb(xvfb: str, tmp_path: Path) -> None:
         for x in range(380, 470, 15):  # wave on the creature's right (image left) ...
             xdo(xvfb, "mousemove", "--window", wid, str(x), "300")
             time.sleep(0.1)
-        time.sleep(1.0)
-        xdo(xvfb, "key", "--window", wid, "F12")
-        left = read_png(wait_for_file(tmp_path, 1)[0])
+        shots = [0]
+
+        def hand_x(img: np.ndarray) -> float:
+            xs = np.nonzero(hand_mask(img[:, 300:680]))[1]
+            return float(xs.mean()) if len(xs) else math.nan
+
+        def shot_until(test: Callable[[np.ndarray], bool], timeout: float = 60.0) -> np.ndarray:
+            """F12 until a frame passes `test` (a loaded machine draws the moved hand late)."""
+            deadline = time.monotonic() + timeout
+            while True:
+                xdo(xvfb, "key", "--window", wid, "F12")
+                shots[0] += 1
+                img = read_png(wait_for_file(tmp_path, shots[0], timeout=60.0)[-1])
+                if test(img) or time.monotonic() > deadline:
+                    return img
+                time.sleep(0.3)
+        left = shot_until(lambda img: hand_x(img) < 220)  # (nan: not yet in view)
         for x in range(470, 620, 15):  # ... then on its left (image right)
             xdo(xvfb, "mousemove", "--window", wid, str(x), "300")
             time.sleep(0.1)
-        time.sleep(1.0)
-        xdo(xvfb, "key", "--window", wid, "F12")
-        right = read_png(wait_for_file(tmp_path, 2)[1])
+        right = shot_until(lambda img: hand_x(img) > hand_x(left) + 30)
     finally:
         proc.send_signal(signal.SIGTERM)
         try:
@@ -307,5 +320,5 @@ def test_real_window_under_xvfb(xvfb: str, tmp_path: Path) -> None:
     assert creature_mask(left)[60:300, 380:580].mean() > 0.1  # the creature in the middle
     assert panel_mask(left[15:80, 20:200]).mean() > 0.4  # the Attention panel, top left
     assert panel_mask(left[15:80, 700:940]).mean() > 0.4  # the Tuning panel, top right
-    xs = [np.nonzero(hand_mask(img[:, 300:680]))[1].mean() for img in (left, right)]
+    xs = [hand_x(img) for img in (left, right)]
     assert xs[1] > xs[0] + 30, f"the hand did not follow the mouse: {xs}"
