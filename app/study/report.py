@@ -23,7 +23,6 @@ from typing import Any
 
 from app.atomic import whole_folder
 from app.bounds import MAX_DURATION
-from app.study.report_figures import figure_svgs, save_pdf, save_png
 from app.study.store import database_path, is_finished, open_session, read_manifest
 
 #: The events listed under "Markers and pauses".
@@ -167,6 +166,8 @@ def session_html(data: SessionData, bin_s: float, index: int = 0) -> str:
         f"look {o or 'nothing'}" for o in objects]
     state = "finished" if data.finished else "UNFINISHED (cut off; no end row)"
     proto = m.get("protocol", {})
+    from app.study.report_figures import figure_svgs  # matplotlib: only when a report is written
+
     attention, focus, rules, touches = figure_svgs(data, index)
     return (f"<section><h2>{html.escape(data.name)}</h2>"
             f"<p>participant <b>{html.escape(str(m.get('participant')))}</b>, protocol "
@@ -236,6 +237,8 @@ def write_report(sessions: list[str | Path], out: Path, bin_s: float = 60.0, for
                     writer = csv.DictWriter(handle, fieldnames=list(data_rows[0]))
                     writer.writeheader()
                     writer.writerows(data_rows)
+        from app.study.report_figures import save_pdf, save_png
+
         if pdf:
             save_pdf(loaded, staging / PDF_FILE)
         for data, name in zip(loaded, pngs, strict=False):
