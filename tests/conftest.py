@@ -38,6 +38,20 @@ def vcreature(*args: str, cwd: Path | None = None) -> subprocess.CompletedProces
                           cwd=cwd or ROOT, timeout=300)
 
 
+@pytest.fixture(autouse=True, scope="session")
+def config_home(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Path]:
+    """A config folder of the tests' own ($XDG_CONFIG_HOME, inherited by the windows the tests
+    start), so no test reads or writes the user's panel layouts."""
+    folder = tmp_path_factory.mktemp("config-home")
+    old = os.environ.get("XDG_CONFIG_HOME")
+    os.environ["XDG_CONFIG_HOME"] = str(folder)
+    yield folder
+    if old is None:
+        os.environ.pop("XDG_CONFIG_HOME", None)
+    else:
+        os.environ["XDG_CONFIG_HOME"] = old
+
+
 @pytest.fixture()
 def null_exhibit() -> Iterator[Callable[..., object]]:
     """Makes ExhibitApps on the null (EGL) backend over a LocalSim of the default profile, the
