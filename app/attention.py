@@ -21,6 +21,8 @@ from app.senses.touch import TouchPercept
 from app.senses.vision import VisualPercept
 
 VISUAL, TOUCH, MEMORY = "visual", "touch", "memory"
+#: Body parts whose touches on the attended thing are its own act (reaching, grasping, holding).
+OWN_ACT_PARTS = ("hand", "lower_arm")
 
 
 @dataclass(frozen=True)
@@ -72,11 +74,17 @@ class AttentionState:
 
 def visual_salience(percept: VisualPercept, config: AttentionConfig) -> np.ndarray:
     """Eq. 5 for every visible body, (K,): a body partly hidden still shows its whole motion."""
-    d = percept.pos - percept.eyes.position
+    return optical_flow(percept.pos, percept.vel, percept.angvel, percept.eyes.position, config)
+
+
+def optical_flow(pos: np.ndarray, vel: np.ndarray, angvel: np.ndarray, eyes: np.ndarray,
+                 config: AttentionConfig) -> np.ndarray:
+    """Eq. 5 for bodies at pos (K, 3) moving with vel, angvel (K, 3), seen from eyes (3,): (K,)."""
+    d = pos - eyes
     d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    along = np.sum(d * percept.vel, axis=1)
-    across = np.linalg.norm(percept.vel - d * along[:, None], axis=1)
-    spin = np.abs(np.sum(d * percept.angvel, axis=1))
+    along = np.sum(d * vel, axis=1)
+    across = np.linalg.norm(vel - d * along[:, None], axis=1)
+    spin = np.abs(np.sum(d * angvel, axis=1))
     return config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin
 
 
@@ -116,21 +124,30 @@ class Attention:
     With memory off this is `attend` with the previous focus carried over (the paper's model).
     With it on:
     - remembered objects no longer sensed are items of kind "memory" at their predicted
-      position, keeping a fading share of their interest (`memory.weight`, `memory.give_up`);
+      position, keeping a fading share of their interest and of the flow their predicted motion
+      would show (`memory.weight`, `memory.give_up`);
     - a_bot gains k_U x surprise (the forward model's error beyond the usual, m/s) and a
       novelty bonus for things first sensed lately;
     - familiarity h (0 new ... 1 habituated) grows while an object is the focus (`bore_time`)
       and fades while it is not (`recover_time`); a surprise above `change_surprise` or a new
       touch resets it; an item's pull (a_bot and positive a_top) is scaled by
       1 - habituation_depth * h^2 (a glance of a few seconds hardly tires, 20 s does);
-    - a focus (the same thing, however sensed) is kept for `min_dwell` unless a new touch (not
-      a re-contact within `min_dwell`) or a surprise above `interrupt_surprise` interrupts;
+    - touch adapts: a resting touch's pressure pull, or that of its own hand on the thing it
+      attends (`OWN_ACT_PARTS`), fades over `touch_adapt` s from the start of its bout, so a paw
+      lying on an apple is felt at first, then no longer draws the eyes; its own hand meeting
+      the attended thing is no news (it neither makes it new nor interrupts a fixation);
+    - a focus (the same thing, however sensed) is kept for `min_dwell` unless a new touch (its
+      toucher not felt for `retouch` s) or a surprise above `interrupt_surprise` interrupts;
       the item just left for another seen or remembered one is damped by `ior`, fading over
       `ior_time` (inhibition of return);
     - curiosity: every thing in view gains `curiosity` x (1 - h), so the unfamiliar draws the
       eyes from the long-watched; and when nothing new moves (habituated a_bot below `quiet`)
-      and one object has held the focus for `patience`, the creature glances at the most
-      attractive other thing in view for `glance` seconds (a new touch or surprise cuts it).
+      and one object has held the focus for `patience` x (1 - h)^`boredom` (h: its familiarity
+      when this look at it began, so later looks are shorter; a change of it starts a fresh
+      look), the creature glances at the most attractive other thing in view for `glance` /
+      (1 - h)^`boredom` seconds (at most 4 x `glance`: the more familiar what it leaves, the
+      longer it looks elsewhere); the glanced thing gains `glance_pull` bottom-up, so that
+      Rule 1 turns the eyes to it (a new touch or surprise cuts the glance short).
     """
 
     def __init__(self, config: AttentionConfig, memory: MemoryConfig, scene: SceneConfig) -> None:
@@ -139,10 +156,12 @@ class Attention:
         self.previous: tuple[str, str, str] | None = None
         self.familiar: dict[str, float] = {}
         self.left_at: dict[str, float] = {}
-        self._touched: set[str] = set()
-        self._touch_seen: dict[tuple[str, str, str], float] = {}  # touch item -> last felt
+        self._felt_at: dict[str, float] = {}       # toucher -> when it was last felt (news only)
+        self._contact_since: dict[str, float] = {}  # toucher -> when its present bout of touching began
+        self._own_bout: dict[str, bool] = {}        # toucher -> its present bout began as its own act
         self._changed_at = 0.0      # when the focus key last changed
         self._held_since = 0.0      # when the focused object last changed
+        self._held_familiar = 0.0   # the focused object's familiarity then
         self._glance: str | None = None  # what a curious look goes to, until _glance_until
         self._glance_until = 0.0
         self._t: float | None = None
@@ -172,26 +191,47 @@ class Attention:
         top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
         # A resting touch by a known thing (the table under its arms) is no news, as in `attend`.
         expected = touch.resting & (top[nv:nv + nt] < 0.0)
-        flow = np.concatenate([visual_salience(visual, config), np.where(expected, 0.0, config.k_P * touch.pressure),
-                               np.zeros(nm)])
+        # A touch is new when its toucher was not felt for `retouch` s: a shaken hand bumping a paw
+        # again and again is one bout of touching, not news every time.
+        # What its own hands meet on the thing it attends (reaching for it, holding it) is expected
+        # too, like a resting touch: the outcome of its own act, not news.
+        # A bout that begins so stays its own until the contact breaks for `retouch` s.
+        focus_name = self.previous[1] if self.previous is not None else None
+        felt = {o for o, known in zip(touch.others, expected, strict=True) if not known}  # not the table
+        begun = {o for o in felt if t - self._felt_at.get(o, -np.inf) > mc.retouch}
+        for o, part in zip(touch.others, touch.parts, strict=True):
+            if o in begun:
+                self._contact_since[o] = t
+                self._own_bout[o] = o == focus_name and part.startswith(OWN_ACT_PARTS)
+        self._felt_at.update({o: t for o in felt})
+        own = np.asarray([self._own_bout.get(o, False) for o in touch.others], dtype=bool)
+        new_touch = {o for o in begun if not self._own_bout[o]}
+        for name in new_touch:
+            self.familiar[name] = 0.0  # a change makes an object new again: a touch not there before
+        # Touch adapts: a resting touch (a paw lying on an apple, a hand it holds) presses on and
+        # stops drawing the eyes by its pressure within about `touch_adapt` s; a push goes on pulling.
+        bout = np.asarray([t - self._contact_since.get(o, t) for o in touch.others])
+        adapt = np.where(touch.resting | own, np.exp(-bout / mc.touch_adapt), 1.0)
+        # a remembered thing draws the eyes by the motion expected of it, with the share of its
+        # interest it keeps: an apple carried out of sight pulls as it did while seen
+        recalled = optical_flow(recall.pos, recall.vel, np.zeros_like(recall.vel), visual.eyes.position, config)
+        flow = np.concatenate([visual_salience(visual, config),
+                               np.where(expected, 0.0, config.k_P * touch.pressure * adapt),
+                               recalled * recall.weight])
         extra = np.concatenate([config.k_U * surprise_v + mc.novelty * novelty_v,
                                 np.zeros(nt + nm)])
         top[nv + nt:] *= recall.weight
-        # a change makes an object new again: a surprise, or a touch that was not there before
-        for k, name in enumerate(visual.names):
+        for k, name in enumerate(visual.names):  # a surprise makes an object new again
             if surprise_v[k] > mc.change_surprise:
                 self.familiar[name] = 0.0
-        felt = {o for o, known in zip(touch.others, expected, strict=True) if not known}  # news, not the table
-        new_touch = felt - self._touched
-        for name in new_touch:
-            self.familiar[name] = 0.0
-        self._touched = felt
+        if focus_name in new_touch or (focus_name in visual.names
+                                       and surprise_v[visual.names.index(focus_name)] > mc.change_surprise):
+            self._held_since, self._held_familiar = t, 0.0  # the watched thing changed: a fresh look at it
         h = np.asarray([self.familiar.get(n, 0.0) for n in names])
         gain = 1.0 - mc.habituation_depth * h * h  # slow onset: a short look hardly tires
         a_bot = (flow + extra) * gain
         a_top = np.where(top > 0.0, top * gain, top)
         score = a_bot + a_top
-        focus_name = self.previous[1] if self.previous is not None else None
         held = t - self._held_since
         in_view = np.asarray([k == VISUAL for k in kinds], dtype=bool) & (top >= 0.0)
         score = score + in_view * mc.curiosity * (1.0 - h)  # the unfamiliar things in view draw the eyes
@@ -201,12 +241,19 @@ class Attention:
             self._glance = None
         quiet = not nv or float(np.max(a_bot[:nv] * (1.0 - h[:nv]))) < mc.quiet
         idle = in_view & np.asarray([n != focus_name for n in names], dtype=bool)
-        if mc.glance > 0.0 and self._glance is None and quiet and held > mc.patience and idle.any():
+        # the more familiar the watched thing was when this look at it began, the sooner the eyes
+        # wander: patience x (1 - h)^boredom (a first look lasts `patience`, later ones less)
+        patience = mc.patience * (1.0 - self._held_familiar) ** mc.boredom
+        if mc.glance > 0.0 and self._glance is None and quiet and held > patience and idle.any():
             self._glance = names[int(np.argmax(np.where(idle, score, -np.inf)))]
-            self._glance_until = t + mc.glance
+            # the more familiar what it leaves, the longer it looks elsewhere (up to 4 glances)
+            self._glance_until = t + mc.glance / max((1.0 - self._held_familiar) ** mc.boredom, 0.25)
         if self._glance is not None:  # a curious look: the glanced thing leads while nothing interrupts
             row = visual.names.index(self._glance)
-            score[row] = max(float(np.max(score)), score[row]) + config.focus_hysteresis + 1e-6
+            extra[row] += mc.glance_pull  # curiosity's pull, part of its bottom-up: Rule 1 turns the eyes
+            a_bot[row] += mc.glance_pull * gain[row]
+            score[row] = max(float(np.max(score)), score[row] + mc.glance_pull * gain[row]) \
+                + config.focus_hysteresis + 1e-6
         if mc.ior > 0.0:
             damp = np.asarray([max(0.0, 1.0 - (t - self.left_at[n]) / mc.ior_time) if n in self.left_at
                                and n != focus_name else 0.0 for n in names])
@@ -221,7 +268,8 @@ class Attention:
                 score[previous_row] += config.focus_hysteresis
             focus = int(np.argmax(score))
             if previous_row >= 0 and focus != previous_row and t - self._changed_at < mc.min_dwell:
-                fresh = t - self._touch_seen.get(keys[focus], -np.inf) > mc.min_dwell  # not a re-contact
+                fresh = (t - self._contact_since.get(names[focus], -np.inf) < mc.min_dwell  # a new bout
+                         and not self._own_bout.get(names[focus], False))
                 interrupt = (kinds[focus] == TOUCH and fresh) or extra[focus] > mc.interrupt_surprise
                 if not interrupt:
                     focus = previous_row
@@ -232,8 +280,8 @@ class Attention:
                 if focus_name is not None and (key is None or key[0] != TOUCH):  # a touch draws the
                     self.left_at[focus_name] = t  # eyes without inhibiting the way back
                 self._held_since = t
+                self._held_familiar = self.familiar.get(key[1], 0.0) if key is not None else 0.0
         self.previous = key
-        self._touch_seen.update({k: t for k in keys if k[0] == TOUCH})
         # familiarity: the focused object grows familiar, the others recover
         grow, fade = 1.0 - np.exp(-dt / mc.bore_time), np.exp(-dt / mc.recover_time)
         now = key[1] if key is not None else None

@@ -93,12 +93,16 @@ class MemoryConfig:
     change_surprise: float = field(default=0.5, metadata=rule(0.0, 100.0))
     min_dwell: float = field(default=0.0, metadata=rule(0.0, 10.0))
     interrupt_surprise: float = field(default=1.0, metadata=rule(0.0, 100.0))
+    retouch: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    touch_adapt: float = field(default=1e4, metadata=rule(0.001, 1e6))
     ior: float = field(default=0.0, metadata=rule(0.0, 100.0))
     ior_time: float = field(default=1.0, metadata=rule(0.001, 100.0))
     curiosity: float = field(default=0.0, metadata=rule(0.0, 100.0))
     patience: float = field(default=6.0, metadata=rule(0.0, 1000.0))
     glance: float = field(default=0.0, metadata=rule(0.0, 100.0))
     quiet: float = field(default=0.1, metadata=rule(0.0, 100.0))
+    boredom: float = field(default=0.0, metadata=rule(0.0, 10.0))
+    glance_pull: float = field(default=0.0, metadata=rule(0.0, 100.0))
 
 
 @dataclass(frozen=True)

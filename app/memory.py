@@ -32,12 +32,13 @@ ON_TABLE_GAP = 0.01
 
 @dataclass(frozen=True)
 class Recall:
-    """Remembered objects not sensed now, still in attention: names, labels (M,); pos (M, 3)
+    """Remembered objects not sensed now, still in attention: names, labels (M,); pos, vel (M, 3)
     predicted; radius (M,); weight (M,) the share of their interest they keep (fading to 0)."""
 
     names: tuple[str, ...]
     labels: tuple[str, ...]
     pos: np.ndarray
+    vel: np.ndarray
     radius: np.ndarray
     weight: np.ndarray
 
@@ -112,11 +113,12 @@ class WorkingMemory:
         tau = tau[:, None]
         pos, vel = p.copy(), np.zeros_like(v)
         coast = np.minimum(tau, config.hand_coast)
+        coasting = tau < config.hand_coast  # (R, 1): still going on, or stopped by now
         hand = mode == HAND
-        pos[hand], vel[hand] = p[hand] + v[hand] * coast[hand], v[hand]
+        pos[hand], vel[hand] = p[hand] + v[hand] * coast[hand], v[hand] * coasting[hand]
         carried = mode == CARRIED
         pos[carried] = p[carried] + self._hand_vel * coast[carried]
-        vel[carried] = self._hand_vel
+        vel[carried] = self._hand_vel * coasting[carried]
         table = mode == TABLE
         if table.any():
             speed = np.linalg.norm(v[table, :2], axis=1, keepdims=True)
@@ -178,6 +180,6 @@ class WorkingMemory:
         config = self.config
         age = t - self.seen_at
         rows = np.flatnonzero((age > 0.0) & (age < config.give_up) & (self.mode >= 0))
-        pos = self.predict(rows, age[rows])[0]
-        return Recall(tuple(self.names[r] for r in rows), tuple(self.labels[r] for r in rows), pos,
+        pos, vel = self.predict(rows, age[rows])
+        return Recall(tuple(self.names[r] for r in rows), tuple(self.labels[r] for r in rows), pos, vel,
                       self.radius[rows].copy(), config.weight * (1.0 - age[rows] / config.give_up))

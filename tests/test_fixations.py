@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from collections import Counter
 
-import pytest
 from conftest import trace_of
 
 
@@ -13,7 +12,6 @@ def changes(trace: tuple[dict, ...], t0: float, t1: float) -> list[float]:
     return [b["t"] for a, b in zip(trace, trace[1:], strict=False) if t0 <= b["t"] <= t1 and a["focus"] != b["focus"]]
 
 
-@pytest.mark.xfail(reason="figures moved once touch over the whole tick, grasping and feelings joined memory; to retune", strict=False)  # noqa: E501
 def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() -> None:
     trace = trace_of("shake_hard_beside_red")
     shifts = changes(trace, 1.0, 5.0)
@@ -23,7 +21,6 @@ def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() ->
     assert min(b - a for a, b in zip(shifts, shifts[1:], strict=False)) >= 0.3  # each fixation lasts
 
 
-@pytest.mark.xfail(reason="figures moved once touch over the whole tick, grasping and feelings joined memory; to retune", strict=False)  # noqa: E501
 def test_alone_for_a_minute_it_looks_round() -> None:
     trace = trace_of("alone_a_minute")
     seen = Counter(line["focus"] for line in trace)

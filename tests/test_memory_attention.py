@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 from conftest import SCENARIOS, trace_of, vcreature
 
 
-@pytest.mark.xfail(reason="figures moved once touch over the whole tick, grasping and feelings joined memory; to retune", strict=False)  # noqa: E501
 def test_a_vanished_gaze_target_is_looked_for_where_expected_then_given_up() -> None:
     trace = trace_of("memory_apple_vanishes")
     after = [line for line in trace if line["t"] >= 2.0]
@@ -48,3 +46,29 @@ def test_an_impulse_naming_no_object_is_refused(tmp_path) -> None:  # noqa: ANN0
     bad.write_text((SCENARIOS / "surprise_struck_back.toml").read_text().replace("[0.0, 0.40, 0.0]", "[0.0, 0.4]"))
     result = vcreature("scenario", str(bad), "--trace", str(tmp_path / "out.jsonl"))
     assert result.returncode == 2 and "events[1].impulse.velocity" in result.stderr
+
+
+def share(trace: tuple[dict, ...], name: str, t0: float, t1: float) -> float:
+    """The share of ticks in [t0, t1] whose focus is `name` with Rule 1 turning the eyes to it."""
+    lines = [line for line in trace if t0 <= line["t"] <= t1]
+    return float(np.mean([line["focus"] == name and "look" in line["rules"] for line in lines]))
+
+
+def test_a_shake_that_goes_on_loses_the_gaze_and_a_change_wins_it_back() -> None:
+    trace = trace_of("habituation_shake")  # shaken from 0.5 s, changed at 22 s
+    assert share(trace, "pointer", 0.6, 4.0) >= 0.9             # at first it watches the shake
+    assert share(trace, "pointer", 16.5, 22.0) <= 0.4           # after 16-22 s of it, less than half
+    assert {line["focus"] for line in trace if 16.5 <= line["t"] <= 22.0} >= {"pointer", "greenapple"}
+    back = next(line["t"] for line in trace if line["t"] >= 22.0 and line["focus"] == "pointer"
+                and "look" in line["rules"])
+    assert back - 22.0 <= 0.6                                   # the changed shake is new again
+    assert share(trace, "pointer", back, 24.0) >= 0.9
+
+
+def test_a_wave_steals_the_gaze_once_it_has_stared_at_the_red_apple_for_20_s() -> None:
+    trace = trace_of("wave_after_staring")  # the same wave at 3 s and at 20 s
+    assert share(trace, "redapple", 3.0, 6.0) > 0.9             # section 5.4: early, the apple keeps it
+    assert share(trace, "redapple", 0.0, 20.0) > 0.6            # it has mostly stared at the apple
+    assert share(trace, "pointer", 20.0, 23.0) > 0.6            # and now the wave takes the gaze
+    on_hand = [line for line in trace if 20.0 <= line["t"] <= 23.0 and line["focus"] == "pointer"]
+    assert np.median([line["gaze_error_deg"] for line in on_hand]) < 10.0

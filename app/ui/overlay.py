@@ -1,9 +1,11 @@
 """The operator's overlay: what the creature attends to, its tuning, and how the loop runs.
 
 Panels (Dear ImGui + ImPlot, drawn over the exhibit frame):
-- Attention: every sensed item (visual and touch) as a stacked bar of its top-down part
-  (from zero, so Rule 2 compares its end with the t_touch line) and bottom-up part (so the
-  bar's end is the total Rule 1 compares with t_look), the focus marked, the rules firing;
+- Attention: every sensed item (visual, touch and, with memory, remembered) as a stacked bar
+  of its top-down part (from zero, so Rule 2 compares its end with the t_touch line) and
+  bottom-up part (so the bar's end is the total Rule 1 compares with t_look), with memory on
+  the bottom-up part's surprise at its end and a ghost past the bar for the pull familiarity
+  took away; the focus marked, the rules firing;
 - History: each item's total attention over the last 10 s, and the focus as a timeline;
 - Tuning: top-down weight per label, the gains and thresholds and (under a header) the
   memory and habituation keys, applied live through
@@ -26,6 +28,7 @@ from typing import Any, Protocol
 import numpy as np
 from imgui_bundle import imgui, implot
 
+from app.attention import AttentionState
 from app.config import CONFIG_DIR, Config, load_config
 from app.runtime import Snapshot
 from app.settings import SettingsError
@@ -61,12 +64,16 @@ MEMORY_GAINS = (
     ("memory.change_surprise", 0.0, 3.0, "%.2f"),
     ("memory.min_dwell", 0.0, 1.0, "%.2f s"),
     ("memory.interrupt_surprise", 0.0, 3.0, "%.2f"),
+    ("memory.retouch", 0.0, 5.0, "%.2f s"),
+    ("memory.touch_adapt", 0.01, 10.0, "%.2f s"),
     ("memory.ior", 0.0, 2.0, "%.2f"),
     ("memory.ior_time", 0.01, 5.0, "%.2f s"),
     ("memory.curiosity", 0.0, 2.0, "%.2f"),
     ("memory.patience", 0.0, 60.0, "%.1f s"),
     ("memory.glance", 0.0, 5.0, "%.2f s"),
     ("memory.quiet", 0.0, 1.0, "%.3f"),
+    ("memory.boredom", 0.0, 5.0, "%.2f"),
+    ("memory.glance_pull", 0.0, 1.0, "%.3f"),
 )
 TOP_DOWN_RANGE = (-10.0, 3.0)
 DEFAULT_SAVE = str(CONFIG_DIR / "profiles" / "tuned.toml")
@@ -75,6 +82,8 @@ DEFAULT_SAVE = str(CONFIG_DIR / "profiles" / "tuned.toml")
 TOP_DOWN_COL = (0.98, 0.62, 0.20, 1.0)
 BOTTOM_UP_COL = (0.32, 0.66, 0.98, 1.0)
 NEGATIVE_COL = (0.62, 0.40, 0.40, 1.0)
+SURPRISE_COL = (0.93, 0.25, 0.55, 1.0)     # the part of bottom-up that surprise and novelty add
+FAMILIAR_COL = (0.80, 0.80, 0.84, 0.30)    # the pull that familiarity took away, as a ghost past the bar
 FOCUS_ROW_COL = (1.00, 0.86, 0.20, 0.16)
 RULE_ON_COL = (0.25, 0.72, 0.40, 1.0)
 RULE_OFF_COL = (0.30, 0.30, 0.33, 1.0)
@@ -114,6 +123,20 @@ class Status:
 def item_label(kind: str, name: str, part: str) -> str:
     """How an attention item is named: a seen body by its name, a touch as `toucher@part`."""
     return f"{name}@{part}" if kind == "touch" else name
+
+
+def attention_parts(att: AttentionState, config: Config | None) -> tuple[np.ndarray, np.ndarray]:
+    """(surprise (K,), lost (K,)): the part of each item's a_bot that surprise and novelty add, and
+    the pull familiarity took away (what a_bot and positive a_top would be unhabituated, less what
+    they are); zeros where memory is off."""
+    n = len(att.names)
+    surprise = np.clip(att.column("surprise"), 0.0, np.maximum(np.asarray(att.a_bot, float), 0.0))
+    if config is None or not config.memory.enabled or not n:
+        return np.zeros(n), np.zeros(n)
+    h = att.column("familiarity")
+    gain = np.maximum(1.0 - config.memory.habituation_depth * h * h, 1e-3)
+    pull = np.maximum(np.asarray(att.a_top, float), 0.0) + np.maximum(np.asarray(att.a_bot, float), 0.0)
+    return surprise, pull * (1.0 / gain - 1.0)
 
 
 def col32(rgba: tuple[float, float, float, float]) -> int:
@@ -333,10 +356,19 @@ class Overlay:
         imgui.text_colored(imgui.ImVec4(*T_TOUCH_COL), "| t_touch")
         imgui.same_line(0, 14)
         imgui.text_colored(imgui.ImVec4(0.95, 0.70, 0.85, 1.0), "touch: who@part")
+        if config is not None and config.memory.enabled:
+            imgui.text_colored(imgui.ImVec4(*SURPRISE_COL), "surprise")
+            imgui.same_line(0, 4)
+            imgui.text_colored(imgui.ImVec4(0.62, 0.64, 0.70, 1.0), "(of bottom-up)")
+            imgui.same_line(0, 14)
+            imgui.text_colored(imgui.ImVec4(*FAMILIAR_COL[:3], 0.9), "familiar")
+            imgui.same_line(0, 4)
+            imgui.text_colored(imgui.ImVec4(0.62, 0.64, 0.70, 1.0), "(pull it took away)")
         n = len(att.names)
         a_top, a_bot = np.asarray(att.a_top, float), np.asarray(att.a_bot, float)
+        surprise, lost = attention_parts(att, config)
         hi = max(0.1, 1.15 * t_look, 1.15 * t_touch,
-                 1.1 * float(np.max(np.maximum(a_top, 0) + a_bot)) if n else 0.0)
+                 1.1 * float(np.max(np.maximum(a_top, 0) + a_bot + lost)) if n else 0.0)
         lo = -0.22 * hi
         dl = imgui.get_window_draw_list()
         origin = imgui.get_cursor_screen_pos()
@@ -370,6 +402,12 @@ class Overlay:
             total = float(a_top[i] + a_bot[i])
             dl.add_rect_filled(imgui.ImVec2(min(x_of(top_end), x_of(total)), b0 + 2),
                                imgui.ImVec2(max(x_of(top_end), x_of(total)), b1 - 2), col32(BOTTOM_UP_COL), 2.0)
+            if surprise[i] > 0.0:  # the end of the bottom-up part: what surprise and novelty add
+                dl.add_rect_filled(imgui.ImVec2(x_of(total - float(surprise[i])), b0 + 2),
+                                   imgui.ImVec2(x_of(total), b1 - 2), col32(SURPRISE_COL), 2.0)
+            if lost[i] > 0.0:  # a ghost past the bar: the pull familiarity took away
+                dl.add_rect_filled(imgui.ImVec2(x_of(total), b0), imgui.ImVec2(x_of(total + float(lost[i])), b1),
+                                   col32(FAMILIAR_COL), 2.0)
             if total < lo:
                 dl.add_text(imgui.ImVec2(x0 + 2, y + 2), col32((1, 1, 1, 0.9)), "<<")
             dl.add_text(imgui.ImVec2(x1 + 6, y + 2), col32((0.86, 0.88, 0.92, 1.0)), f"{total:+.2f}")
