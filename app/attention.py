@@ -72,6 +72,12 @@ class AttentionState:
         return self.key(self.focus) if self.focus >= 0 else None
 
 
+def habituation_gain(familiarity: np.ndarray, memory: MemoryConfig) -> np.ndarray:
+    """The share of its pull a thing keeps at familiarity h (K,): 1 - depth h^onset, so a short
+    look hardly tires and a long one does."""
+    return 1.0 - memory.habituation_depth * familiarity ** memory.habituation_onset
+
+
 def visual_salience(percept: VisualPercept, config: AttentionConfig) -> np.ndarray:
     """Eq. 5 for every visible body, (K,): a body partly hidden still shows its whole motion."""
     return optical_flow(percept.pos, percept.vel, percept.angvel, percept.eyes.position, config)
@@ -131,7 +137,7 @@ class Attention:
     - familiarity h (0 new ... 1 habituated) grows while an object is the focus (`bore_time`)
       and fades while it is not (`recover_time`); a surprise above `change_surprise` or a new
       touch resets it; an item's pull (a_bot and positive a_top) is scaled by
-      1 - habituation_depth * h^2 (a glance of a few seconds hardly tires, 20 s does);
+      1 - habituation_depth * h^habituation_onset (a few seconds hardly tire, 20 s do);
     - touch adapts: a resting touch's pressure pull, or that of its own hand on the thing it
       attends (`OWN_ACT_PARTS`), fades over `touch_adapt` s from the start of its bout, so a paw
       lying on an apple is felt at first, then no longer draws the eyes; its own hand meeting
@@ -188,7 +194,8 @@ class Attention:
         kinds = (VISUAL,) * nv + (TOUCH,) * nt + (MEMORY,) * nm
         parts = ("",) * (nv + nt + nm) if not nt else ("",) * nv + touch.parts + ("",) * nm
         labels = visual.labels + touch.labels + recall.labels
-        top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
+        lut = {label: interests.get(label, 0.0) for label in set(labels)}  # a few labels, many items
+        top = np.asarray([lut[label] for label in labels], dtype=float)
         # A resting touch by a known thing (the table under its arms) is no news, as in `attend`.
         expected = touch.resting & (top[nv:nv + nt] < 0.0)
         # A touch is new when its toucher was not felt for `retouch` s: a shaken hand bumping a paw
@@ -228,19 +235,20 @@ class Attention:
                                        and surprise_v[visual.names.index(focus_name)] > mc.change_surprise):
             self._held_since, self._held_familiar = t, 0.0  # the watched thing changed: a fresh look at it
         h = np.asarray([self.familiar.get(n, 0.0) for n in names])
-        gain = 1.0 - mc.habituation_depth * h * h  # slow onset: a short look hardly tires
+        gain = habituation_gain(h, mc)
         a_bot = (flow + extra) * gain
         a_top = np.where(top > 0.0, top * gain, top)
         score = a_bot + a_top
         held = t - self._held_since
-        in_view = np.asarray([k == VISUAL for k in kinds], dtype=bool) & (top >= 0.0)
+        in_view = (np.arange(len(names)) < nv) & (top >= 0.0)  # visual items come first
         score = score + in_view * mc.curiosity * (1.0 - h)  # the unfamiliar things in view draw the eyes
         interrupted = bool(new_touch) or (len(extra) > 0 and float(np.max(extra)) > mc.interrupt_surprise)
         if self._glance is not None and (t >= self._glance_until or self._glance not in visual.names
                                          or interrupted):
             self._glance = None
         quiet = not nv or float(np.max(a_bot[:nv] * (1.0 - h[:nv]))) < mc.quiet
-        idle = in_view & np.asarray([n != focus_name for n in names], dtype=bool)
+        idle = in_view & np.concatenate([np.asarray([n != focus_name for n in visual.names], dtype=bool),
+                                         np.zeros(nt + nm, dtype=bool)])
         # the more familiar the watched thing was when this look at it began, the sooner the eyes
         # wander: patience x (1 - h)^boredom (a first look lasts `patience`, later ones less)
         patience = mc.patience * (1.0 - self._held_familiar) ** mc.boredom
@@ -255,8 +263,9 @@ class Attention:
             score[row] = max(float(np.max(score)), score[row] + mc.glance_pull * gain[row]) \
                 + config.focus_hysteresis + 1e-6
         if mc.ior > 0.0:
-            damp = np.asarray([max(0.0, 1.0 - (t - self.left_at[n]) / mc.ior_time) if n in self.left_at
-                               and n != focus_name else 0.0 for n in names])
+            recent = {n: 1.0 - (t - when) / mc.ior_time for n, when in self.left_at.items()
+                      if n != focus_name and t - when < mc.ior_time}  # the few things left lately
+            damp = np.asarray([recent.get(n, 0.0) for n in names]) if recent else np.zeros(len(names))
             score = score - mc.ior * damp
         keys = [(kinds[i], names[i], parts[i]) for i in range(len(names))]
         focus = -1
@@ -285,9 +294,13 @@ class Attention:
         # familiarity: the focused object grows familiar, the others recover
         grow, fade = 1.0 - np.exp(-dt / mc.bore_time), np.exp(-dt / mc.recover_time)
         now = key[1] if key is not None else None
-        for name in set(self.familiar) | set(names):
-            value = self.familiar.get(name, 0.0)
-            self.familiar[name] = value + (1.0 - value) * grow if name == now else value * fade
+        familiar = self.familiar
+        familiar.update({n: 0.0 for n in names if n not in familiar})
+        watched = familiar.get(now, 0.0)
+        self.familiar = dict(zip(familiar, (np.fromiter(familiar.values(), float, len(familiar)) * fade).tolist(),
+                                 strict=True))
+        if now is not None:
+            self.familiar[now] = watched + (1.0 - watched) * grow
         visible = np.concatenate([visual.fraction, np.ones(nt + nm)])
         target = np.concatenate([visual.pos.reshape(-1, 3), touch.at.reshape(-1, 3), recall.pos.reshape(-1, 3)])
         size = np.concatenate([visual.radius, np.zeros(nt), recall.radius])

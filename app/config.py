@@ -90,6 +90,7 @@ class MemoryConfig:
     bore_time: float = field(default=18.0, metadata=rule(0.001, 1e4))
     recover_time: float = field(default=10.0, metadata=rule(0.001, 1e4))
     habituation_depth: float = field(default=0.0, metadata=rule(0.0, 1.0))
+    habituation_onset: float = field(default=2.0, metadata=rule(0.5, 10.0))
     change_surprise: float = field(default=0.5, metadata=rule(0.0, 100.0))
     min_dwell: float = field(default=0.0, metadata=rule(0.0, 10.0))
     interrupt_surprise: float = field(default=1.0, metadata=rule(0.0, 100.0))

@@ -47,7 +47,7 @@ class WorkingMemory:
     """The remembered objects and their forward model (state carried between ticks).
 
     Rows: names, labels (N,); pos, vel (N, 3); radius, seen_at, first_seen, error_mean,
-    surprise (N,); mode (N,) int."""
+    surprise (N,); mode (N,) int; is_hand, is_table (N,) bool."""
 
     def __init__(self, config: MemoryConfig, scene: SceneConfig) -> None:
         self.config = config
@@ -63,6 +63,8 @@ class WorkingMemory:
         self.error_mean = np.zeros(0)
         self.surprise = np.zeros(0)
         self.mode = np.zeros(0, dtype=int)
+        self.is_hand = np.zeros(0, dtype=bool)   # the player's hand (label "pointer")
+        self.is_table = np.zeros(0, dtype=bool)  # the creature knows its table
         self._hand_vel = np.zeros(3)
 
     def _rows(self, names: tuple[str, ...], labels: tuple[str, ...], t: float) -> np.ndarray:
@@ -82,7 +84,10 @@ class WorkingMemory:
             self.error_mean = np.concatenate([self.error_mean, np.zeros(k)])
             self.surprise = np.concatenate([self.surprise, np.zeros(k)])
             self.mode = np.concatenate([self.mode, np.full(k, -1)])  # -1: no prediction yet
-        return np.fromiter((self.row[n] for n in names), dtype=int, count=len(names))
+            self.is_hand = np.concatenate([self.is_hand, [lab == "pointer" for _, lab in new]])
+            self.is_table = np.concatenate([self.is_table, [lab == "table" for _, lab in new]])
+        row = self.row
+        return np.fromiter((row[n] for n in names), dtype=int, count=len(names))
 
     def _on_table(self, pos: np.ndarray, radius: np.ndarray) -> np.ndarray:
         scene = self.scene
@@ -101,9 +106,8 @@ class WorkingMemory:
         if hand is not None:
             near = np.linalg.norm(pos - hand, axis=1) < radius + hand_radius + self.config.contact_gap
             mode = np.where(near, CARRIED, mode)
-        labels = [self.labels[r] for r in rows]
-        mode = np.where([lab == "pointer" for lab in labels], HAND, mode)
-        return np.where([lab == "table" for lab in labels], STILL, mode)  # the creature knows its table
+        mode = np.where(self.is_hand[rows], HAND, mode)
+        return np.where(self.is_table[rows], STILL, mode)  # the creature knows its table
 
     def predict(self, rows: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The forward model: (positions (R, 3), velocities (R, 3)) of rows `tau` (R,) seconds

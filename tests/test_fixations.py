@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections import Counter
 
+import numpy as np
 from conftest import trace_of
 
 
@@ -25,5 +26,7 @@ def test_alone_for_a_minute_it_looks_round() -> None:
     trace = trace_of("alone_a_minute")
     seen = Counter(line["focus"] for line in trace)
     assert len([name for name, n in seen.items() if n > 0.05 * len(trace)]) >= 2  # more than one thing
+    assert max(seen.values()) <= 0.7 * len(trace)  # none holds more than 70 % of the minute
+    assert np.mean(["look" in line["rules"] for line in trace]) > 0.9  # and its eyes go where it attends
     shifts = [0.0, *changes(trace, 0.0, 60.0), 60.0]
     assert max(b - a for a, b in zip(shifts, shifts[1:], strict=False)) <= 8.0  # a gaze shift at least every 8 s

@@ -28,7 +28,7 @@ from typing import Any, Protocol
 import numpy as np
 from imgui_bundle import imgui, implot
 
-from app.attention import AttentionState
+from app.attention import AttentionState, habituation_gain
 from app.config import CONFIG_DIR, Config, load_config
 from app.runtime import Snapshot
 from app.settings import SettingsError
@@ -61,6 +61,7 @@ MEMORY_GAINS = (
     ("memory.bore_time", 0.1, 120.0, "%.1f s"),
     ("memory.recover_time", 0.1, 120.0, "%.1f s"),
     ("memory.habituation_depth", 0.0, 1.0, "%.2f"),
+    ("memory.habituation_onset", 0.5, 6.0, "%.2f"),
     ("memory.change_surprise", 0.0, 3.0, "%.2f"),
     ("memory.min_dwell", 0.0, 1.0, "%.2f s"),
     ("memory.interrupt_surprise", 0.0, 3.0, "%.2f"),
@@ -134,7 +135,7 @@ def attention_parts(att: AttentionState, config: Config | None) -> tuple[np.ndar
     if config is None or not config.memory.enabled or not n:
         return np.zeros(n), np.zeros(n)
     h = att.column("familiarity")
-    gain = np.maximum(1.0 - config.memory.habituation_depth * h * h, 1e-3)
+    gain = np.maximum(habituation_gain(h, config.memory), 1e-3)
     pull = np.maximum(np.asarray(att.a_top, float), 0.0) + np.maximum(np.asarray(att.a_bot, float), 0.0)
     return surprise, pull * (1.0 / gain - 1.0)
 
