@@ -242,7 +242,8 @@ class Attention:
         held = t - self._held_since
         in_view = (np.arange(len(names)) < nv) & (top >= 0.0)  # visual items come first
         score = score + in_view * mc.curiosity * (1.0 - h)  # the unfamiliar things in view draw the eyes
-        interrupted = bool(new_touch) or (len(extra) > 0 and float(np.max(extra)) > mc.interrupt_surprise)
+        news = extra.copy()  # surprise and novelty: what may cut a fixation or a glance short
+        interrupted = bool(new_touch) or (len(news) > 0 and float(np.max(news)) > mc.interrupt_surprise)
         if self._glance is not None and (t >= self._glance_until or self._glance not in visual.names
                                          or interrupted):
             self._glance = None
@@ -279,7 +280,7 @@ class Attention:
             if previous_row >= 0 and focus != previous_row and t - self._changed_at < mc.min_dwell:
                 fresh = (t - self._contact_since.get(names[focus], -np.inf) < mc.min_dwell  # a new bout
                          and not self._own_bout.get(names[focus], False))
-                interrupt = (kinds[focus] == TOUCH and fresh) or extra[focus] > mc.interrupt_surprise
+                interrupt = (kinds[focus] == TOUCH and fresh) or news[focus] > mc.interrupt_surprise
                 if not interrupt:
                     focus = previous_row
         key = keys[focus] if focus >= 0 else None
