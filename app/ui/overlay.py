@@ -359,12 +359,8 @@ class Overlay:
         imgui.text_colored(imgui.ImVec4(0.95, 0.70, 0.85, 1.0), "touch: who@part")
         if config is not None and config.memory.enabled:
             imgui.text_colored(imgui.ImVec4(*SURPRISE_COL), "surprise")
-            imgui.same_line(0, 4)
-            imgui.text_colored(imgui.ImVec4(0.62, 0.64, 0.70, 1.0), "(of bottom-up)")
             imgui.same_line(0, 14)
-            imgui.text_colored(imgui.ImVec4(*FAMILIAR_COL[:3], 0.9), "familiar")
-            imgui.same_line(0, 4)
-            imgui.text_colored(imgui.ImVec4(0.62, 0.64, 0.70, 1.0), "(pull it took away)")
+            imgui.text_colored(imgui.ImVec4(*FAMILIAR_COL[:3], 0.9), "[familiar: pull lost]")
         n = len(att.names)
         a_top, a_bot = np.asarray(att.a_top, float), np.asarray(att.a_bot, float)
         surprise, lost = attention_parts(att, config)
