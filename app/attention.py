@@ -153,7 +153,8 @@ class Attention:
       look), the creature glances at the most attractive other thing in view for `glance` /
       (1 - h)^`boredom` seconds (at most 4 x `glance`: the more familiar what it leaves, the
       longer it looks elsewhere); the glanced thing gains `glance_pull` bottom-up, so that
-      Rule 1 turns the eyes to it (a new touch or surprise cuts the glance short).
+      Rule 1 turns the eyes to it (a new touch or a change, a surprise above `change_surprise`,
+      cuts the glance short).
     """
 
     def __init__(self, config: AttentionConfig, memory: MemoryConfig, scene: SceneConfig) -> None:
@@ -243,7 +244,8 @@ class Attention:
         in_view = (np.arange(len(names)) < nv) & (top >= 0.0)  # visual items come first
         score = score + in_view * mc.curiosity * (1.0 - h)  # the unfamiliar things in view draw the eyes
         news = extra.copy()  # surprise and novelty: what may cut a fixation or a glance short
-        interrupted = bool(new_touch) or (len(news) > 0 and float(np.max(news)) > mc.interrupt_surprise)
+        # a glance ends at a new touch or a change of anything seen (the surprise that makes it new)
+        interrupted = bool(new_touch) or bool(np.any(surprise_v > mc.change_surprise))
         if self._glance is not None and (t >= self._glance_until or self._glance not in visual.names
                                          or interrupted):
             self._glance = None
