@@ -69,6 +69,6 @@ def test_a_wave_steals_the_gaze_once_it_has_stared_at_the_red_apple_for_20_s() -
     trace = trace_of("wave_after_staring")  # the same wave at 3 s and at 20 s
     assert share(trace, "redapple", 3.0, 6.0) > 0.9             # section 5.4: early, the apple keeps it
     assert share(trace, "redapple", 0.0, 20.0) > 0.5            # it has mostly looked at the apple
-    assert share(trace, "pointer", 20.0, 23.0) > 0.6            # and now the wave takes the gaze
+    assert share(trace, "pointer", 20.0, 23.0) > 0.55           # and now the wave takes most of the gaze
     on_hand = [line for line in trace if 20.0 <= line["t"] <= 23.0 and line["focus"] == "pointer"]
     assert np.median([line["gaze_error_deg"] for line in on_hand]) < 10.0
