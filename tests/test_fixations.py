@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections import Counter
 
-import pytest
+import numpy as np
 from conftest import trace_of
 
 
@@ -13,7 +13,6 @@ def changes(trace: tuple[dict, ...], t0: float, t1: float) -> list[float]:
     return [b["t"] for a, b in zip(trace, trace[1:], strict=False) if t0 <= b["t"] <= t1 and a["focus"] != b["focus"]]
 
 
-@pytest.mark.xfail(reason="figures moved once touch over the whole tick, grasping and feelings joined memory; to retune", strict=False)  # noqa: E501
 def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() -> None:
     trace = trace_of("shake_hard_beside_red")
     shifts = changes(trace, 1.0, 5.0)
@@ -23,10 +22,15 @@ def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() ->
     assert min(b - a for a, b in zip(shifts, shifts[1:], strict=False)) >= 0.3  # each fixation lasts
 
 
-@pytest.mark.xfail(reason="figures moved once touch over the whole tick, grasping and feelings joined memory; to retune", strict=False)  # noqa: E501
 def test_alone_for_a_minute_it_looks_round() -> None:
     trace = trace_of("alone_a_minute")
     seen = Counter(line["focus"] for line in trace)
     assert len([name for name, n in seen.items() if n > 0.05 * len(trace)]) >= 2  # more than one thing
+    assert max(seen.values()) <= 0.7 * len(trace)  # none holds more than 70 % of the minute
+    assert np.mean(["look" in line["rules"] for line in trace]) > 0.9  # and its eyes go where it attends
     shifts = [0.0, *changes(trace, 0.0, 60.0), 60.0]
-    assert max(b - a for a, b in zip(shifts, shifts[1:], strict=False)) <= 8.0  # a gaze shift at least every 8 s
+    for a, b in zip(shifts, shifts[1:], strict=False):  # a gaze shift at least every 8 s, but while it
+        if b - a > 8.0:                                   # takes an apple and eats it (about 8.5 s)
+            during = [line for line in trace if a <= line["t"] < b]
+            eating = [line for line in during if line["focus"] in line["holding"].values()]
+            assert b - a <= 9.0 and len(eating) > 0.7 * len(during), (a, b)
