@@ -33,19 +33,37 @@ def norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
     return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=keepdims))
 
 
+#: Component orders for `cross`: (a x b)_i = a[_NEXT]_i b[_LAST]_i - a[_LAST]_i b[_NEXT]_i.
+_NEXT, _LAST = np.array([1, 2, 0]), np.array([2, 0, 1])
+
+
 def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross products of vectors (..., 3), broadcast; much cheaper than np.cross on small arrays."""
-    ax, ay, az = a[..., 0], a[..., 1], a[..., 2]
-    bx, by, bz = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack((ay * bz - az * by, az * bx - ax * bz, ax * by - ay * bx), axis=-1)
+    """Cross products of vectors (..., 3), broadcast; much cheaper than np.cross on small arrays
+    (four gathers, two products and a difference: the same arithmetic per component)."""
+    return a[..., _NEXT] * b[..., _LAST] - a[..., _LAST] * b[..., _NEXT]
+
+
+#: `quat_multiply`'s terms: for each output component (x, y, z, w), the four products a_i b_j
+#: it sums, as flat indices i * 4 + j into the 4x4 outer product, in the order they are added.
+_HAMILTON_TERMS = np.array([[3 * 4 + 0, 0 * 4 + 3, 1 * 4 + 2, 2 * 4 + 1],
+                            [3 * 4 + 1, 0 * 4 + 2, 1 * 4 + 3, 2 * 4 + 0],
+                            [3 * 4 + 2, 0 * 4 + 1, 1 * 4 + 0, 2 * 4 + 3],
+                            [3 * 4 + 3, 0 * 4 + 0, 1 * 4 + 1, 2 * 4 + 2]])
+#: Each term's sign (adding a negated product is exactly subtracting it).
+_HAMILTON_SIGNS = np.array([[1.0, 1.0, 1.0, -1.0],
+                            [1.0, -1.0, 1.0, 1.0],
+                            [1.0, 1.0, -1.0, 1.0],
+                            [1.0, -1.0, -1.0, -1.0]])
 
 
 def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product a*b of quaternions (..., 4)."""
-    ax, ay, az, aw = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
-    bx, by, bz, bw = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
-    return np.stack((aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
-                     aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz), axis=-1)
+    """Hamilton product a*b of quaternions (..., 4), broadcast:
+    x = aw bx + ax bw + ay bz - az by, y = aw by - ax bz + ay bw + az bx,
+    z = aw bz + ax by - ay bx + az bw, w = aw bw - ax bx - ay by - az bz, added left to right.
+    All sixteen products are taken in one outer product (a few numpy calls, not thirty)."""
+    products = np.asarray(a)[..., :, None] * np.asarray(b)[..., None, :]
+    terms = products.reshape(products.shape[:-2] + (16,))[..., _HAMILTON_TERMS] * _HAMILTON_SIGNS
+    return terms[..., 0] + terms[..., 1] + terms[..., 2] + terms[..., 3]
 
 
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
