@@ -8,22 +8,26 @@ from __future__ import annotations
 
 import numpy as np
 
+#: `quat_to_matrix`'s entries m_rc, row by row, each 2 (a + sign b) of two products of the
+#: quaternion's components (x, y, z, w = 0..3), as flat indices i * 4 + j into their 4x4 outer
+#: product; the diagonal's entries are then 1 - that.
+_MATRIX_FIRST = np.array([5, 1, 2, 1, 0, 6, 2, 6, 0])     # yy xy xz xy xx yz xz yz xx
+_MATRIX_SECOND = np.array([10, 11, 7, 11, 10, 3, 7, 3, 5])  # zz zw yw zw zz xw yw xw yy
+_MATRIX_SIGN = np.array([1.0, -1.0, 1.0, 1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
+_MATRIX_DIAGONAL = np.array([0, 4, 8])
+
 
 def quat_to_matrix(q: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4)."""
+    """Rotation matrices (..., 3, 3) of unit quaternions (..., 4):
+    m00 = 1 - 2 (yy + zz), m01 = 2 (xy - zw), m02 = 2 (xz + yw),
+    m10 = 2 (xy + zw), m11 = 1 - 2 (xx + zz), m12 = 2 (yz - xw),
+    m20 = 2 (xz - yw), m21 = 2 (yz + xw), m22 = 1 - 2 (xx + yy),
+    all nine from one outer product (a dozen numpy calls, not forty)."""
     q = np.asarray(q, dtype=float)
-    x, y, z, w = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    m = np.empty(q.shape[:-1] + (3, 3))
-    m[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    m[..., 0, 1] = 2 * (x * y - z * w)
-    m[..., 0, 2] = 2 * (x * z + y * w)
-    m[..., 1, 0] = 2 * (x * y + z * w)
-    m[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    m[..., 1, 2] = 2 * (y * z - x * w)
-    m[..., 2, 0] = 2 * (x * z - y * w)
-    m[..., 2, 1] = 2 * (y * z + x * w)
-    m[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return m
+    products = (q[..., :, None] * q[..., None, :]).reshape(q.shape[:-1] + (16,))
+    m = 2.0 * (products[..., _MATRIX_FIRST] + products[..., _MATRIX_SECOND] * _MATRIX_SIGN)
+    m[..., _MATRIX_DIAGONAL] = 1.0 - m[..., _MATRIX_DIAGONAL]
+    return m.reshape(q.shape[:-1] + (3, 3))
 
 
 def norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
@@ -66,9 +70,13 @@ def quat_multiply(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return terms[..., 0] + terms[..., 1] + terms[..., 2] + terms[..., 3]
 
 
+#: `quat_conjugate`'s factors: the vector part negated.
+_CONJUGATE = np.array([-1.0, -1.0, -1.0, 1.0])
+
+
 def quat_conjugate(q: np.ndarray) -> np.ndarray:
     """Inverse of unit quaternions (..., 4)."""
-    return q * np.array([-1.0, -1.0, -1.0, 1.0])
+    return q * _CONJUGATE
 
 
 def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
@@ -86,7 +94,10 @@ def rotvec_to_quat(v: np.ndarray) -> np.ndarray:
     angle = norm(v)
     half = angle / 2.0
     scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-12), 0.5)
-    return np.concatenate([v * scale[..., None], np.cos(half)[..., None]], axis=-1)
+    out = np.empty(angle.shape + (4,))
+    out[..., :3] = v * scale[..., None]
+    out[..., 3] = np.cos(half)
+    return out
 
 
 def angle_between(a: np.ndarray, b: np.ndarray) -> np.ndarray:
