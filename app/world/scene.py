@@ -796,8 +796,7 @@ class World:
         states = self.physics.getJointStatesMultiDof(self.creature.body_id, self._torque_links)
         held = self._torques
         out = held
-        for k, kind, gate, low, high in self._limit_table:
-            state = states[k]
+        for state, (k, kind, gate, low, high) in zip(states, self._limit_table, strict=True):
             pos = state[0]
             if kind >= 0:
                 if abs(pos[3]) >= gate:
