@@ -12,6 +12,7 @@ the percept carries each seen body's visible fraction.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -104,24 +105,31 @@ def see(state: WorldState, creature: Creature, config: VisionConfig) -> VisualPe
     return _percept(state, eyes, rows, None)
 
 
+@functools.cache
+def _rim(count: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos and sin (count - 1,) of the angles of `sample_points`' off-centre points, each
+    taken once per count (the same scalar calls as per point, so the same values)."""
+    angles = [2.0 * np.pi * k / (count - 1) for k in range(count - 1)]
+    return np.array([np.cos(a) for a in angles]), np.array([np.sin(a) for a in angles])
+
+
 def sample_points(centre: np.ndarray, radius: np.ndarray, eye: np.ndarray, count: int) -> np.ndarray:
     """`count` points per body, (K, count, 3): the centre, then count - 1 points evenly around
     it at POINT_SPREAD of its radius, on the disc facing `eye` (3,) (first to its side)."""
-    points = [centre]
-    if count > 1:
-        d = centre - eye
-        d /= np.maximum(norm(d, keepdims=True), 1e-9)
-        side = cross(d, _UP)
-        small = norm(side) < 1e-6
-        if small.any():
-            side[small] = cross(d[small], _FORWARD)
-        side /= norm(side, keepdims=True)
-        up = cross(side, d)
-        r = (POINT_SPREAD * radius)[:, None]
-        for k in range(count - 1):
-            angle = 2.0 * np.pi * k / (count - 1)
-            points.append(centre + r * (np.cos(angle) * side + np.sin(angle) * up))
-    return np.stack(points, axis=1)
+    if count <= 1:
+        return np.stack([centre], axis=1)
+    d = centre - eye
+    d /= np.maximum(norm(d, keepdims=True), 1e-9)
+    side = cross(d, _UP)
+    small = norm(side) < 1e-6
+    if small.any():
+        side[small] = cross(d[small], _FORWARD)
+    side /= norm(side, keepdims=True)
+    up = cross(side, d)
+    r = (POINT_SPREAD * radius)[:, None, None]
+    cos, sin = _rim(count)
+    around = centre[:, None, :] + r * (cos[:, None] * side[:, None, :] + sin[:, None] * up[:, None, :])
+    return np.concatenate([centre[:, None, :], around], axis=1)
 
 
 class Vision:
