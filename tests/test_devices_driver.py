@@ -120,12 +120,14 @@ def report(x_mm: float) -> bytes:
     return struct.pack("<B3f4fB", 1, x_mm, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0)
 
 
-@pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
-def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None:
-    """A replayed haptic device drives the hand, is unplugged (the mouse takes over at the next
-    control tick, the hand held where the device left it, the status says so), then comes back."""
+def test_unplug_switches_to_the_mouse_at_the_next_tick_and_replug_resumes() -> None:
+    """A replayed haptic device drives the hand, is unplugged (the mouse takes over at the first
+    control tick that reads the loop's "not connected", the hand held where the device left it,
+    the status says so), then comes back and drives again.  Counted in control ticks, waiting
+    for each condition with a generous timeout; how many wall milliseconds the switch takes is
+    a benchmark figure (it depends on the machine's load), not this test's."""
     config = load_config()
-    script = tuple([report(10.0), None] * 300 + [UNPLUG] + [report(10.0), None] * 20000)
+    script = tuple([report(10.0), None] * 1000 + [UNPLUG] + [report(10.0), None] * 20000)
     choice = DeviceChoice(HAPTIC.spec, HAPTIC, replay=script, replay_fail_opens=4)
     p = config.pointer
     loop = DeviceLoop(choice, exhibit_workspace(HAPTIC.spec),
@@ -135,36 +137,42 @@ def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None
     driver = DeviceDriver(loop, mouse, HAPTIC.spec)
     runtime = Runtime(config, driver=driver)
     driver.attach(runtime.world, runtime.clock)
-    events: dict[str, float] = {}
-    device_target: list[np.ndarray] = []
-
-    def watch() -> None:
-        now = time.perf_counter()
-        sample = loop.latest()
-        if sample is not None and sample.connected and "used" not in events and driver.using_device:
-            events["used"] = now
-            device_target.append(sample.target.copy())
-        if "used" in events and sample is not None and not sample.connected and "unplugged" not in events:
-            events["unplugged"] = now
-        if "unplugged" in events and not driver.using_device and "mouse" not in events:
-            events["mouse"] = now
-            events["status_lost"] = float(driver.status == LOST)
-            events["held"] = float(np.allclose(mouse.target, device_target[0]))
-        if "mouse" in events and driver.using_device and "back" not in events:
-            events["back"] = now
+    events: dict[str, int] = {}
+    device_target: list[np.ndarray] = []  # the hand's target on the device's last tick before the unplug
+    after: list[tuple[bool, str, bool, bool]] = []  # per tick from the unplug on: device?, status, held?
 
     loop.start()
     try:
-        paced(runtime, 1.5, watch)
+        deadline = time.monotonic() + 60.0  # a busy machine runs the loop's replay slowly
+        tick = 0
+        while "back" not in events and time.monotonic() < deadline:
+            runtime.tick()
+            tick += 1
+            seen = driver.sample  # what this tick's driver read from the loop
+            if "used" not in events:
+                if driver.using_device:
+                    events["used"] = tick
+            elif "unplugged" not in events:
+                if seen is not None and not seen.connected:
+                    events["unplugged"] = tick
+                else:
+                    device_target[:] = [np.array(runtime.world.pointer_target)]
+            if "unplugged" in events:
+                after.append((driver.using_device, driver.status,
+                              bool(np.allclose(mouse.target, device_target[0])),
+                              bool(np.allclose(runtime.world.pointer_target, device_target[0]))))
+                if driver.using_device:
+                    events["back"] = tick
+            time.sleep(0.002)  # the loop's process replays the device at its own pace
     finally:
         loop.stop()
         runtime.close()
-    assert {"used", "unplugged", "mouse", "back"} <= set(events), events
-    print(f"\nunplugged -> mouse in {1e3 * (events['mouse'] - events['unplugged']):.1f} ms; "
-          f"back on the device {1e3 * (events['back'] - events['mouse']):.0f} ms later")
-    assert events["mouse"] - events["unplugged"] < 0.1
-    assert events["status_lost"] and events["held"]
-    assert events["back"] > events["mouse"] and driver.status.startswith(HAPTIC.name) and driver.switches == 2
+    assert {"used", "unplugged", "back"} <= set(events), events
+    print(f"\nunplugged at tick {events['unplugged']}, back on the device {events['back'] - events['unplugged']} "
+          f"ticks later")
+    assert after[0] == (False, LOST, True, True)  # the very tick that saw the unplug: mouse, held, said
+    assert all(a == (False, LOST, True, True) for a in after[:-1])  # the hand stays until the device is back
+    assert after[-1][0] and after[-1][1].startswith(HAPTIC.name) and driver.switches == 2
 
 
 def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:

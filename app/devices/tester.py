@@ -72,12 +72,14 @@ def run_device_test(name: str, seconds: float | None = None, out: TextIO = sys.s
     force = f"up to {spec.max_force:.1f} N (test force {peak:.2f} N)" if spec.has_force else "no"
     print(f"testing {spec.name}: position {'yes' if spec.has_position else 'no'}, rotation "
           f"{'yes' if spec.has_rotation else 'no'}, force {force}; Ctrl-C stops", file=out, flush=True)
-    start = next_line = time.monotonic()
     width = 0
     previous = signal.getsignal(signal.SIGTERM)
     signal.signal(signal.SIGTERM, _interrupt)  # a TERM stops as cleanly as Ctrl-C
     try:
         loop.start()
+        # --seconds counts from when the loop runs: its start (a new process) can take longer
+        # than a short test on a busy machine, which then showed no reading at all.
+        start = next_line = time.monotonic()
         while seconds is None or time.monotonic() - start < seconds:
             now = time.monotonic()
             sample = loop.latest()
@@ -94,6 +96,7 @@ def run_device_test(name: str, seconds: float | None = None, out: TextIO = sys.s
                 out.flush()
                 width = len(line)
             time.sleep(0.001)
+        out.write("\r" + describe(loop.latest(), spec.has_force).ljust(width))  # the last reading
     except KeyboardInterrupt:
         pass
     finally:
