@@ -125,40 +125,59 @@ def test_overlay_saves_and_reloads_a_profile(app, tmp_path: Path) -> None:
     assert "no such file" in app.overlay.reload(app.sim, str(tmp_path / "nope.toml"))
 
 
-@pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
+def snapshots_until(sim, done: Callable[[list], bool], timeout: float = 60.0) -> list:
+    """Every snapshot the physics process sends until `done(snapshots so far)` (AssertionError
+    after `timeout` wall seconds: generous, for a busy machine)."""
+    got: list = []
+    deadline = time.monotonic() + timeout
+    while not done(got):
+        assert time.monotonic() < deadline, f"timed out after {len(got)} snapshots"
+        sim.advance(0.0)
+        got += sim.drain()
+        time.sleep(0.01)
+    return got
+
+
 def test_physics_process_keeps_time_and_takes_input() -> None:
-    """The physics process advances by wall time, follows the hand, tuning, pause and single steps."""
+    """The physics process advances by itself, following the hand and tuning; paused, it runs
+    one control tick per single step and nothing in between; unpaused, it goes on.  Asserted in
+    simulated time and by the order of the process's messages (the hand's target as a marker),
+    not in wall seconds: whether it keeps real time is window_bench's "physics real-time factor"."""
     from app.devices.mouse import MouseDriver
     from app.host.remote import RemoteSim
 
     config = load_config()
+    dt = config.physics.control_dt
     sim = RemoteSim(None, config, MouseDriver(config.pointer.start))
     try:
+        t0 = sim.snapshot.state.t
+        sim.drain()
         sim.mouse.target = np.array([0.5, 0.1, -0.1])
         sim.send_pointer()
         sim.reconfigure({"mind.t_look": 0.09}, "test")
-        start = time.perf_counter()
-        t0 = sim.snapshot.state.t
-        while time.perf_counter() - start < 1.0:
-            sim.advance(0.0)
-            time.sleep(0.02)
-        ran = sim.snapshot.state.t - t0
-        assert 0.5 < ran < 1.3  # about real time (a loaded machine may drop a little)
+        ran = snapshots_until(sim, lambda got: bool(got) and got[-1].state.t >= t0 + 0.5)
+        times = [snap.state.t for snap in ran]
+        assert np.all(np.diff(times) > 0), "time went backwards"
         assert np.allclose(sim.snapshot.state.pointer_target, (0.5, 0.1, -0.1))
-        assert len(sim.drain()) > 10 and sim.config.mind.t_look == 0.09
+        assert sim.config.mind.t_look == 0.09
+
+        def step_to(target: tuple[float, float, float]) -> list:
+            """Move the hand while paused, then one single step: the snapshots up to the step's."""
+            sim.mouse.target = np.array(target)
+            sim.send_pointer()
+            sim.step()
+            return snapshots_until(sim, lambda got: bool(got) and np.allclose(got[-1].state.pointer_target, target))
+
         sim.set_paused(True)
-        time.sleep(0.1)
-        sim.advance(0.0)
-        paused_at = sim.snapshot.state.t
-        time.sleep(0.2)
-        sim.advance(0.0)
-        assert sim.snapshot.state.t == paused_at
-        sim.step()
-        deadline = time.monotonic() + 5
-        while sim.snapshot.state.t == paused_at and time.monotonic() < deadline:
-            sim.advance(0.0)
-            time.sleep(0.01)
-        assert sim.snapshot.state.t == pytest.approx(paused_at + config.physics.control_dt)
+        first = step_to((0.45, 0.0, -0.1))  # the paced ticks before the pause, then the step
+        stepped = first[-1].state.t
+        assert len(first) == 1 or stepped == pytest.approx(first[-2].state.t + dt)
+        time.sleep(0.3)  # give a paused process the chance to tick by itself (it must not)
+        second = step_to((0.4, -0.1, -0.1))
+        assert len(second) == 1, "the paused process sent ticks of its own"
+        assert second[0].state.t == pytest.approx(stepped + dt)
+        sim.set_paused(False)
+        snapshots_until(sim, lambda got: bool(got) and got[-1].state.t >= stepped + dt + 0.2)
     finally:
         sim.close()
     assert not sim.proc.is_alive()
