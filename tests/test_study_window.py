@@ -118,10 +118,16 @@ def wait_for_event(sessions: Path, kind: str, timeout: float = 60.0) -> None:
     raise AssertionError(f"no {kind} event logged within {timeout} s")
 
 
+def session_state(app) -> str | None:
+    """The session's state as the window last heard it (None before the first word from it)."""
+    status = app.sim.study.status()
+    return None if status is None else status.state
+
+
 def run_until(app, t: float, wall_limit: float = 120.0) -> None:
     """Run the window until the simulation reaches `t` s (however slow the machine is today)."""
     waited = 0.0
-    while app.sim.snapshot.state.t < t and waited < wall_limit and app.sim.study.status().state != STOPPED:
+    while app.sim.snapshot.state.t < t and waited < wall_limit and session_state(app) != STOPPED:
         run_for(app, 0.2)
         waited += 0.2
 
@@ -188,18 +194,27 @@ def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(proto
     assert np.abs(later.astype(int) - live).mean() > 2 * np.abs(same.astype(int) - live).mean()
 
 
-@pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_session_in_the_physics_process_completes_at_the_protocol_duration(protocols):
-    spec = StudySpec("P08", str(protocols / "short.toml"), str(protocols / "sessions"))
+    """A session in the physics process ends exactly at the protocol's 3 s (150 ticks logged,
+    "completed"), the marker made during it logged, and nothing moves after the end.  The window
+    runs until the session says complete, however slow the machine; whether the process keeps
+    real time meanwhile is window_bench's figure, not this test's."""
+    (protocols / "three.toml").write_text(PROTOCOL.format(duration=3.0), encoding="utf-8")
+    spec = StudySpec("P08", str(protocols / "three.toml"), str(protocols / "sessions"))
     app, panel = open_app(spec, "process")
     try:
-        run_for(app, 0.5)
+        run_until(app, 0.2)
         panel.note = "warm-up over"
         panel.mark()
-        run_for(app, 3.5)  # past the 1.5 s protocol
+        waited = 0.0
+        while session_state(app) != COMPLETE and waited < 120.0:
+            run_for(app, 0.2)
+            waited += 0.2
         status = app.sim.study.status()
         assert status is not None and status.state == COMPLETE and status.markers == 1
-        assert abs(app.sim.snapshot.state.t - 1.5) < 1e-9, "the runtime did not stop at the protocol's end"
+        assert abs(app.sim.snapshot.state.t - 3.0) < 1e-9, "the runtime did not stop at the protocol's end"
+        run_for(app, 0.5)  # the window goes on drawing: the creature must stay where it ended
+        assert abs(app.sim.snapshot.state.t - 3.0) < 1e-9, "the runtime ran on after the protocol's end"
         path = Path(status.path)
     finally:
         app.close()
@@ -207,10 +222,10 @@ def test_session_in_the_physics_process_completes_at_the_protocol_duration(proto
     manifest = dict(query(path, "SELECT key, value FROM manifest"))
     assert json.loads(manifest["input"])["kind"] == "live"
     assert json.loads(manifest["participant"]) == "P08"
-    assert query(path, "SELECT COUNT(*) FROM ticks")[0][0] == 75
+    assert query(path, "SELECT COUNT(*) FROM ticks")[0][0] == 150
     assert ("marker", "warm-up over") in query(path, "SELECT kind, subject FROM events")
     end = [json.loads(d) for (d,) in query(path, "SELECT detail FROM events WHERE kind = 'end'")]
-    assert end == [{"reason": "completed", "ticks": 75, "complete": True}]
+    assert end == [{"reason": "completed", "ticks": 150, "complete": True}]
     assert check(path)[1] is None
 
 
