@@ -253,8 +253,14 @@ def test_windowed_study_command_runs_and_bad_options_exit_2(protocols):
     assert len(list(sessions.iterdir())) == 1, "a refused session left a folder behind"
 
 
-@pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_replay_window_seeks_pauses_and_changes_speed(protocols):
+    """The replay window plays a recorded 6 s session, pauses (the play head holds), steps one
+    tick, seeks to the recorded frame, plays 4x (the head moves four times the frame's time) and
+    jumps to the start and 5 s on.  Speeds are checked through the play head in simulated time
+    (the window's frame time handed in); how fast the replay process re-simulates on this machine
+    is study_bench's "replay" figure, not this test's."""
+    import time
+
     from app.host.remote_replay import ReplaySim
     from app.study.session import run_headless, state_digest
     from app.window.app import Options
@@ -268,16 +274,28 @@ def test_replay_window_seeks_pauses_and_changes_speed(protocols):
     except WindowUnavailable as exc:
         pytest.skip(str(exc))
     sim = ReplaySim(path)
-    app = ReplayApp(sim, window, Options(max_seconds=1.0, hint=False))
+    app = ReplayApp(sim, window, Options(max_seconds=0.2, hint=False))
     digests = dict(query(path, "SELECT tick, digest FROM ticks"))
     try:
         assert sim.duration == pytest.approx(6.0)
-        app.run()  # 1 s of wall time at 1x
-        assert 0.6 < sim.head < 1.3 and sim.snapshot.state.t == pytest.approx(sim.tick_at(sim.head) * sim.dt)
+        started, waited = time.monotonic(), 0.0
+        while sim.head < 0.3 and waited < 120.0:  # the window plays at 1x, however slowly today
+            run_for(app, 0.2)
+            waited += 0.2
+        played = time.monotonic() - started
+        assert 0.3 <= sim.head <= played + 0.1, "1x played faster than the wall clock"
+        assert sim.snapshot.state.t == pytest.approx(sim.tick_at(sim.head) * sim.dt)
         app.handle([Event("key", key=glfw.KEY_SPACE, action=glfw.PRESS)])
         held = sim.head
         run_for(app, 0.3)
         assert sim.paused and sim.head == held, "the play head moved while paused"
+        deadline = time.monotonic() + 120.0
+        while not sim.done and time.monotonic() < deadline:  # the whole session re-simulated
+            sim.receive()
+            time.sleep(0.01)
+        assert sim.done and sim.simulated == pytest.approx(6.0)
+        sim.advance(0.5)
+        assert sim.head == held, "the play head moved while paused"
         app.handle([Event("key", key=glfw.KEY_PERIOD, action=glfw.PRESS)])  # one tick forward
         assert sim.head == pytest.approx(held + sim.dt)
         sim.seek(0.4)
@@ -287,12 +305,13 @@ def test_replay_window_seeks_pauses_and_changes_speed(protocols):
         app.handle([Event("key", key=glfw.KEY_RIGHT_BRACKET, action=glfw.PRESS)])
         assert sim.speed == 4.0
         app.handle([Event("key", key=glfw.KEY_SPACE, action=glfw.PRESS)])
-        run_for(app, 0.6)
-        assert sim.head > 0.4 + 1.2, "4x did not play faster than real time"
+        sim.advance(0.25)  # a quarter second frame at 4x: one simulated second on
+        assert sim.head == pytest.approx(1.4) and sim.snapshot.state.t == pytest.approx(1.4)
+        assert state_digest(sim.snapshot) == digests[70]
+        run_for(app, 0.2)
+        assert sim.head > 1.4, "the window did not play on at 4x"
         app.handle([Event("key", key=glfw.KEY_HOME, action=glfw.PRESS)])
         assert sim.head == 0.0 and sim.snapshot.state.t == 0.0
-        while not sim.done:
-            sim.receive()
         app.handle([Event("key", key=glfw.KEY_RIGHT, action=glfw.PRESS)])
         assert sim.head == pytest.approx(5.0)
         assert state_digest(sim.snapshot) == digests[250]
