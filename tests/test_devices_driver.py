@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import struct
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -67,22 +68,29 @@ def test_step_by_step_runtime_gives_the_same_trace_as_tick() -> None:
     b.close()
 
 
-def paced(runtime: Runtime, seconds: float, each: object = None) -> None:
-    """Step the runtime against the wall clock for `seconds`, as the physics process does."""
-    end = last = time.perf_counter()
-    end += seconds
-    while (now := time.perf_counter()) < end:
+def paced_until(runtime: Runtime, done: Callable[[], bool], timeout: float = 60.0) -> bool:
+    """Step the runtime against the wall clock, as the physics process does, until `done()`
+    (checked after every advance; False after `timeout` wall seconds: generous, for a busy
+    machine, where the simulation may run slower than the device loop's real time)."""
+    deadline = time.monotonic() + timeout
+    last = time.perf_counter()
+    while time.monotonic() < deadline:
+        now = time.perf_counter()
         runtime.advance_steps(now - last)
         last = now
-        if each is not None:
-            each()
+        if done():
+            return True
         time.sleep(runtime.next_step_in())
+    return False
 
 
 def test_push_on_the_creature_pushes_the_device_back() -> None:
     """The simulated hand pushes the handle towards the creature (device +y, world -x); the hand
     meets the chest and stops, the device's target goes on into it, and the device is pushed
-    back out (device -y), opposite to the penetration and to the coupling force on the hand."""
+    back out (device -y), opposite to the penetration and to the coupling force on the hand.
+    The device loop runs in real time and the simulation as fast as this machine allows, so the
+    test waits (generously) for the hand to be on the chest with the device pushed back, then
+    checks that force's direction."""
     config = load_config()
     script = HandScript(centre=(0.0, -0.05, 0.0), stiffness=0.0, damping=2.0, push=(0.0, 1.0, 0.0))
     workspace = Workspace(scale=1.0, offset=(0.09, 0.0, -0.2), basis=EXHIBIT_BASIS)  # start 7 cm off the chest
@@ -94,18 +102,30 @@ def test_push_on_the_creature_pushes_the_device_back() -> None:
     driver = DeviceDriver(loop, mouse, SIMULATED_SPEC)
     runtime = Runtime(config, driver=driver)
     driver.attach(runtime.world, runtime.clock)
+    seen: dict[str, object] = {}
+
+    def pushed_back() -> bool:
+        """The hand on the chest, the device's target gone on into it and a force pushing back."""
+        sample, state = loop.latest(), runtime.snapshot.state
+        seen.update(sample=sample, state=state)
+        if sample is None or not driver.using_device:
+            return False
+        hand = state.obj_pos[state.names.index("pointer")]
+        touching = ("chest", "pointer") in [(c.part, c.other) for c in state.contacts]
+        return touching and sample.target[0] < hand[0] - 0.002 and sample.force[1] < -0.3
+
     loop.start()
     try:
-        paced(runtime, 1.5)
-        sample = loop.latest()
-        state = runtime.snapshot.state
+        pushed = paced_until(runtime, pushed_back)
     finally:
         loop.stop()
         runtime.close()
+    sample, state = seen["sample"], seen["state"]
     assert driver.using_device and driver.status.startswith("simulated")
     hand = state.obj_pos[state.names.index("pointer")]
     print(f"\nhand {hand}, device target {sample.target}, device force {sample.force} ({sample.reason}), "
           f"coupling on the hand {state.pointer_force}, contacts {[(c.part, c.other) for c in state.contacts]}")
+    assert pushed, "the hand never rested on the chest with the device pushed back"
     assert ("chest", "pointer") in [(c.part, c.other) for c in state.contacts]  # the hand is on the chest...
     assert sample.target[0] < hand[0] - 0.002  # ...and the device's target went on into it
     assert sample.force[1] < -0.3  # the device is pushed back towards the visitor (device -y = world +x)
