@@ -4,7 +4,6 @@ step-by-step runtime against tick(), and the `vcreature devices` / `--device` co
 
 from __future__ import annotations
 
-import struct
 import time
 from collections.abc import Callable
 
@@ -21,6 +20,7 @@ from app.devices.mouse import MouseDriver
 from app.devices.profiles import PROFILE_DIR, load_profile
 from app.devices.safety import SafetySettings
 from app.devices.simulated import SIMULATED_SPEC, HandScript
+from app.entry.devices_bench import haptic_report
 from app.runtime import Runtime
 
 HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
@@ -135,19 +135,14 @@ def test_push_on_the_creature_pushes_the_device_back() -> None:
     assert world_force @ -coupling / (np.linalg.norm(world_force) * np.linalg.norm(coupling)) > 0.9
 
 
-def report(x_mm: float) -> bytes:
-    """The example haptic profile's input report: the handle at x mm, upright, no buttons."""
-    return struct.pack("<B3f4fB", 1, x_mm, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0)
-
-
 def test_unplug_switches_to_the_mouse_at_the_next_tick_and_replug_resumes() -> None:
     """A replayed haptic device drives the hand, is unplugged (the mouse takes over at the first
     control tick that reads the loop's "not connected", the hand held where the device left it,
     the status says so), then comes back and drives again.  Counted in control ticks, waiting
-    for each condition with a generous timeout; how many wall milliseconds the switch takes is
-    a benchmark figure (it depends on the machine's load), not this test's."""
+    for each condition with a generous timeout; how many wall milliseconds the switch takes
+    (target < 100 ms) depends on the machine's load: devices_bench's "unplug -> mouse" figure."""
     config = load_config()
-    script = tuple([report(10.0), None] * 1000 + [UNPLUG] + [report(10.0), None] * 20000)
+    script = tuple([haptic_report(10.0), None] * 1000 + [UNPLUG] + [haptic_report(10.0), None] * 20000)
     choice = DeviceChoice(HAPTIC.spec, HAPTIC, replay=script, replay_fail_opens=4)
     p = config.pointer
     loop = DeviceLoop(choice, exhibit_workspace(HAPTIC.spec),

@@ -10,13 +10,17 @@ loop's figures; it prints the achieved rate over the whole run, the period's p50
 used, how often the safety filter's force ramp was at full level or restarted (a state older
 than its stale limit restarts it), with the frame rate and the physics' real-time factor.  The
 first 2 s are not counted.  `--no-realtime`: no real-time scheduling asked for, as for a user
-without an rtprio limit.
+without an rtprio limit.  Then the unplug figure: a replayed haptic device (the example
+profile's reports) drives the hand of a runtime stepped against the wall clock, is unplugged,
+and the wall time from the last poll that still saw it connected to the first poll that finds
+the mouse driving is taken (an upper bound of the switch's delay; target < 100 ms).
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import struct
 import time
 from typing import Any
 
@@ -30,7 +34,62 @@ WARMUP_S = 2.0
 SAMPLE_EVERY_S = 2.0
 #: The scripted hand: a slow circle of 4 cm (device frame) so the hand sweeps in front of the creature.
 SCRIPT = HandScript(circle_radius=0.04, circle_hz=0.15)
-TARGETS = {"rate_hz": 950.0, "period_p99_ms": 2.0, "age_p99_ms": 3.0}
+TARGETS = {"rate_hz": 950.0, "period_p99_ms": 2.0, "age_p99_ms": 3.0, "unplug_ms": 100.0}
+#: Reports the replayed haptic device sends before it is unplugged (two reads each: a report, then none).
+UNPLUG_AFTER = 300
+
+
+def haptic_report(x_mm: float) -> bytes:
+    """The example haptic profile's input report: the handle at x mm, upright, no buttons."""
+    return struct.pack("<B3f4fB", 1, x_mm, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0)
+
+
+def unplug_to_mouse(repeats: int = 3, timeout: float = 30.0) -> list[float]:
+    """Wall milliseconds from the device's unplug to the mouse driving the hand, once per
+    repeat: the time between the last poll (after each advance of a runtime stepped against
+    the wall clock, as the physics process steps it) that saw the device connected and the
+    first that finds the mouse driving."""
+    from app.config import load_config
+    from app.devices.coupling import coupling_for_pointer
+    from app.devices.driver import DeviceDriver, exhibit_workspace
+    from app.devices.hid import UNPLUG
+    from app.devices.loop import DeviceLoop
+    from app.devices.mouse import MouseDriver
+    from app.devices.profiles import PROFILE_DIR, load_profile
+    from app.runtime import Runtime
+
+    config = load_config()
+    profile = load_profile(PROFILE_DIR / "example-haptic.toml")
+    p = config.pointer
+    script = tuple([haptic_report(10.0), None] * UNPLUG_AFTER + [UNPLUG] + [haptic_report(10.0), None] * 20000)
+    delays = []
+    for _ in range(repeats):
+        loop = DeviceLoop(DeviceChoice(profile.spec, profile, replay=script, replay_fail_opens=1000000),
+                          exhibit_workspace(profile.spec), coupling_for_pointer(p.stiffness, p.damping_ratio, p.mass),
+                          settings=LoopSettings(reopen_every=0.05))
+        mouse = MouseDriver(p.start)
+        driver = DeviceDriver(loop, mouse, profile.spec)
+        runtime = Runtime(config, driver=driver)
+        driver.attach(runtime.world, runtime.clock)
+        connected_at = None
+        loop.start()
+        try:
+            deadline = time.monotonic() + timeout
+            last = time.perf_counter()
+            while time.monotonic() < deadline:
+                now = time.perf_counter()
+                runtime.advance_steps(now - last)
+                last = now = time.perf_counter()
+                if driver.using_device:
+                    connected_at = now
+                elif connected_at is not None:
+                    delays.append(1e3 * (now - connected_at))
+                    break
+                time.sleep(runtime.next_step_in())
+        finally:
+            loop.stop()
+            runtime.close()
+    return delays
 
 
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, physics: str,
@@ -151,6 +210,13 @@ def main(argv: list[str] | None = None) -> int:
           f"{100 * r['stale_share']:.1f} %; the ramp restarted {r['ramp_restarts']} times (stale state restarts it)")
     print(f"window: {r['fps_median']:.1f} fps median; physics real-time factor {r['realtime_factor']:.2f}; "
           f"input: {', '.join(r['inputs'])}; {r['windows']} windows of {SAMPLE_EVERY_S:.0f} s")
+    delays = unplug_to_mouse()
+    if delays:
+        print(f"unplug -> mouse, at most:    {max(delays):7.1f} ms   (target < {TARGETS['unplug_ms']:.0f} ms: "
+              f"{ok[max(delays) < TARGETS['unplug_ms']]}; {len(delays)} unplugs, each "
+              f"{', '.join(f'{d:.1f}' for d in delays)} ms; runtime stepped against the wall clock)")
+    else:
+        print("unplug -> mouse: the replayed device never drove the hand (no figure)")
     return 0
 
 
