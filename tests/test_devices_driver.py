@@ -234,7 +234,7 @@ def test_physics_process_with_a_device_follows_it_and_keeps_its_state_fresh() ->
 
     sim = start_sim(None, "process", SIMULATED_CHOICE)
     try:
-        deadline = time.monotonic() + 3.0
+        deadline = time.monotonic() + 60.0  # generous: a busy machine starts two processes slowly
         while time.monotonic() < deadline:
             sim.advance(0.0)
             if sim.input_status.startswith("simulated") and sim.snapshot.state.t > 0.5:
@@ -244,7 +244,7 @@ def test_physics_process_with_a_device_follows_it_and_keeps_its_state_fresh() ->
         target = sim.snapshot.state.pointer_target
     finally:
         sim.close()
-    assert sim.input_status.startswith("simulated")
+    assert sim.input_status.startswith("simulated") and sim.snapshot.state.t > 0.5
     assert np.allclose(target, sample.target, atol=1e-3)  # the handle rests: the hand's target is the device's
     assert sample.stats.iterations > 100 and np.isfinite(sample.stats.age_p50) and sample.stats.age_p50 < 0.005
     final = sim.device.latest()
