@@ -150,7 +150,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--test", metavar="NAME",
                    help="show NAME's live readings on one line (a force device also plays a gentle test "
                         "force); Ctrl-C stops, with zero force")
-    p.add_argument("--seconds", type=arguments.seconds, default=None, help="with --test: stop after this many seconds")
+    p.add_argument("--seconds", type=arguments.seconds, default=None,
+                   help="with --test: stop after this many seconds of the running loop")
     p.add_argument("--decode", nargs="+", metavar=("NAME", "HEX"),
                    help="decode raw reports (hex, report id first) with profile NAME (or vvvv:pppp): "
                         "one JSON line each, axes in the device's own counts")
