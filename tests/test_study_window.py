@@ -195,15 +195,15 @@ def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(proto
 
 
 def test_session_in_the_physics_process_completes_at_the_protocol_duration(protocols):
-    """A session in the physics process ends exactly at the protocol's 3 s (150 ticks logged,
+    """A session in the physics process ends exactly at the protocol's 1.5 s (75 ticks logged,
     "completed"), the marker made during it logged, and nothing moves after the end.  The window
     runs until the session says complete, however slow the machine; whether the process keeps
     real time meanwhile is window_bench's figure, not this test's."""
-    (protocols / "three.toml").write_text(PROTOCOL.format(duration=3.0), encoding="utf-8")
-    spec = StudySpec("P08", str(protocols / "three.toml"), str(protocols / "sessions"))
+    spec = StudySpec("P08", str(protocols / "short.toml"), str(protocols / "sessions"))
     app, panel = open_app(spec, "process")
     try:
         run_until(app, 0.2)
+        assert session_state(app) != COMPLETE, "the session ended before the window's first frames"
         panel.note = "warm-up over"
         panel.mark()
         waited = 0.0
@@ -212,9 +212,9 @@ def test_session_in_the_physics_process_completes_at_the_protocol_duration(proto
             waited += 0.2
         status = app.sim.study.status()
         assert status is not None and status.state == COMPLETE and status.markers == 1
-        assert abs(app.sim.snapshot.state.t - 3.0) < 1e-9, "the runtime did not stop at the protocol's end"
+        assert abs(app.sim.snapshot.state.t - 1.5) < 1e-9, "the runtime did not stop at the protocol's end"
         run_for(app, 0.5)  # the window goes on drawing: the creature must stay where it ended
-        assert abs(app.sim.snapshot.state.t - 3.0) < 1e-9, "the runtime ran on after the protocol's end"
+        assert abs(app.sim.snapshot.state.t - 1.5) < 1e-9, "the runtime ran on after the protocol's end"
         path = Path(status.path)
     finally:
         app.close()
@@ -222,10 +222,10 @@ def test_session_in_the_physics_process_completes_at_the_protocol_duration(proto
     manifest = dict(query(path, "SELECT key, value FROM manifest"))
     assert json.loads(manifest["input"])["kind"] == "live"
     assert json.loads(manifest["participant"]) == "P08"
-    assert query(path, "SELECT COUNT(*) FROM ticks")[0][0] == 150
+    assert query(path, "SELECT COUNT(*) FROM ticks")[0][0] == 75
     assert ("marker", "warm-up over") in query(path, "SELECT kind, subject FROM events")
     end = [json.loads(d) for (d,) in query(path, "SELECT detail FROM events WHERE kind = 'end'")]
-    assert end == [{"reason": "completed", "ticks": 150, "complete": True}]
+    assert end == [{"reason": "completed", "ticks": 75, "complete": True}]
     assert check(path)[1] is None
 
 
