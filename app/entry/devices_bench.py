@@ -61,7 +61,7 @@ def unplug_to_mouse(repeats: int = 3, timeout: float = 30.0) -> list[float]:
     config = load_config()
     profile = load_profile(PROFILE_DIR / "example-haptic.toml")
     p = config.pointer
-    script = tuple([haptic_report(10.0), None] * UNPLUG_AFTER + [UNPLUG] + [haptic_report(10.0), None] * 20000)
+    script = tuple([haptic_report(10.0), None] * UNPLUG_AFTER + [UNPLUG])  # then it stays away (no opens)
     delays = []
     for _ in range(repeats):
         loop = DeviceLoop(DeviceChoice(profile.spec, profile, replay=script, replay_fail_opens=1000000),
