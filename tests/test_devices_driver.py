@@ -4,8 +4,8 @@ step-by-step runtime against tick(), and the `vcreature devices` / `--device` co
 
 from __future__ import annotations
 
-import struct
 import time
+from collections.abc import Callable
 
 import numpy as np
 import pytest
@@ -20,6 +20,7 @@ from app.devices.mouse import MouseDriver
 from app.devices.profiles import PROFILE_DIR, load_profile
 from app.devices.safety import SafetySettings
 from app.devices.simulated import SIMULATED_SPEC, HandScript
+from app.entry.devices_bench import haptic_report
 from app.runtime import Runtime
 
 HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
@@ -67,22 +68,29 @@ def test_step_by_step_runtime_gives_the_same_trace_as_tick() -> None:
     b.close()
 
 
-def paced(runtime: Runtime, seconds: float, each: object = None) -> None:
-    """Step the runtime against the wall clock for `seconds`, as the physics process does."""
-    end = last = time.perf_counter()
-    end += seconds
-    while (now := time.perf_counter()) < end:
+def paced_until(runtime: Runtime, done: Callable[[], bool], timeout: float = 60.0) -> bool:
+    """Step the runtime against the wall clock, as the physics process does, until `done()`
+    (checked after every advance; False after `timeout` wall seconds: generous, for a busy
+    machine, where the simulation may run slower than the device loop's real time)."""
+    deadline = time.monotonic() + timeout
+    last = time.perf_counter()
+    while time.monotonic() < deadline:
+        now = time.perf_counter()
         runtime.advance_steps(now - last)
         last = now
-        if each is not None:
-            each()
+        if done():
+            return True
         time.sleep(runtime.next_step_in())
+    return False
 
 
 def test_push_on_the_creature_pushes_the_device_back() -> None:
     """The simulated hand pushes the handle towards the creature (device +y, world -x); the hand
     meets the chest and stops, the device's target goes on into it, and the device is pushed
-    back out (device -y), opposite to the penetration and to the coupling force on the hand."""
+    back out (device -y), opposite to the penetration and to the coupling force on the hand.
+    The device loop runs in real time and the simulation as fast as this machine allows, so the
+    test waits (generously) for the hand to be on the chest with the device pushed back, then
+    checks that force's direction."""
     config = load_config()
     script = HandScript(centre=(0.0, -0.05, 0.0), stiffness=0.0, damping=2.0, push=(0.0, 1.0, 0.0))
     workspace = Workspace(scale=1.0, offset=(0.09, 0.0, -0.2), basis=EXHIBIT_BASIS)  # start 7 cm off the chest
@@ -94,18 +102,30 @@ def test_push_on_the_creature_pushes_the_device_back() -> None:
     driver = DeviceDriver(loop, mouse, SIMULATED_SPEC)
     runtime = Runtime(config, driver=driver)
     driver.attach(runtime.world, runtime.clock)
+    seen: dict[str, object] = {}
+
+    def pushed_back() -> bool:
+        """The hand on the chest, the device's target gone on into it and a force pushing back."""
+        sample, state = loop.latest(), runtime.snapshot.state
+        seen.update(sample=sample, state=state)
+        if sample is None or not driver.using_device:
+            return False
+        hand = state.obj_pos[state.names.index("pointer")]
+        touching = ("chest", "pointer") in [(c.part, c.other) for c in state.contacts]
+        return touching and sample.target[0] < hand[0] - 0.002 and sample.force[1] < -0.3
+
     loop.start()
     try:
-        paced(runtime, 1.5)
-        sample = loop.latest()
-        state = runtime.snapshot.state
+        pushed = paced_until(runtime, pushed_back)
     finally:
         loop.stop()
         runtime.close()
+    sample, state = seen["sample"], seen["state"]
     assert driver.using_device and driver.status.startswith("simulated")
     hand = state.obj_pos[state.names.index("pointer")]
     print(f"\nhand {hand}, device target {sample.target}, device force {sample.force} ({sample.reason}), "
           f"coupling on the hand {state.pointer_force}, contacts {[(c.part, c.other) for c in state.contacts]}")
+    assert pushed, "the hand never rested on the chest with the device pushed back"
     assert ("chest", "pointer") in [(c.part, c.other) for c in state.contacts]  # the hand is on the chest...
     assert sample.target[0] < hand[0] - 0.002  # ...and the device's target went on into it
     assert sample.force[1] < -0.3  # the device is pushed back towards the visitor (device -y = world +x)
@@ -115,17 +135,14 @@ def test_push_on_the_creature_pushes_the_device_back() -> None:
     assert world_force @ -coupling / (np.linalg.norm(world_force) * np.linalg.norm(coupling)) > 0.9
 
 
-def report(x_mm: float) -> bytes:
-    """The example haptic profile's input report: the handle at x mm, upright, no buttons."""
-    return struct.pack("<B3f4fB", 1, x_mm, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0)
-
-
-@pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
-def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None:
-    """A replayed haptic device drives the hand, is unplugged (the mouse takes over at the next
-    control tick, the hand held where the device left it, the status says so), then comes back."""
+def test_unplug_switches_to_the_mouse_at_the_next_tick_and_replug_resumes() -> None:
+    """A replayed haptic device drives the hand, is unplugged (the mouse takes over at the first
+    control tick that reads the loop's "not connected", the hand held where the device left it,
+    the status says so), then comes back and drives again.  Counted in control ticks, waiting
+    for each condition with a generous timeout; how many wall milliseconds the switch takes
+    (target < 100 ms) depends on the machine's load: devices_bench's "unplug -> mouse" figure."""
     config = load_config()
-    script = tuple([report(10.0), None] * 300 + [UNPLUG] + [report(10.0), None] * 20000)
+    script = tuple([haptic_report(10.0), None] * 1000 + [UNPLUG] + [haptic_report(10.0), None] * 20000)
     choice = DeviceChoice(HAPTIC.spec, HAPTIC, replay=script, replay_fail_opens=4)
     p = config.pointer
     loop = DeviceLoop(choice, exhibit_workspace(HAPTIC.spec),
@@ -135,36 +152,42 @@ def test_unplug_switches_to_the_mouse_within_100_ms_and_replug_resumes() -> None
     driver = DeviceDriver(loop, mouse, HAPTIC.spec)
     runtime = Runtime(config, driver=driver)
     driver.attach(runtime.world, runtime.clock)
-    events: dict[str, float] = {}
-    device_target: list[np.ndarray] = []
-
-    def watch() -> None:
-        now = time.perf_counter()
-        sample = loop.latest()
-        if sample is not None and sample.connected and "used" not in events and driver.using_device:
-            events["used"] = now
-            device_target.append(sample.target.copy())
-        if "used" in events and sample is not None and not sample.connected and "unplugged" not in events:
-            events["unplugged"] = now
-        if "unplugged" in events and not driver.using_device and "mouse" not in events:
-            events["mouse"] = now
-            events["status_lost"] = float(driver.status == LOST)
-            events["held"] = float(np.allclose(mouse.target, device_target[0]))
-        if "mouse" in events and driver.using_device and "back" not in events:
-            events["back"] = now
+    events: dict[str, int] = {}
+    device_target: list[np.ndarray] = []  # the hand's target on the device's last tick before the unplug
+    after: list[tuple[bool, str, bool, bool]] = []  # per tick from the unplug on: device?, status, held?
 
     loop.start()
     try:
-        paced(runtime, 1.5, watch)
+        deadline = time.monotonic() + 60.0  # a busy machine runs the loop's replay slowly
+        tick = 0
+        while "back" not in events and time.monotonic() < deadline:
+            runtime.tick()
+            tick += 1
+            seen = driver.sample  # what this tick's driver read from the loop
+            if "used" not in events:
+                if driver.using_device:
+                    events["used"] = tick
+            elif "unplugged" not in events:
+                if seen is not None and not seen.connected:
+                    events["unplugged"] = tick
+                else:
+                    device_target[:] = [np.array(runtime.world.pointer_target)]
+            if "unplugged" in events:
+                after.append((driver.using_device, driver.status,
+                              bool(np.allclose(mouse.target, device_target[0])),
+                              bool(np.allclose(runtime.world.pointer_target, device_target[0]))))
+                if driver.using_device:
+                    events["back"] = tick
+            time.sleep(0.002)  # the loop's process replays the device at its own pace
     finally:
         loop.stop()
         runtime.close()
-    assert {"used", "unplugged", "mouse", "back"} <= set(events), events
-    print(f"\nunplugged -> mouse in {1e3 * (events['mouse'] - events['unplugged']):.1f} ms; "
-          f"back on the device {1e3 * (events['back'] - events['mouse']):.0f} ms later")
-    assert events["mouse"] - events["unplugged"] < 0.1
-    assert events["status_lost"] and events["held"]
-    assert events["back"] > events["mouse"] and driver.status.startswith(HAPTIC.name) and driver.switches == 2
+    assert {"used", "unplugged", "back"} <= set(events), events
+    print(f"\nunplugged at tick {events['unplugged']}, back on the device {events['back'] - events['unplugged']} "
+          f"ticks later")
+    assert after[0] == (False, LOST, True, True)  # the very tick that saw the unplug: mouse, held, said
+    assert all(a == (False, LOST, True, True) for a in after[:-1])  # the hand stays until the device is back
+    assert after[-1][0] and after[-1][1].startswith(HAPTIC.name) and driver.switches == 2
 
 
 def test_devices_command_with_no_devices(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture) -> None:
@@ -211,7 +234,7 @@ def test_physics_process_with_a_device_follows_it_and_keeps_its_state_fresh() ->
 
     sim = start_sim(None, "process", SIMULATED_CHOICE)
     try:
-        deadline = time.monotonic() + 3.0
+        deadline = time.monotonic() + 60.0  # generous: a busy machine starts two processes slowly
         while time.monotonic() < deadline:
             sim.advance(0.0)
             if sim.input_status.startswith("simulated") and sim.snapshot.state.t > 0.5:
@@ -221,7 +244,7 @@ def test_physics_process_with_a_device_follows_it_and_keeps_its_state_fresh() ->
         target = sim.snapshot.state.pointer_target
     finally:
         sim.close()
-    assert sim.input_status.startswith("simulated")
+    assert sim.input_status.startswith("simulated") and sim.snapshot.state.t > 0.5
     assert np.allclose(target, sample.target, atol=1e-3)  # the handle rests: the hand's target is the device's
     assert sample.stats.iterations > 100 and np.isfinite(sample.stats.age_p50) and sample.stats.age_p50 < 0.005
     final = sim.device.latest()

@@ -118,10 +118,16 @@ def wait_for_event(sessions: Path, kind: str, timeout: float = 60.0) -> None:
     raise AssertionError(f"no {kind} event logged within {timeout} s")
 
 
+def session_state(app) -> str | None:
+    """The session's state as the window last heard it (None before the first word from it)."""
+    status = app.sim.study.status()
+    return None if status is None else status.state
+
+
 def run_until(app, t: float, wall_limit: float = 120.0) -> None:
     """Run the window until the simulation reaches `t` s (however slow the machine is today)."""
     waited = 0.0
-    while app.sim.snapshot.state.t < t and waited < wall_limit and app.sim.study.status().state != STOPPED:
+    while app.sim.snapshot.state.t < t and waited < wall_limit and session_state(app) != STOPPED:
         run_for(app, 0.2)
         waited += 0.2
 
@@ -188,18 +194,27 @@ def test_panel_markers_pause_stop_and_tuning_are_logged_and_replay_exactly(proto
     assert np.abs(later.astype(int) - live).mean() > 2 * np.abs(same.astype(int) - live).mean()
 
 
-@pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_session_in_the_physics_process_completes_at_the_protocol_duration(protocols):
+    """A session in the physics process ends exactly at the protocol's 1.5 s (75 ticks logged,
+    "completed"), the marker made during it logged, and nothing moves after the end.  The window
+    runs until the session says complete, however slow the machine; whether the process keeps
+    real time meanwhile is window_bench's figure, not this test's."""
     spec = StudySpec("P08", str(protocols / "short.toml"), str(protocols / "sessions"))
     app, panel = open_app(spec, "process")
     try:
-        run_for(app, 0.5)
+        run_until(app, 0.2)
+        assert session_state(app) != COMPLETE, "the session ended before the window's first frames"
         panel.note = "warm-up over"
         panel.mark()
-        run_for(app, 3.5)  # past the 1.5 s protocol
+        waited = 0.0
+        while session_state(app) != COMPLETE and waited < 120.0:
+            run_for(app, 0.2)
+            waited += 0.2
         status = app.sim.study.status()
         assert status is not None and status.state == COMPLETE and status.markers == 1
         assert abs(app.sim.snapshot.state.t - 1.5) < 1e-9, "the runtime did not stop at the protocol's end"
+        run_for(app, 0.5)  # the window goes on drawing: the creature must stay where it ended
+        assert abs(app.sim.snapshot.state.t - 1.5) < 1e-9, "the runtime ran on after the protocol's end"
         path = Path(status.path)
     finally:
         app.close()
@@ -238,8 +253,14 @@ def test_windowed_study_command_runs_and_bad_options_exit_2(protocols):
     assert len(list(sessions.iterdir())) == 1, "a refused session left a folder behind"
 
 
-@pytest.mark.xfail(reason="wall clock: needs the physics process faster than real time; this 2-core machine ran the simulation at 0.6-0.8x real time when this was written (0.81x for the code before this change too)", strict=False)  # noqa: E501
 def test_replay_window_seeks_pauses_and_changes_speed(protocols):
+    """The replay window plays a recorded 6 s session, pauses (the play head holds), steps one
+    tick, seeks to the recorded frame, plays 4x (the head moves four times the frame's time) and
+    jumps to the start and 5 s on.  Speeds are checked through the play head in simulated time
+    (the window's frame time handed in); how fast the replay process re-simulates on this machine
+    is study_bench's "replay" figure, not this test's."""
+    import time
+
     from app.host.remote_replay import ReplaySim
     from app.study.session import run_headless, state_digest
     from app.window.app import Options
@@ -253,16 +274,28 @@ def test_replay_window_seeks_pauses_and_changes_speed(protocols):
     except WindowUnavailable as exc:
         pytest.skip(str(exc))
     sim = ReplaySim(path)
-    app = ReplayApp(sim, window, Options(max_seconds=1.0, hint=False))
+    app = ReplayApp(sim, window, Options(max_seconds=0.2, hint=False))
     digests = dict(query(path, "SELECT tick, digest FROM ticks"))
     try:
         assert sim.duration == pytest.approx(6.0)
-        app.run()  # 1 s of wall time at 1x
-        assert 0.6 < sim.head < 1.3 and sim.snapshot.state.t == pytest.approx(sim.tick_at(sim.head) * sim.dt)
+        started, waited = time.monotonic(), 0.0
+        while sim.head < 0.3 and waited < 120.0:  # the window plays at 1x, however slowly today
+            run_for(app, 0.2)
+            waited += 0.2
+        played = time.monotonic() - started
+        assert 0.3 <= sim.head <= played + 0.1, "1x played faster than the wall clock"
+        assert sim.snapshot.state.t == pytest.approx(sim.tick_at(sim.head) * sim.dt)
         app.handle([Event("key", key=glfw.KEY_SPACE, action=glfw.PRESS)])
         held = sim.head
         run_for(app, 0.3)
         assert sim.paused and sim.head == held, "the play head moved while paused"
+        deadline = time.monotonic() + 120.0
+        while not sim.done and time.monotonic() < deadline:  # the whole session re-simulated
+            sim.receive()
+            time.sleep(0.01)
+        assert sim.done and sim.simulated == pytest.approx(6.0)
+        sim.advance(0.5)
+        assert sim.head == held, "the play head moved while paused"
         app.handle([Event("key", key=glfw.KEY_PERIOD, action=glfw.PRESS)])  # one tick forward
         assert sim.head == pytest.approx(held + sim.dt)
         sim.seek(0.4)
@@ -272,12 +305,13 @@ def test_replay_window_seeks_pauses_and_changes_speed(protocols):
         app.handle([Event("key", key=glfw.KEY_RIGHT_BRACKET, action=glfw.PRESS)])
         assert sim.speed == 4.0
         app.handle([Event("key", key=glfw.KEY_SPACE, action=glfw.PRESS)])
-        run_for(app, 0.6)
-        assert sim.head > 0.4 + 1.2, "4x did not play faster than real time"
+        sim.advance(0.25)  # a quarter second frame at 4x: one simulated second on
+        assert sim.head == pytest.approx(1.4) and sim.snapshot.state.t == pytest.approx(1.4)
+        assert state_digest(sim.snapshot) == digests[70]
+        run_for(app, 0.2)
+        assert sim.head > 1.4, "the window did not play on at 4x"
         app.handle([Event("key", key=glfw.KEY_HOME, action=glfw.PRESS)])
         assert sim.head == 0.0 and sim.snapshot.state.t == 0.0
-        while not sim.done:
-            sim.receive()
         app.handle([Event("key", key=glfw.KEY_RIGHT, action=glfw.PRESS)])
         assert sim.head == pytest.approx(5.0)
         assert state_digest(sim.snapshot) == digests[250]
