@@ -207,10 +207,11 @@ class Attention:
         focus_name = self.previous[1] if self.previous is not None else None
         felt = {o for o, known in zip(touch.others, expected, strict=True) if not known}  # not the table
         begun = {o for o in felt if t - self._felt_at.get(o, -np.inf) > mc.retouch}
-        for o, part in zip(touch.others, touch.parts, strict=True):
+        for o, part, held in zip(touch.others, touch.parts, touch.gripped, strict=True):
             if o in begun:
                 self._contact_since[o] = t
-                self._own_bout[o] = o == focus_name and part.startswith(OWN_ACT_PARTS)
+                # a visitor taking its hand is not its own act, though its hand meets the visitor's
+                self._own_bout[o] = o == focus_name and part.startswith(OWN_ACT_PARTS) and not held
         self._felt_at.update({o: t for o in felt})
         own = np.asarray([self._own_bout.get(o, False) for o in touch.others], dtype=bool)
         new_touch = {o for o in begun if not self._own_bout[o]}

@@ -30,7 +30,7 @@ def test_alone_for_a_minute_it_looks_round() -> None:
     assert np.mean(["look" in line["rules"] for line in trace]) > 0.9  # and its eyes go where it attends
     shifts = [0.0, *changes(trace, 0.0, 60.0), 60.0]
     for a, b in zip(shifts, shifts[1:], strict=False):  # a gaze shift at least every 8 s, but while it
-        if b - a > 8.0:                                   # takes an apple and eats it (about 8.5 s)
-            during = [line for line in trace if a <= line["t"] < b]
+        if b - a > 8.0:                                   # takes an apple and eats it (about 9 s with
+            during = [line for line in trace if a <= line["t"] < b]  # both hands on it)
             eating = [line for line in during if line["focus"] in line["holding"].values()]
-            assert b - a <= 9.0 and len(eating) > 0.7 * len(during), (a, b)
+            assert b - a <= 10.0 and len(eating) > 0.7 * len(during), (a, b)

@@ -10,9 +10,10 @@ import glfw
 import pytest
 
 from app.config import load_config
+from app.host.start import local_sim
 from app.ui.overlay import ATTENTION, HISTORY, TABLE_EDGE_SHARE, TUNING
 from app.ui.panel_layout import MARGIN, layout_path
-from app.window.app import ExhibitApp, Options, inline_sim
+from app.window.app import ExhibitApp, Options
 from app.window.backends import Event, WindowUnavailable, open_window
 
 SIZE = (1280, 1000)
@@ -32,7 +33,7 @@ def opened(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> Iterator:
             window = open_window("null", size)
         except WindowUnavailable as exc:
             pytest.skip(str(exc))
-        sim = inline_sim(load_config())
+        sim = local_sim(load_config())
         app = ExhibitApp(sim, window, Options(operator=True, render_scale=0.25, layout=layout))
         made.append((app, sim))
         frames(app, 3)  # ImGui fits the panels on the first frame

@@ -38,7 +38,8 @@ class TouchPercept:
     at (M, 3) where the touch is, what the eyes turn to: the force-weighted contact point on the
     toucher's surface moved towards its centre by at most its bounding radius; resting (M,) bool: the toucher
     moves slower than `touch.resting_speed` there, so the creature made the touch itself (an arm
-    lying on or brushing the table), nothing came at it.
+    lying on or brushing the table), nothing came at it; gripped (M,) bool: the player's hand
+    holds that part (never resting, never the creature's own act, however slowly it leads).
     """
 
     parts: tuple[str, ...]
@@ -51,6 +52,7 @@ class TouchPercept:
     local: np.ndarray
     at: np.ndarray
     resting: np.ndarray
+    gripped: np.ndarray
 
 
 def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> float:
@@ -94,7 +96,7 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
     edge = creature.spec.edge_radius
     skin = creature.spec.skin_modulus
     parts, others, labels = [], [], []
-    pressure, force, position, other_pos, local, at, resting = [], [], [], [], [], [], []
+    pressure, force, position, other_pos, local, at, resting, gripped = [], [], [], [], [], [], [], []
     for (part, other), contacts in groups.items():
         row = creature.part_link[part] + 1
         rot, origin = state.frame_rot[row], state.frame_pos[row]
@@ -128,10 +130,12 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
         span = float(np.linalg.norm(toward))
         at.append(point + toward * min(1.0, float(state.obj_radius[oi]) / max(span, 1e-9)))
         toucher = state.obj_vel[oi] + cross(state.obj_angvel[oi], centre - state.obj_pos[oi])
-        resting.append(float(np.linalg.norm(toucher)) < config.resting_speed)
+        held = any(c.gripped for c in contacts)
+        gripped.append(held)
+        resting.append(not held and float(np.linalg.norm(toucher)) < config.resting_speed)
     def rows(values: list) -> np.ndarray:
         return np.asarray(values, dtype=float).reshape(len(values), 3)
 
     return TouchPercept(tuple(parts), tuple(others), tuple(labels), np.asarray(pressure, float),
                         np.asarray(force, float), rows(position), rows(other_pos), rows(local), rows(at),
-                        np.asarray(resting, dtype=bool))
+                        np.asarray(resting, dtype=bool), np.asarray(gripped, dtype=bool))

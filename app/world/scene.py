@@ -971,4 +971,5 @@ class World:
         force = float(np.linalg.norm(ph.getConstraintState(self._grasp)[:3])) if self._grasp is not None else 0.0
         return ContactReading(part=part, link=link, other=POINTER, label=POINTER,
                               position=hand + normal * self.pointer.radius, normal=normal,
-                              force=max(force, self.config.touch.min_force), other_position=hand)
+                              force=max(force, self.config.touch.min_force), other_position=hand,
+                              gripped=True)

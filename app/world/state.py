@@ -28,6 +28,7 @@ class ContactReading:
     normal: np.ndarray     # (3,) unit normal, pointing from the other body into the creature
     force: float           # N: normal force
     other_position: np.ndarray  # (3,) contact point on the other body's surface, world frame
+    gripped: bool = False  # the player's hand holds this part (a grip, not a bump or a rest)
 
 
 @dataclass(frozen=True)
