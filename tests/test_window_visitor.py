@@ -138,7 +138,7 @@ def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
     visitor.button(True)
     up = (at[0], at[1] - 90)
     visitor.glide(at, up, 6, 0.05)
-    lifted = visitor.until_seen(label, lambda now: now[1] < at[1] - 40)
+    lifted = visitor.until_seen(label, lambda now: now[1] < at[1] - 40, timeout=12.0)
     if lifted:
         visitor.glide(up, (at[0], at[1] - 8), 6, 0.05)
         visitor.until_seen(label, lambda now: now[1] > at[1] - 25)  # down on the table again
