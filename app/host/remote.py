@@ -53,6 +53,7 @@ from app.host.modes import ExhibitMode
 from app.host.serve import serve
 from app.runtime import Snapshot
 from app.study.live import StudySpec, StudyStatus
+from app.study.session import END_SIGINT, END_SIGTERM
 from app.world.body import Creature
 from app.world.scene import Pick
 
@@ -100,13 +101,15 @@ class RemoteHost:
         self._pending: list[Snapshot] = []
         self._posed: Any = None  # the state the mirror was last posed like
         self.child = Child(serve, (mode, *args), "physics", daemon=daemon)
-        # This side's never-stepped copy of the world, built while the child starts.
-        self._physics = Physics(config.physics.dt, config.physics.solver_iterations)
-        self._world = World(self._physics, config, load_body_spec())
         try:
+            # This side's never-stepped copy of the world, built while the child starts.
+            self._physics = Physics(config.physics.dt, config.physics.solver_iterations)
+            self._world = World(self._physics, config, load_body_spec())
             first = self.child.first()
-        except BaseException:
-            self._physics.close()  # the device loop is the caller's to stop (`start.start_sim`)
+        except BaseException as error:
+            self.interrupted(error)
+            if hasattr(self, "_physics"):
+                self._physics.close()  # the device loop is the caller's to stop (`start.start_sim`)
             raise
         if not isinstance(first, Snap):
             self.child.stop()
@@ -114,6 +117,9 @@ class RemoteHost:
             raise StartError(f"the physics process began with {type(first).__name__}, not a snapshot")
         self.snapshot = first.snapshot
         self._pending.append(first.snapshot)
+
+    def interrupted(self, error: BaseException) -> None:
+        """Start-up was cut short by `error` (a signal, a failure): what the child must hear first."""
 
     @property
     def proc(self) -> Any:
@@ -251,6 +257,17 @@ class RemoteStudySim(RemoteHost):
     def __init__(self, study: StudySpec, config: Config, mouse: MouseDriver, device: DeviceLoop | None = None) -> None:
         self.study = StudyLink(self)
         super().__init__(ExhibitMode, exhibit_args(None, device, study), config, mouse, device)
+
+    def interrupted(self, error: BaseException) -> None:
+        """A signal while the child starts: its session ends with that signal's reason, not as a
+        closed window (the child hears it before it sees this process go)."""
+        reason = END_SIGTERM if isinstance(error, SystemExit) else END_SIGINT if isinstance(error, KeyboardInterrupt) \
+            else None
+        if reason is not None:
+            try:
+                self.child.send(EndStudy(reason))
+            except Exception:  # the child is gone already: nothing to tell
+                pass
 
     def take(self, message: FromChild) -> None:
         """The session's status."""
