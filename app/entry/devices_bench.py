@@ -18,7 +18,6 @@ the mouse driving is taken (an upper bound of the switch's delay; target < 100 m
 
 from __future__ import annotations
 
-import argparse
 import os
 import struct
 import time
@@ -29,6 +28,7 @@ import numpy as np
 from app.devices.choice import DeviceChoice
 from app.devices.loop import LoopSettings, LoopStats
 from app.devices.simulated import SIMULATED_SPEC, HandScript
+from app.entry.terminal import parse_size
 
 WARMUP_S = 2.0
 SAMPLE_EVERY_S = 2.0
@@ -175,20 +175,14 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the options, start Xvfb when needed, run the bench and print the figures."""
-    from app.entry.window_bench import bench_display
+    from app.entry.window_bench import bench_display, window_bench_parser
 
-    parser = argparse.ArgumentParser(prog="python -m app.entry.devices_bench", description=__doc__.splitlines()[0])
-    parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT")
-    parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
-    parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))
-    parser.add_argument("--no-overlay", action="store_true", help="the exhibit view without the overlay")
-    parser.add_argument("--physics", default="process", choices=("process", "inline"),
-                        help="physics in its own process (as `vcreature run`) or in the window's")
+    parser = window_bench_parser("app.entry.devices_bench", __doc__.splitlines()[0])
     parser.add_argument("--no-realtime", action="store_true",
                         help="ask no real-time scheduling for the device loop and the physics (as for a user "
                              "without an rtprio limit)")
     args = parser.parse_args(argv)
-    width, height = (int(v) for v in args.size.lower().split("x"))
+    width, height = parse_size(args.size)
     with bench_display(args.backend, (width, height)) as (args.backend, own_xvfb):
         r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.physics, not args.no_realtime)
     where = f"{args.backend} window under Xvfb" if own_xvfb else f"{args.backend} window"

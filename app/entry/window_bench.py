@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from app.entry.terminal import parse_size
+
 WARMUP_S = 2.0
 #: Latency probe: a sideways jump of the target this often (s) and this far (m); a frame counts as
 #: showing it once its drawn hand moved this far (a few pixels at 1280x720 across the table).
@@ -161,19 +163,26 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
             "latency_p95_ms": float(1000 * np.percentile(latency, 95)), "latency_samples": float(len(app.latencies))}
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Parse the options, start Xvfb when needed, run the bench and print the figures."""
-    parser = argparse.ArgumentParser(prog="python -m app.entry.window_bench", description=__doc__.splitlines()[0])
+def window_bench_parser(module: str, description: str) -> argparse.ArgumentParser:
+    """The options every bench of the running exhibit window takes (this one and the device loop's,
+    `devices_bench`): --size, --seconds, --backend, --no-overlay, --physics."""
+    parser = argparse.ArgumentParser(prog=f"python -m {module}", description=description)
     parser.add_argument("--size", default="1280x720", help="window size WIDTHxHEIGHT (1920x1080 on a GPU)")
     parser.add_argument("--seconds", type=float, default=10.0, help="measured wall seconds (after 2 s warm-up)")
     parser.add_argument("--backend", default="glfw", choices=("glfw", "null"))
     parser.add_argument("--no-overlay", action="store_true", help="the exhibit view without the overlay")
-    parser.add_argument("--aids", action="store_true", help="also draw the visual aids (as --operator does)")
-    parser.add_argument("--render-scale", type=float, default=None)
     parser.add_argument("--physics", default="process", choices=("process", "inline"),
                         help="physics in its own process (as `vcreature run`) or in the window's")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the options, start Xvfb when needed, run the bench and print the figures."""
+    parser = window_bench_parser("app.entry.window_bench", __doc__.splitlines()[0])
+    parser.add_argument("--aids", action="store_true", help="also draw the visual aids (as --operator does)")
+    parser.add_argument("--render-scale", type=float, default=None)
     args = parser.parse_args(argv)
-    width, height = (int(v) for v in args.size.lower().split("x"))
+    width, height = parse_size(args.size)
     with bench_display(args.backend, (width, height)) as (args.backend, own_xvfb):
         r = bench((width, height), args.seconds, args.backend, not args.no_overlay, args.render_scale, args.physics,
                   args.aids)
