@@ -6,6 +6,7 @@ decided, for traces, logs and visual aids) and motor commands out.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -19,25 +20,44 @@ from app.motion.controller import BodyController, MotionReport
 from app.motion.gaze import GazeCommand
 from app.motion.grasp import HandAction, Hands
 from app.rotations import angle_between
-from app.senses.touch import TouchPercept, feel
-from app.senses.vision import LineOfSight, Vision, VisualPercept
+from app.senses.items import Percept, Sensor
+from app.senses.registry import senses
+from app.senses.touch import TOUCH, TouchPercept
+from app.senses.vision import VISUAL, LineOfSight, VisualPercept
 from app.world.body import Creature
 from app.world.state import WorldState
 
 
 @dataclass(frozen=True)
 class Thought:
-    """One tick of the creature's inner life."""
+    """One tick of the creature's inner life; `percepts` holds every registered sense's percept,
+    kind -> percept, in the registry's order."""
 
     t: float
-    visual: VisualPercept
-    touch: TouchPercept
+    percepts: Mapping[str, Percept]
     attention: AttentionState
     decision: Decision
     gaze: GazeCommand
     motion: MotionReport
     gaze_error_deg: float | None  # angle from the eyes' gaze to the focus
     mood: Mood = CALM             # how it feels: the face (lids, blink) and breathing read this
+
+    @property
+    def visual(self) -> VisualPercept:
+        """What it saw (Eq. 1)."""
+        return seen_and_felt(self.percepts)[0]
+
+    @property
+    def touch(self) -> TouchPercept:
+        """What it felt (Eq. 2)."""
+        return seen_and_felt(self.percepts)[1]
+
+
+def seen_and_felt(percepts: Mapping[str, Percept]) -> tuple[VisualPercept, TouchPercept]:
+    """The percepts of vision and touch, the senses the creature's eyes, feelings and appetite read."""
+    visual, touch = percepts[VISUAL], percepts[TOUCH]
+    assert isinstance(visual, VisualPercept) and isinstance(touch, TouchPercept)
+    return visual, touch
 
 
 @dataclass(frozen=True)
@@ -57,7 +77,8 @@ class Agent:
                  sight: LineOfSight | None = None) -> None:
         self.creature = creature
         self.config = config
-        self.vision = Vision(creature, config.vision, sight)
+        #: kind -> sensor, one per sense registered when the agent is built (`app/senses/registry.py`)
+        self.sensors: dict[str, Sensor] = {sense.kind: sense.sensor(creature, config, sight) for sense in senses()}
         self.attention = Attention(config.attention, config.memory, config.scene)
         self.mind = Mind(config.mind, config.attention)
         self.body = BodyController(creature, config, rng)
@@ -69,7 +90,8 @@ class Agent:
         """Take new tuning values; controller state (saccades, reach plans) carries on.
         PD gains stay those of the start (they follow from the body, not from tuning)."""
         self.config = config
-        self.vision.config = config.vision
+        for sensor in self.sensors.values():
+            sensor.reconfigure(config)
         self.attention.reconfigure(config.attention, config.memory)
         self.mind = Mind(config.mind, config.attention)
         self.body.config = config
@@ -89,13 +111,17 @@ class Agent:
         idle.wide_open = max(mood.lid_bias, 0.0)
         idle.breath_rate = self.config.idle.breath_rate * mood.breath_rate_scale
 
+    def sense(self, state: WorldState) -> dict[str, Percept]:
+        """Every sense's percept of the state, kind -> percept, in the registry's order."""
+        return {kind: sensor.sense(state) for kind, sensor in self.sensors.items()}
+
     def tick(self, state: WorldState) -> tuple[Thought, MotorCommand]:
         """Perceive the state, choose a focus and rules, and compute the motor command."""
-        visual = self.vision.see(state)
-        touch = feel(state, self.creature, self.config.touch)
+        percepts = self.sense(state)
         self.appetite.notice(state)
         interests = self.appetite.interests(self.mind.interests, state.t)
-        attention = self.attention.update(state.t, visual, touch, interests)
+        attention = self.attention.update(state.t, percepts, interests)
+        visual, touch = seen_and_felt(percepts)
         decision = self.mind.decide(attention)
         mood = self.feelings.update(state, visual, touch, attention)
         if mood.pusher is not None and mood.pusher in visual.names:
@@ -120,5 +146,5 @@ class Agent:
         error = None
         if decision.target is not None:
             error = float(np.degrees(angle_between(visual.eyes.gaze, decision.target - visual.eyes.position)))
-        thought = Thought(state.t, visual, touch, attention, decision, gaze, report, error, mood)
+        thought = Thought(state.t, percepts, attention, decision, gaze, report, error, mood)
         return thought, MotorCommand(torques, gaze.angles, gaze.rates, handling.actions)

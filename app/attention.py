@@ -2,10 +2,11 @@
 top-down interest; the focus is the argmax.  With `memory.enabled`, `Attention` adds what the
 paper leaves for later: remembered items, surprise, habituation, fixations and curiosity.
 
-Visual items (Eq. 5) draw attention by their optical flow: translational k_T |v - d(d.v)|,
-scaling k_S |d.v| and rotational k_R |d.omega|, with d the unit direction from the eyes.
-Touch items (Eq. 6) by pressure, k_P p.  Every item also gets the top-down attention the
-character AI gives its label.  Everything is vectorised over the items.
+The items come from every registered sense (`app/senses/registry.py`), each with the bottom-up
+pull its sense gives it: visual items (Eq. 5) by their optical flow, touch items (Eq. 6) by
+pressure, k_P p.  Every item also gets the top-down attention the character AI gives its label.
+Everything is vectorised over the items.  Percepts arrive as a mapping kind -> percept in the
+registry's order; with memory on, vision and touch (the paper's senses) must be among them.
 """
 
 from __future__ import annotations
@@ -17,10 +18,13 @@ import numpy as np
 
 from app.config import AttentionConfig, MemoryConfig, SceneConfig
 from app.memory import WorkingMemory
-from app.senses.touch import TouchPercept
-from app.senses.vision import VisualPercept
+from app.senses.items import Percept, SensedItems
+from app.senses.touch import TOUCH, TouchPercept
+from app.senses.vision import VISUAL, VisualPercept, optical_flow
 
-VISUAL, TOUCH, MEMORY = "visual", "touch", "memory"
+#: The kind of the remembered items that `Attention` adds to the sensed ones.
+MEMORY = "memory"
+__all__ = ["MEMORY", "TOUCH", "VISUAL", "Attention", "AttentionState", "attend", "optical_flow"]
 #: Body parts whose touches on the attended thing are its own act (reaching, grasping, holding).
 OWN_ACT_PARTS = ("hand", "lower_arm")
 
@@ -78,38 +82,23 @@ def habituation_gain(familiarity: np.ndarray, memory: MemoryConfig) -> np.ndarra
     return 1.0 - memory.habituation_depth * familiarity ** memory.habituation_onset
 
 
-def visual_salience(percept: VisualPercept, config: AttentionConfig) -> np.ndarray:
-    """Eq. 5 for every visible body, (K,): a body partly hidden still shows its whole motion."""
-    return optical_flow(percept.pos, percept.vel, percept.angvel, percept.eyes.position, config)
+def sensed_items(percepts: Mapping[str, Percept], config: AttentionConfig) -> SensedItems:
+    """Every sense's items, one sense after another in the order of `percepts`."""
+    return SensedItems.joined([percept.items(config) for percept in percepts.values()])
 
 
-def optical_flow(pos: np.ndarray, vel: np.ndarray, angvel: np.ndarray, eyes: np.ndarray,
-                 config: AttentionConfig) -> np.ndarray:
-    """Eq. 5 for bodies at pos (K, 3) moving with vel, angvel (K, 3), seen from eyes (3,): (K,)."""
-    d = pos - eyes
-    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    along = np.sum(d * vel, axis=1)
-    across = np.linalg.norm(vel - d * along[:, None], axis=1)
-    spin = np.abs(np.sum(d * angvel, axis=1))
-    return config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin
-
-
-def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
-           interests: Mapping[str, float],
+def attend(percepts: Mapping[str, Percept], config: AttentionConfig, interests: Mapping[str, float],
            previous: tuple[str, str, str] | None = None) -> AttentionState:
-    """Eq. 4 and 7: score every item and pick the focus (the previous one wins ties within
+    """Eq. 4 and 7: score every sensed item and pick the focus (the previous one wins ties within
     `focus_hysteresis`)."""
-    names = visual.names + touch.others
-    kinds = (VISUAL,) * len(visual.names) + (TOUCH,) * len(touch.others)
-    parts = ("",) * len(visual.names) + touch.parts
-    labels = visual.labels + touch.labels
+    items = sensed_items(percepts, config)
+    names, kinds, parts, labels = items.names, items.kinds, items.parts, items.labels
     a_top = np.asarray([interests.get(label, 0.0) for label in labels], dtype=float)
     # A resting touch by a known thing (top-down interest below zero: the table under its arms)
     # is expected, so it is no news however sharp the edge (Eq. 6 applies to the rest).
-    expected = touch.resting & (a_top[len(visual.names):] < 0.0)
-    a_bot = np.concatenate([visual_salience(visual, config), np.where(expected, 0.0, config.k_P * touch.pressure)])
-    target = np.concatenate([visual.pos.reshape(-1, 3), touch.at.reshape(-1, 3)])
-    size = np.concatenate([visual.radius, np.zeros(len(touch.others))])
+    expected = items.resting & (a_top < 0.0)
+    a_bot = np.where(expected, 0.0, items.pull)
+    target, size = items.target, items.size
     focus = -1
     if len(names):
         score = a_bot + a_top
@@ -120,8 +109,7 @@ def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
                     score[i] += config.focus_hysteresis
                     break
         focus = int(np.argmax(score))
-    visible = np.concatenate([visual.fraction, np.ones(len(touch.others))])
-    return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, visible)
+    return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, items.visible)
 
 
 class Attention:
@@ -178,27 +166,37 @@ class Attention:
         self.config, self.memory_config = config, memory
         self.memory.config = memory
 
-    def update(self, t: float, visual: VisualPercept, touch: TouchPercept,
-               interests: Mapping[str, float]) -> AttentionState:
-        """Score every item at time t and pick the focus."""
+    def update(self, t: float, percepts: Mapping[str, Percept], interests: Mapping[str, float]) -> AttentionState:
+        """Score every sensed (and, with memory, remembered) item at time t and pick the focus.
+
+        With memory, what is seen and what is felt have rules of their own (surprise, curiosity,
+        glances; new touches, adaptation); the items of any other sense are scored as in `attend`,
+        with habituation, fixations and inhibition of return."""
         if not self.memory_config.enabled:
-            state = attend(visual, touch, self.config, interests, self.previous)
+            state = attend(percepts, self.config, interests, self.previous)
             self.previous = state.focus_key
             return state
         config, mc = self.config, self.memory_config
+        visual, touch = percepts[VISUAL], percepts[TOUCH]
+        assert isinstance(visual, VisualPercept) and isinstance(touch, TouchPercept)
         dt = 0.0 if self._t is None else t - self._t
         self._t = t
         surprise_v, novelty_v = self.memory.observe(t, visual, touch)
         recall = self.memory.recall(t)
-        names = visual.names + touch.others + recall.names
-        nv, nt, nm = len(visual.names), len(touch.others), len(recall.names)
-        kinds = (VISUAL,) * nv + (TOUCH,) * nt + (MEMORY,) * nm
-        parts = ("",) * (nv + nt + nm) if not nt else ("",) * nv + touch.parts + ("",) * nm
-        labels = visual.labels + touch.labels + recall.labels
+        items = sensed_items(percepts, config)
+        names = items.names + recall.names
+        ns, nm = len(items.names), len(recall.names)
+        kinds = items.kinds + (MEMORY,) * nm
+        parts = items.parts + ("",) * nm
+        labels = items.labels + recall.labels
+        seen_rows = np.flatnonzero(np.asarray(kinds, dtype=object) == VISUAL)  # (nv,) the visual rows, in order
+        felt_rows = np.flatnonzero(np.asarray(kinds, dtype=object) == TOUCH)   # (nt,) the touch rows, in order
+        nv = len(seen_rows)
         lut = {label: interests.get(label, 0.0) for label in set(labels)}  # a few labels, many items
         top = np.asarray([lut[label] for label in labels], dtype=float)
         # A resting touch by a known thing (the table under its arms) is no news, as in `attend`.
-        expected = touch.resting & (top[nv:nv + nt] < 0.0)
+        expected_all = items.resting & (top[:ns] < 0.0)
+        expected = expected_all[felt_rows]
         # A touch is new when its toucher was not felt for `retouch` s: a shaken hand bumping a paw
         # again and again is one bout of touching, not news every time.
         # What its own hands meet on the thing it attends (reaching for it, holding it) is expected
@@ -220,16 +218,15 @@ class Attention:
         # Touch adapts: a resting touch (a paw lying on an apple, a hand it holds) presses on and
         # stops drawing the eyes by its pressure within about `touch_adapt` s; a push goes on pulling.
         bout = np.asarray([t - self._contact_since.get(o, t) for o in touch.others])
-        adapt = np.where(touch.resting | own, np.exp(-bout / mc.touch_adapt), 1.0)
+        adapt = np.ones(ns)
+        adapt[felt_rows] = np.where(touch.resting | own, np.exp(-bout / mc.touch_adapt), 1.0)
         # a remembered thing draws the eyes by the motion expected of it, with the share of its
         # interest it keeps: an apple carried out of sight pulls as it did while seen
         recalled = optical_flow(recall.pos, recall.vel, np.zeros_like(recall.vel), visual.eyes.position, config)
-        flow = np.concatenate([visual_salience(visual, config),
-                               np.where(expected, 0.0, config.k_P * touch.pressure * adapt),
-                               recalled * recall.weight])
-        extra = np.concatenate([config.k_U * surprise_v + mc.novelty * novelty_v,
-                                np.zeros(nt + nm)])
-        top[nv + nt:] *= recall.weight
+        flow = np.concatenate([np.where(expected_all, 0.0, items.pull * adapt), recalled * recall.weight])
+        extra = np.zeros(ns + nm)
+        extra[seen_rows] = config.k_U * surprise_v + mc.novelty * novelty_v
+        top[ns:] *= recall.weight
         for k, name in enumerate(visual.names):  # a surprise makes an object new again
             if surprise_v[k] > mc.change_surprise:
                 self.familiar[name] = 0.0
@@ -242,7 +239,9 @@ class Attention:
         a_top = np.where(top > 0.0, top * gain, top)
         score = a_bot + a_top
         held = t - self._held_since
-        in_view = (np.arange(len(names)) < nv) & (top >= 0.0)  # visual items come first
+        is_seen = np.zeros(len(names), dtype=bool)
+        is_seen[seen_rows] = True
+        in_view = is_seen & (top >= 0.0)
         score = score + in_view * mc.curiosity * (1.0 - h)  # the unfamiliar things in view draw the eyes
         news = extra.copy()  # surprise and novelty: what may cut a fixation or a glance short
         # a glance ends at a new touch or a change of anything seen (the surprise that makes it new)
@@ -250,9 +249,8 @@ class Attention:
         if self._glance is not None and (t >= self._glance_until or self._glance not in visual.names
                                          or interrupted):
             self._glance = None
-        quiet = not nv or float(np.max(a_bot[:nv] * (1.0 - h[:nv]))) < mc.quiet
-        idle = in_view & np.concatenate([np.asarray([n != focus_name for n in visual.names], dtype=bool),
-                                         np.zeros(nt + nm, dtype=bool)])
+        quiet = not nv or float(np.max(a_bot[seen_rows] * (1.0 - h[seen_rows]))) < mc.quiet
+        idle = in_view & np.asarray([n != focus_name for n in names], dtype=bool)
         # the more familiar the watched thing was when this look at it began, the sooner the eyes
         # wander: patience x (1 - h)^boredom (a first look lasts `patience`, later ones less)
         patience = mc.patience * (1.0 - self._held_familiar) ** mc.boredom
@@ -261,7 +259,7 @@ class Attention:
             # the more familiar what it leaves, the longer it looks elsewhere (up to 4 glances)
             self._glance_until = t + mc.glance / max((1.0 - self._held_familiar) ** mc.boredom, 0.25)
         if self._glance is not None:  # a curious look: the glanced thing leads while nothing interrupts
-            row = visual.names.index(self._glance)
+            row = int(seen_rows[visual.names.index(self._glance)])
             extra[row] += mc.glance_pull  # curiosity's pull, part of its bottom-up: Rule 1 turns the eyes
             a_bot[row] += mc.glance_pull * gain[row]
             score[row] = max(float(np.max(score)), score[row] + mc.glance_pull * gain[row]) \
@@ -305,8 +303,8 @@ class Attention:
                                  strict=True))
         if now is not None:
             self.familiar[now] = watched + (1.0 - watched) * grow
-        visible = np.concatenate([visual.fraction, np.ones(nt + nm)])
-        target = np.concatenate([visual.pos.reshape(-1, 3), touch.at.reshape(-1, 3), recall.pos.reshape(-1, 3)])
-        size = np.concatenate([visual.radius, np.zeros(nt), recall.radius])
+        visible = np.concatenate([items.visible, np.ones(nm)])
+        target = np.concatenate([items.target, recall.pos.reshape(-1, 3)])
+        size = np.concatenate([items.size, recall.radius])
         return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, visible,
                               h, extra * gain)

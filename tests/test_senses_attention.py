@@ -38,12 +38,12 @@ def test_moving_object_draws_bottom_up_attention(runtime: Runtime) -> None:
     world = runtime.world
     state = world.read_state(0.0, 0)
     percept = see(state, world.creature, runtime.config.vision)
-    still = attend(percept, _no_touch(runtime), runtime.config.attention, {}, None)
+    still = attend({"visual": percept, "touch": _no_touch(runtime)}, runtime.config.attention, {}, None)
     assert np.allclose(still.a_bot, 0.0, atol=1e-3)
     i = percept.names.index("greenapple")
     moving_vel = percept.vel.copy()
     moving_vel[i] = [0.0, 0.5, 0.0]  # sideways across the view: translational flow
-    moving = attend(replace(percept, vel=moving_vel), _no_touch(runtime),
+    moving = attend({"visual": replace(percept, vel=moving_vel), "touch": _no_touch(runtime)},
                     runtime.config.attention, {}, None)
     assert moving.names[moving.focus] == "greenapple"
     assert moving.a_bot[moving.focus] > runtime.config.mind.t_look

@@ -18,7 +18,6 @@ import numpy as np
 
 from app.config import ObjectSpec, load_config
 from app.runtime import Runtime
-from app.senses.touch import feel
 from app.world.scene import SpawnError
 
 #: Draws per object before the bench gives up finding it a free place (a few are ever needed).
@@ -78,9 +77,8 @@ def senses_share(n_objects: int = 200, profile: str | None = None) -> float:
         runtime.tick()
         t0 = time.perf_counter()
         state = runtime.world.read_state(runtime.clock.t, runtime.clock.step)
-        visual = agent.vision.see(state)
-        touch = feel(state, agent.creature, config.touch)
-        attention = agent.attention.update(state.t + 1e-3, visual, touch, agent.mind.interests)
+        percepts = agent.sense(state)
+        attention = agent.attention.update(state.t + 1e-3, percepts, agent.mind.interests)
         agent.mind.decide(attention)
         samples.append(time.perf_counter() - t0)
     runtime.close()

@@ -10,14 +10,24 @@ sharp edge presses harder than a broad push of the same force.  Several points o
 from __future__ import annotations
 
 from collections import defaultdict
+from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from app.config import TouchConfig
+from app.config import AttentionConfig, Config, TouchConfig
 from app.rotations import cross, quat_to_matrix
+from app.rounding import rounded
+from app.senses.items import Episode, Sense, SensedItems
 from app.world.body import Creature, Shape
 from app.world.state import WorldState
+
+if TYPE_CHECKING:
+    from app.senses.vision import LineOfSight
+
+#: The kind of what is felt, in attention, traces and logs (its session events: touch_on, touch_off).
+TOUCH = "touch"
 
 #: Poisson's ratio of skin and apples, both nearly incompressible.
 POISSON = 0.45
@@ -53,6 +63,18 @@ class TouchPercept:
     at: np.ndarray
     resting: np.ndarray
     gripped: np.ndarray
+
+    def items(self, config: AttentionConfig) -> SensedItems:
+        """Every touching pair, drawing attention by its pressure (Eq. 6, k_P p), where the
+        toucher is; a resting touch is the creature's own doing."""
+        return SensedItems.of(TOUCH, self.others, self.labels, config.k_P * self.pressure, self.at,
+                              parts=self.parts, resting=self.resting)
+
+    def logged(self) -> dict[str, Any]:
+        """The contacts: part, toucher, force (N) and pressure (Pa, to 0.1)."""
+        return {"contacts": [{"part": p, "other": o, "force": rounded(f), "pressure": rounded(pr, 1)}
+                             for p, o, f, pr in zip(self.parts, self.others, self.force, self.pressure,
+                                                    strict=True)]}
 
 
 def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> float:
@@ -139,3 +161,35 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
     return TouchPercept(tuple(parts), tuple(others), tuple(labels), np.asarray(pressure, float),
                         np.asarray(force, float), rows(position), rows(other_pos), rows(local), rows(at),
                         np.asarray(resting, dtype=bool), np.asarray(gripped, dtype=bool))
+
+
+class Touch:
+    """Touch at work for one creature: `feel` under the present `[touch]` tuning."""
+
+    def __init__(self, creature: Creature, config: TouchConfig) -> None:
+        self.creature = creature
+        self.config = config
+
+    def reconfigure(self, config: Config) -> None:
+        """New `[touch]` tuning."""
+        self.config = config.touch
+
+    def sense(self, state: WorldState) -> TouchPercept:
+        """This tick's touches."""
+        return feel(state, self.creature, self.config)
+
+
+def contact_episodes(line: Mapping[str, Any]) -> dict[tuple, Episode]:
+    """A touch begins and ends per (part, toucher) pair: on the part, with the toucher, its force
+    and pressure at onset."""
+    return {(c["part"], c["other"]): (c["part"], {"other": c["other"], "force": c["force"],
+                                                  "pressure": c["pressure"]}, {"other": c["other"]})
+            for c in line["contacts"]}
+
+
+def _touch(creature: Creature, config: Config, sight: LineOfSight | None) -> Touch:
+    return Touch(creature, config.touch)
+
+
+#: Touch in the registry of senses: the session log counts its contacts' onsets and ends.
+TOUCH_SENSE = Sense(TOUCH, _touch, episodes=contact_episodes)

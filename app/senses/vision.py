@@ -15,14 +15,18 @@ from __future__ import annotations
 import functools
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
-from app.config import VisionConfig
+from app.config import AttentionConfig, Config, VisionConfig
 from app.rotations import cross, norm, unit
+from app.senses.items import Sense, SensedItems
 from app.world.body import Creature
 from app.world.state import WorldState
+
+#: The kind of what is seen, in attention, traces and logs.
+VISUAL = "visual"
 
 #: The off-centre sample points lie this share of the radius from the centre: well inside
 #: the silhouette, so a ray to them grazes no edge of the body it aims at.
@@ -69,6 +73,30 @@ class VisualPercept:
     def fraction(self) -> np.ndarray:
         """The visible fraction per body, (K,) (all ones where nothing was ray tested)."""
         return self.visible if self.visible is not None else np.ones(len(self.names))
+
+    def items(self, config: AttentionConfig) -> SensedItems:
+        """Every seen body, drawing attention by its optical flow (Eq. 5): a body partly hidden
+        still shows its whole motion."""
+        pull = optical_flow(self.pos, self.vel, self.angvel, self.eyes.position, config)
+        return SensedItems.of(VISUAL, self.names, self.labels, pull, self.pos, size=self.radius,
+                              visible=self.fraction)
+
+    def logged(self) -> dict[str, Any]:
+        """Nothing beyond the attention items (and the gaze every trace line holds)."""
+        return {}
+
+
+def optical_flow(pos: np.ndarray, vel: np.ndarray, angvel: np.ndarray, eyes: np.ndarray,
+                 config: AttentionConfig) -> np.ndarray:
+    """Eq. 5 for bodies at pos (K, 3) moving with vel, angvel (K, 3), seen from eyes (3,): (K,),
+    translational k_T |v - d(d.v)|, scaling k_S |d.v| and rotational k_R |d.omega|, with d the unit
+    direction from the eyes."""
+    d = pos - eyes
+    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
+    along = np.sum(d * vel, axis=1)
+    across = np.linalg.norm(vel - d * along[:, None], axis=1)
+    spin = np.abs(np.sum(d * angvel, axis=1))
+    return config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin
 
 
 def eyes_of(state: WorldState, creature: Creature) -> Eyes:
@@ -144,6 +172,14 @@ class Vision:
         self._answers: dict[str, np.ndarray] = {}  # name -> (2 * ray_points,) latest answers
         self._cursor = 0
 
+    def reconfigure(self, config: Config) -> None:
+        """New `[vision]` tuning; the latest ray answers carry on."""
+        self.config = config.vision
+
+    def sense(self, state: WorldState) -> VisualPercept:
+        """`see`, as every sensor is asked."""
+        return self.see(state)
+
     def see(self, state: WorldState) -> VisualPercept:
         """The bodies in view that some line of sight from either eye reaches."""
         config = self.config
@@ -180,3 +216,11 @@ class Vision:
         fraction = answers.mean(axis=1) if names else np.zeros(0)
         seen = fraction > 0.0
         return _percept(state, eyes, rows[seen], fraction[seen])
+
+
+def _vision(creature: Creature, config: Config, sight: LineOfSight | None) -> Vision:
+    return Vision(creature, config.vision, sight)
+
+
+#: Vision in the registry of senses: its items may be partly hidden, so traces log how much is seen.
+VISION = Sense(VISUAL, _vision, partial=True)

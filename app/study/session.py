@@ -5,8 +5,9 @@ config and its sha256, app version, seed, device, profile, wall and monotonic st
 and opens the writer thread.  `wrap(driver)` puts the protocol's schedule and the input
 record around any driver; `log(snapshot, creature)` is called after every control tick
 with the runtime's snapshot and writes the attention state, the inputs that tick consumed
-and the events they make (focus changes, rule onsets, touches, grabs, schedule steps,
-markers).  `run_headless` drives a whole session from a scenario file's inputs.
+and the events they make (focus changes, rule onsets, grabs, schedule steps, markers, and
+the onsets and ends each registered sense counts: touches).  `run_headless` drives a whole
+session from a scenario file's inputs.
 """
 
 from __future__ import annotations
@@ -30,6 +31,8 @@ from app.config import Config, ObjectSpec
 from app.headless import resolve_config
 from app.runtime import Driver, NoInput, Runtime, Snapshot
 from app.scenario import Scenario, ScenarioDriver, load_scenario
+from app.senses.items import Sense
+from app.senses.registry import senses
 from app.settings import SettingsError, to_plain
 from app.study.protocol import Protocol, Step, check_code, load_protocol
 from app.study.recording import CONTINUOUS_CALLS, RecordingDriver, ScheduledDriver, TickInput
@@ -55,8 +58,8 @@ from app.world.scene import SpawnError
 #: comes first, so the thread wakes a few times a second and a crash loses at most ~0.5 s.
 FLUSH_TICKS = 10
 FLUSH_EVERY = 0.1
-#: Ticks a touch must be gone before it counts as ended (contacts flicker for a tick or two).
-TOUCH_HOLD_TICKS = 5
+#: Ticks a sensed thing (a touch) must be gone before it counts as ended (contacts flicker for a tick or two).
+HOLD_TICKS = 5
 
 #: How a session ended, as its end row and `vcreature sessions` say; all but completion are incomplete.
 END_COMPLETED = "completed"
@@ -112,7 +115,9 @@ class SessionLogger:
         self.focus: str | None = None
         self.rules: tuple[str, ...] = ()
         self.gaze_mode = "rest"
-        self.touches: dict[tuple[str, str], int] = {}
+        #: the senses that log episodes, and what each has ongoing: key -> (last tick sensed, subject, end detail)
+        self.episodic = tuple(sense for sense in senses() if sense.episodes is not None)
+        self.ongoing: dict[str, dict[tuple, tuple[int, str, Mapping[str, Any]]]] = {s.kind: {} for s in self.episodic}
         self.ticks = 0
         self.last_t = 0.0
         self._ticks: list[tuple] = []
@@ -167,18 +172,8 @@ class SessionLogger:
         if line["gaze_mode"] == "saccade" and self.gaze_mode != "saccade":
             events.append(self.event(tick, t, "saccade", line["focus"], {}))
         self.gaze_mode = line["gaze_mode"]
-        seen = set()
-        for c in line["contacts"]:
-            key = (c["part"], c["other"])
-            seen.add(key)
-            if key not in self.touches:
-                events.append(self.event(tick, t, "touch_on", c["part"], {"other": c["other"], "force": c["force"],
-                                                                           "pressure": c["pressure"]}))
-            self.touches[key] = tick
-        for key, last in list(self.touches.items()):
-            if key not in seen and tick - last >= TOUCH_HOLD_TICKS:
-                events.append(self.event(tick, t, "touch_off", key[0], {"other": key[1]}))
-                del self.touches[key]
+        for sense in self.episodic:
+            events += self.episode_events(tick, t, sense, line)
         self._ticks.append(tick_row)
         if inputs is not None:
             self._inputs += inputs.rows(tick)
@@ -186,6 +181,22 @@ class SessionLogger:
         self.ticks, self.last_t = tick, snapshot.state.t
         if len(self._ticks) >= FLUSH_TICKS or mono - self._flushed >= FLUSH_EVERY:
             self.flush()
+
+    def episode_events(self, tick: int, t: float, sense: Sense, line: Mapping[str, Any]) -> list[tuple]:
+        """A sense's `<kind>_on` rows for what it senses anew in the trace line, and `<kind>_off`
+        rows for what it has not sensed for HOLD_TICKS ticks."""
+        assert sense.episodes is not None
+        kind, ongoing, now = sense.kind, self.ongoing[sense.kind], sense.episodes(line)
+        events = []
+        for key, (subject, begun, ended) in now.items():
+            if key not in ongoing:
+                events.append(self.event(tick, t, f"{kind}_on", subject, begun))
+            ongoing[key] = (tick, subject, ended)
+        for key, (last, subject, ended) in list(ongoing.items()):
+            if key not in now and tick - last >= HOLD_TICKS:
+                events.append(self.event(tick, t, f"{kind}_off", subject, ended))
+                del ongoing[key]
+        return events
 
     def flush(self) -> None:
         """Hand the rows gathered so far to the writer as one batch (committed together)."""
