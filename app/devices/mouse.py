@@ -167,7 +167,7 @@ class MouseDriver:
             if world.held is None:
                 name = self._grab_name
                 if name is None:
-                    hand = np.asarray(world.physics.getBasePositionAndOrientation(world.pointer.body_id)[0])
+                    hand = world.hand_position()
                     name = nearest_apple(world) if float(np.linalg.norm(hand - self.target)) <= ARRIVED else None
                 if name is not None:
                     try:
@@ -194,7 +194,7 @@ class MouseDriver:
             self._throw = self.throw_velocity()
             if self._jump_m <= ARRIVED:  # the hand has followed the moves (it trails by ~1 cm): let go now
                 self._release_wait = RELEASE_WAIT_S
-        hand = np.asarray(world.physics.getBasePositionAndOrientation(world.pointer.body_id)[0])
+        hand = world.hand_position()
         if float(np.linalg.norm(hand - self.target)) > ARRIVED and self._release_wait < RELEASE_WAIT_S - 1e-9:
             self._release_wait += dt
             return

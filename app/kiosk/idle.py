@@ -135,8 +135,7 @@ class IdleBehaviour:
     def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
         """Move the hand's target along its parking path (after the visitor's driver ran)."""
         if self._from is None:
-            ph = world.physics
-            self._from = np.asarray(ph.getBasePositionAndOrientation(world.pointer.body_id)[0], dtype=float)
+            self._from = world.hand_position()
             self._t0 = t
         m, dm = min_jerk((t - self._t0) / self.config.park_duration)
         delta = self.park - self._from

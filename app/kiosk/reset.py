@@ -114,30 +114,6 @@ def _slerp(a: np.ndarray, b: np.ndarray, s: float) -> np.ndarray:
     return q / np.linalg.norm(q)
 
 
-def _set_collisions(world: World, body: int, enable: bool, scenery: bool = True, creature: bool = True) -> None:
-    """Turn collisions of `body` with the other bodies (`scenery`) and/or the creature off or back on."""
-    ph = world.physics
-    if scenery:
-        others = [world.thing(n).body_id for n in world.object_names] + [world.floor_id, world.stand_id,
-                                                                         *world.rim_ids]
-        for other in others:
-            if other != body:
-                ph.setCollisionFilterPair(body, other, -1, -1, int(enable))
-    if creature:
-        cid = world.creature.body_id
-        for link in range(-1, ph.getNumJoints(cid)):
-            ph.setCollisionFilterPair(body, cid, -1, link, int(enable))
-
-
-def _creature_vs_table(world: World, enable: bool) -> None:
-    """Turn collisions between the creature and the table off or back on (a hand caught under the
-    table's edge could not otherwise come home; the rest pose clears the table)."""
-    ph = world.physics
-    creature, table = world.creature.body_id, world.table.body_id
-    for link in range(-1, ph.getNumJoints(creature)):
-        ph.setCollisionFilterPair(creature, table, link, -1, int(enable))
-
-
 class SceneReset:
     """A Driver that glides the scene back to `initial` over `blend` s, then holds it there."""
 
@@ -168,9 +144,9 @@ class SceneReset:
         """Let go of the held scene: the creature touches things again and may look and reach."""
         for name in self._paths:
             if name in world.object_names:
-                _set_collisions(world, world.thing(name).body_id, True, scenery=False)
-        _set_collisions(world, world.pointer.body_id, True, scenery=False)
-        _creature_vs_table(world, True)
+                world.set_collisions(name, True, scenery=False)
+        world.set_collisions(world.pointer.name, True, scenery=False)
+        world.set_creature_table_collisions(True)
         world.held_still = set()
         self.phase = "done"
 
@@ -178,7 +154,6 @@ class SceneReset:
         world.release()
         for hand in ("left", "right"):
             world.hand_release(hand, "reset")  # the creature's own hands open too
-        ph = world.physics
         present = set(world.object_names)
         for name in list(world.object_names):
             if world.thing(name).label not in SCENERY and name not in self.initial.positions:
@@ -188,14 +163,12 @@ class SceneReset:
                 world.spawn(label, self.initial.positions[name], name=name, clear=False)  # collisions off below
         world.held_still = set(self.initial.positions)  # the creature's hands leave them be meanwhile
         for name, home in self.initial.positions.items():
-            body = world.thing(name).body_id
-            pos, orn = ph.getBasePositionAndOrientation(body)
-            _set_collisions(world, body, False)
-            self._paths[name] = (np.asarray(pos, dtype=float), home, np.asarray(orn, dtype=float),
-                                 self.initial.orientations[name])
-        hand = np.asarray(ph.getBasePositionAndOrientation(world.pointer.body_id)[0], dtype=float)
-        _set_collisions(world, world.pointer.body_id, False)
-        _creature_vs_table(world, False)
+            pos, orn = world.pose(name)
+            world.set_collisions(name, False)
+            self._paths[name] = (pos, home, orn, self.initial.orientations[name])
+        hand = world.hand_position()
+        world.set_collisions(world.pointer.name, False)
+        world.set_creature_table_collisions(False)
         self._hand = (hand, self.initial.pointer)
         self._t0 = t
         self.phase = "glide"
@@ -203,11 +176,9 @@ class SceneReset:
 
     def _place(self, world: World, s: float) -> None:
         """Put every object at phase s of its path, with the path's velocity."""
-        ph = world.physics
         m, dm = min_jerk(s)
         bump, dbump = 4.0 * s * (1.0 - s), 4.0 * (1.0 - 2.0 * s)
         for name, (p0, p1, q0, q1) in self._paths.items():
-            body = world.thing(name).body_id
             pos = p0 + (p1 - p0) * m
             vel = (p1 - p0) * dm / self.blend
             if s < 1.0:
@@ -215,8 +186,7 @@ class SceneReset:
                 vel = vel + np.array([0.0, 0.0, LIFT * dbump / self.blend])
             else:
                 vel = np.zeros(3)
-            ph.resetBasePositionAndOrientation(body, pos.tolist(), _slerp(q0, q1, m).tolist())
-            ph.resetBaseVelocity(body, vel.tolist(), [0.0, 0.0, 0.0])
+            world.move(name, pos.tolist(), _slerp(q0, q1, m).tolist(), vel.tolist())
         if self._hand is not None:
             h0, h1 = self._hand
             world.set_pointer_target(h0 + (h1 - h0) * m, (h1 - h0) * dm / self.blend if s < 1.0 else (0, 0, 0))
@@ -233,9 +203,9 @@ class SceneReset:
             # Apples and hand collide with the scenery again; with the creature only at `finish`,
             # once its body is home, so that nothing it passes on the way can trap a limb.
             for name in self._paths:
-                _set_collisions(world, world.thing(name).body_id, True, creature=False)
-            _set_collisions(world, world.pointer.body_id, True, creature=False)
-            world.physics.resetBaseVelocity(world.pointer.body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+                world.set_collisions(name, True, creature=False)
+            world.set_collisions(world.pointer.name, True, creature=False)
+            world.stop(world.pointer.name)
             self.phase = "settle"
         elif self.phase == "glide":
             self._place(world, s)

@@ -62,7 +62,7 @@ class RandomVisitor:
         return [n for n in world.object_names if world.thing(n).label not in ("table", POINTER)]
 
     def _position(self, world: World, name: str) -> np.ndarray:
-        return np.asarray(world.physics.getBasePositionAndOrientation(world.thing(name).body_id)[0], dtype=float)
+        return world.pose(name)[0]
 
     def _gesture(self, world: World, rng: np.random.Generator, here: np.ndarray) -> list[Segment]:
         kind = GESTURES[int(rng.integers(len(GESTURES)))]

@@ -370,6 +370,51 @@ class World:
         self.physics.resetBaseVelocity(self.pointer.body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
         self.set_pointer_target(position)
 
+    def pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Where the named environment body (an object, the hand) is now: position (3,) and
+        orientation (4,), a quaternion x, y, z, w."""
+        position, orientation = self.physics.getBasePositionAndOrientation(self._by_name[name].body_id)
+        return np.asarray(position, dtype=float), np.asarray(orientation, dtype=float)
+
+    def hand_position(self) -> np.ndarray:
+        """Where the hand is now (3,) (it trails its target by a spring's lag)."""
+        return self.pose(self.pointer.name)[0]
+
+    def move(self, name: str, position: Sequence[float], orientation: Sequence[float],
+             velocity: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
+        """Put the named body at a pose, moving at `velocity` (3,) without spin: a glide the
+        caller leads step by step (the kiosk's scene reset)."""
+        body = self._by_name[name].body_id
+        self.physics.resetBasePositionAndOrientation(body, [float(v) for v in position],
+                                                     [float(v) for v in orientation])
+        self.physics.resetBaseVelocity(body, [float(v) for v in velocity], [0.0, 0.0, 0.0])
+
+    def stop(self, name: str) -> None:
+        """The named body stands still where it is (no velocity, no spin)."""
+        self.physics.resetBaseVelocity(self._by_name[name].body_id, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
+
+    def set_collisions(self, name: str, enable: bool, scenery: bool = True, creature: bool = True) -> None:
+        """Turn collisions of the named body with the other bodies and the room (`scenery`) and/or
+        with the creature off or back on (a body gliding home passes through them)."""
+        body = self._by_name[name].body_id
+        ph = self.physics
+        if scenery:
+            for other in [t.body_id for t in self._things] + [self.floor_id, self.stand_id, *self.rim_ids]:
+                if other != body:
+                    ph.setCollisionFilterPair(body, other, -1, -1, int(enable))
+        if creature:
+            cid = self.creature.body_id
+            for link in range(-1, ph.getNumJoints(cid)):
+                ph.setCollisionFilterPair(body, cid, -1, link, int(enable))
+
+    def set_creature_table_collisions(self, enable: bool) -> None:
+        """Turn collisions between the creature and the table off or back on (a hand caught under
+        the table's edge could not otherwise come home; the rest pose clears the table)."""
+        ph = self.physics
+        creature, table = self.creature.body_id, self.table.body_id
+        for link in range(-1, ph.getNumJoints(creature)):
+            ph.setCollisionFilterPair(creature, table, link, -1, int(enable))
+
     @property
     def pointer_target(self) -> tuple[float, ...]:
         """Where the input wants the hand now."""
