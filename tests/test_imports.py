@@ -4,6 +4,7 @@ layer up to the window, its ImGui panels or the entry modules (README, "How it i
 from __future__ import annotations
 
 import ast
+import re
 from pathlib import Path
 
 APP = Path(__file__).resolve().parents[1] / "app"
@@ -89,3 +90,24 @@ def test_the_check_sees_real_arrows() -> None:
     assert "app.host.start" in edges["app.window.app"]
     assert "app.entry.study_commands" in edges["app.entry.cli"]
     assert layer("app.window.app") > layer("app.ui.overlay") > layer("app.host.protocol")
+
+
+#: pybullet's calls on bodies (poses, velocities, collisions, dynamics, constraints, contacts, rays).
+BODY_CALL = re.compile(r"\.(getBase\w+|resetBase\w+|setCollisionFilter\w+|changeDynamics|getClosestPoints|"
+                       r"getContactPoints|rayTest\w*|applyExternal\w+|createConstraint|changeConstraint|"
+                       r"removeBody|removeConstraint|getNumJoints|getJointState\w*|resetJointState\w*|"
+                       r"setJointMotorControl\w*|getLinkState\w*|loadURDF|createMultiBody)\(")
+
+
+def test_only_the_world_calls_pybullet_on_its_bodies() -> None:
+    """`World` is the only writer (and reader) of its bodies: nothing outside app/world/ and the
+    physics client calls pybullet on a body (the runtime only steps the client)."""
+    calls = []
+    for path in sorted(APP.rglob("*.py")):
+        name = module_name(path)
+        if name.startswith("app.world") or name == "app.physics":
+            continue
+        calls += [f"{name}:{n}" for n, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1)
+                  if BODY_CALL.search(line)]
+    assert calls == []
+    assert BODY_CALL.search("world.physics.resetBaseVelocity(body, v, w)")  # the pattern finds a call
