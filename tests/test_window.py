@@ -318,7 +318,7 @@ def test_real_window_under_xvfb(xvfb: str, tmp_path: Path) -> None:
 def test_key_table_binds_over_the_base_and_falls_through() -> None:
     """A key bound later wins while its condition holds, else the earlier binding runs; repeats and
     typing only reach the bindings that take them (Tab while typing in a field does nothing)."""
-    from app.window.keys import InputMap
+    from app.input_map import InputMap
 
     done: list[str] = []
     keys = InputMap()

@@ -4,7 +4,8 @@ Keys arrive as `KeyPress(name, mods)` with glfw-independent names ('o', '5', 'es
 'enter', 'backspace', 'up', 'down', 'f4'; mods from 'ctrl', 'shift', 'alt', 'super');
 `key_from_glfw` converts a glfw key event.  States: locked -> (chord) pin -> (right PIN) menu;
 wrong PINs `max_attempts` times in a row -> lockout for `lockout` s.  An abandoned prompt or
-menu closes by itself.  `OperatorMenu.key` returns the chosen action name, or None.
+menu closes by itself.  `OperatorMenu.key` returns the chosen action name, or None.  The PIN
+prompt's keys and the menu's are two key tables (`app.input_map.InputMap`), bound in `bind_keys`.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from app.input_map import InputMap
 from app.kiosk.kiosk_config import OperatorConfig, parse_chord
 from app.kiosk.pin import verify_pin
 
@@ -92,6 +94,28 @@ class OperatorMenu:
         self.status_shown = False
         self._deadline = 0.0
         self._locked_until = 0.0
+        self._press = KeyPress("")   # the press being handled, and its wall time
+        self._now = 0.0
+        self._chosen: str | None = None  # what the handled press chose
+        self.pin_keys, self.menu_keys = InputMap(), InputMap()
+        self.bind_keys()
+
+    def bind_keys(self) -> None:
+        """The PIN prompt's keys and the menu's."""
+        pin = self.pin_keys
+        pin.bind("escape", self.close, "back to the exhibit")
+        pin.bind("backspace", self._rub_out, "take back the last digit")
+        for digit in "0123456789":
+            pin.bind(digit, lambda digit=digit: self._add_digit(digit), "a digit of the PIN",
+                     when=lambda: not self._press.mods - {"shift"})
+        pin.bind("enter", self._check_pin, "check the PIN: the menu, or one failure more")
+        menu = self.menu_keys
+        menu.bind("escape", lambda: self._chose_key("resume"), "back to the exhibit (resume)")
+        menu.bind("up", lambda: self._select(self.selected - 1), "select the item above")
+        menu.bind("down", lambda: self._select(self.selected + 1), "select the item below")
+        for i in range(len(ITEMS)):
+            menu.bind(str(i + 1), lambda i=i: self._choose_item(i), f"choose {ITEMS[i][1]!r}")
+        menu.bind("enter", lambda: self._choose_item(self.selected), "choose the selected item")
 
     @property
     def open(self) -> bool:
@@ -136,46 +160,56 @@ class OperatorMenu:
 
     def _pin_key(self, press: KeyPress, now: float) -> str | None:
         self._deadline = now + self.config.pin_timeout
-        if press.key == "escape":
-            self.close()
-        elif press.key == "backspace":
-            self.digits = self.digits[:-1]
-        elif len(press.key) == 1 and press.key in "0123456789" and not press.mods - {"shift"}:
-            if len(self.digits) < MAX_PIN_DIGITS:
-                self.digits += press.key
-        elif press.key == "enter":
-            if verify_pin(self.digits, self.config.pin_hash):
-                self.failures, self.selected, self.message = 0, 0, ""
-                self.state, self.digits = "menu", ""
-                self._deadline = now + self.config.menu_timeout
-                log.info("operator menu opened")
-                return "open"
-            self.failures += 1
-            self.digits = ""
-            log.warning("wrong operator PIN (%d in a row)", self.failures)
-            if self.failures >= self.config.max_attempts:
-                self.failures = 0
-                self._locked_until = now + self.config.lockout
-                self.state, self.message = "lockout", "Locked"
-            else:
-                self.message = "Wrong PIN"
-        return None
+        return self._dispatch(self.pin_keys, press, now)
 
     def _menu_key(self, press: KeyPress, now: float) -> str | None:
         self._deadline = now + self.config.menu_timeout
-        if press.key == "escape":
-            self.close()
-            return "resume"
-        if press.key == "up":
-            self.selected = (self.selected - 1) % len(ITEMS)
-        elif press.key == "down":
-            self.selected = (self.selected + 1) % len(ITEMS)
-        elif press.key.isdigit() and 1 <= int(press.key) <= len(ITEMS):
-            self.selected = int(press.key) - 1
-            return self._choose()
-        elif press.key == "enter":
-            return self._choose()
-        return None
+        return self._dispatch(self.menu_keys, press, now)
+
+    def _dispatch(self, keys: InputMap, press: KeyPress, now: float) -> str | None:
+        """Run the press's binding in `keys`; what it chose (None: nothing)."""
+        self._press, self._now, self._chosen = press, now, None
+        keys.press(press.key)
+        return self._chosen
+
+    def _rub_out(self) -> None:
+        self.digits = self.digits[:-1]
+
+    def _add_digit(self, digit: str) -> None:
+        if len(self.digits) < MAX_PIN_DIGITS:
+            self.digits += digit
+
+    def _check_pin(self) -> None:
+        """Enter: a right PIN opens the menu; `max_attempts` wrong ones in a row lock it out."""
+        now = self._now
+        if verify_pin(self.digits, self.config.pin_hash):
+            self.failures, self.selected, self.message = 0, 0, ""
+            self.state, self.digits = "menu", ""
+            self._deadline = now + self.config.menu_timeout
+            log.info("operator menu opened")
+            self._chosen = "open"
+            return
+        self.failures += 1
+        self.digits = ""
+        log.warning("wrong operator PIN (%d in a row)", self.failures)
+        if self.failures >= self.config.max_attempts:
+            self.failures = 0
+            self._locked_until = now + self.config.lockout
+            self.state, self.message = "lockout", "Locked"
+        else:
+            self.message = "Wrong PIN"
+
+    def _chose_key(self, action: str) -> None:
+        """Escape in the menu: back to the exhibit."""
+        self.close()
+        self._chosen = action
+
+    def _select(self, row: int) -> None:
+        self.selected = row % len(ITEMS)
+
+    def _choose_item(self, row: int) -> None:
+        self.selected = row
+        self._chosen = self._choose()
 
     def _choose(self) -> str:
         action = ITEMS[self.selected][0]

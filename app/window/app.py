@@ -35,6 +35,7 @@ from app.devices.mouse import PICK_SLACK, MouseDriver
 from app.host.protocol import Resettable, Sim, Studied, Tunable
 from app.host.remote import DEVICE_WINDOW_NICENESS, WINDOW_NICENESS, favour_physics
 from app.host.start import start_sim
+from app.input_map import InputMap
 from app.render.camera import Camera, OrbitCamera, exhibit_camera
 from app.render.common import Aids, RenderUnavailable, as_point
 from app.render.face import look_of
@@ -44,7 +45,6 @@ from app.study.live import StudySpec
 from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
 from app.window.backends import HEADLESS_HINT, Event, Window, WindowUnavailable
-from app.window.keys import InputMap
 from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
