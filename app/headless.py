@@ -1,8 +1,14 @@
-"""Headless runs: a scenario played as fast as the machine allows, tick by tick."""
+"""Headless runs: a scenario played as fast as the machine allows, tick by tick.
+
+`run_headless` is the one loop of every run without a window: `vcreature run --headless`, a
+headless study session (`app.study.session.run_session`) and the kiosk's soak with simulated
+visitors (`app.kiosk.headless.soak`) each hand it what one tick does and when to stop.
+"""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import replace
 
 from app.config import Config, check_live, check_objects, load_config
@@ -104,6 +110,29 @@ def scenario_runtime(scenario: Scenario, config: Config) -> Runtime:
     runtime = start_runtime(scenario, config, driver)
     runtime.world.place_pointer(driver.target(0.0))
     return runtime
+
+
+def run_headless(tick: Callable[[], object], done: Callable[[], bool], pace: float | None = None) -> int:
+    """Run `tick()` (one control tick and what follows it: logging, a frame) until `done()`,
+    which is asked before every tick (so nothing runs after a halt or the end); with `pace`
+    (wall seconds a tick) no faster than the wall clock, else as fast as the machine allows.
+    Returns how many ticks ran."""
+    start = time.monotonic()
+    ticks = 0
+    while not done():
+        tick()
+        ticks += 1
+        if pace is not None:
+            wait = start + ticks * pace - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+    return ticks
+
+
+def for_ticks(runtime: Runtime, ticks: int) -> Callable[[], bool]:
+    """`run_headless`'s `done` for `ticks` control ticks of `runtime` from now, or its halt."""
+    end = runtime.clock.step + ticks * runtime.clock.control_steps
+    return lambda: runtime.halted is not None or runtime.clock.step >= end
 
 
 def play(scenario: Scenario, config: Config) -> Iterator[tuple[Runtime, Snapshot]]:

@@ -125,7 +125,7 @@ def test_a_session_logs_grasps_and_returns_and_replays_them_identically(tmp_path
     import sqlite3
 
     from app.study.replay import check
-    from app.study.session import run_headless
+    from app.study.session import run_session
 
     (tmp_path / "p.toml").write_text('name = "hands"\ndescription = "grasp and return"\nprofile = "default"\n'
                                      'duration = 3.0\nseed = 3\n', encoding="utf-8")
@@ -133,7 +133,7 @@ def test_a_session_logs_grasps_and_returns_and_replays_them_identically(tmp_path
         'name = "in"\nduration = 3.0\n[[events]]\nt = 0.0\npointer = [0.55, -0.45, -0.20]\n'
         '[[events]]\nt = 0.1\nset = { "restock.after" = 1.0 }\n[[events]]\nt = 0.2\nremove = "greenapple"\n',
         encoding="utf-8")
-    session = run_headless("P02", tmp_path / "p.toml", tmp_path / "sessions", tmp_path / "in.toml")
+    session = run_session("P02", tmp_path / "p.toml", tmp_path / "sessions", tmp_path / "in.toml")
     conn = sqlite3.connect(session / "session.sqlite")
     try:
         kinds = [k for (k,) in conn.execute("SELECT kind FROM events ORDER BY tick")]

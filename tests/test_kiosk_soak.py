@@ -6,7 +6,7 @@ from pathlib import Path
 
 from app.config import load_config
 from app.kiosk.counters import Counters
-from app.kiosk.headless import resident_bytes, run_headless
+from app.kiosk.headless import resident_bytes, soak
 from app.kiosk.kiosk_config import load_kiosk_config, with_kiosk_overrides
 from app.kiosk.soak import failures
 from app.kiosk.visitor import RandomVisitor
@@ -19,7 +19,7 @@ def test_one_simulated_minute(tmp_path: Path) -> None:
                                                              "session_gap": 6.0})
     counters = Counters(tmp_path / "counters.sqlite3")
     visitor = RandomVisitor(away_mean=12.0, stay=(4.0, 15.0))
-    report = run_headless(load_config(), kiosk, 60.0, counters=counters, visitor=visitor, sample_every=2.0)
+    report = soak(load_config(), kiosk, 60.0, counters=counters, visitor=visitor, sample_every=2.0)
     assert report.sim_seconds >= 60.0 and report.ticks >= 3000
     assert report.non_finite_frames == 0
     assert report.visits >= 2 and sum(report.gestures.values()) >= 5

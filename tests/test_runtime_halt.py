@@ -47,6 +47,21 @@ def test_no_step_after_a_halt_whichever_way_the_runtime_is_driven():
         runtime.close()
 
 
+def test_the_headless_loop_asks_before_every_tick_and_stops_at_a_halt():
+    from app.headless import for_ticks, run_headless
+
+    runtime = Runtime(load_config("paper"))
+    try:
+        seen: list[float] = []
+        assert run_headless(lambda: seen.append(runtime.tick().state.t), for_ticks(runtime, 5)) == 5
+        assert seen == pytest.approx([0.02, 0.04, 0.06, 0.08, 0.1])
+        halting_at(runtime, 0.16)  # a protocol's end three ticks on
+        assert run_headless(lambda: seen.append(runtime.tick().state.t), for_ticks(runtime, 50)) == 3
+        assert runtime.halted == "enough" and runtime.snapshot.state.t == pytest.approx(0.16)
+    finally:
+        runtime.close()
+
+
 def test_an_error_inside_a_tick_halts_the_runtime():
     class Failing:
         def before_tick(self, t, world, rng):

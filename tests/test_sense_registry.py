@@ -142,11 +142,11 @@ remove = "behind"
 
 
 def test_a_registered_sense_reaches_the_session_log(smell: Sense, tmp_path: Path) -> None:
-    from app.study.session import HOLD_TICKS, run_headless
+    from app.study.session import HOLD_TICKS, run_session
 
     (tmp_path / "p.toml").write_text(PROTOCOL, encoding="utf-8")
     (tmp_path / "in.toml").write_text(INPUT, encoding="utf-8")
-    session = run_headless("P07", tmp_path / "p.toml", tmp_path / "sessions", tmp_path / "in.toml")
+    session = run_session("P07", tmp_path / "p.toml", tmp_path / "sessions", tmp_path / "in.toml")
     db = sqlite3.connect(session / "session.sqlite")
     try:
         events = db.execute("SELECT tick, kind, subject, detail FROM events WHERE subject = 'behind' "

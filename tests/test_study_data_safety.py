@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from app.entry.cli import main
-from app.study.session import new_session_dir, run_headless
+from app.study.session import new_session_dir, run_session
 
 ROOT = Path(__file__).resolve().parents[1]
 PROTOCOL = 'name = "tiny"\nprofile = "paper"\nduration = 0.6\nseed = 3\n' \
@@ -31,7 +31,7 @@ def session(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("safety")
     (folder / "tiny.toml").write_text(PROTOCOL)
     (folder / "visit.toml").write_text(VISIT)
-    return run_headless("P01", folder / "tiny.toml", folder / "sessions", folder / "visit.toml")
+    return run_session("P01", folder / "tiny.toml", folder / "sessions", folder / "visit.toml")
 
 
 def tree(root: Path) -> dict[str, str]:

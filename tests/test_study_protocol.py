@@ -12,7 +12,7 @@ import pytest
 
 from app.settings import SettingsError
 from app.study.protocol import check_code, latin_row, load_protocol, resolve_protocol
-from app.study.session import run_headless
+from app.study.session import run_session
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,7 +82,7 @@ start = 0.25
 step = 0.25
 every = 0.4
 """, encoding="utf-8")
-    session = run_headless("P05", protocol, tmp_path / "sessions")
+    session = run_session("P05", protocol, tmp_path / "sessions")
     conn = sqlite3.connect(session / "session.sqlite")
     steps = conn.execute("SELECT tick, t, subject, detail FROM events WHERE kind = 'schedule' ORDER BY id").fetchall()
     # control ticks are 20 ms; tick k consumes its inputs at t = (k - 1) * 0.02

@@ -20,7 +20,7 @@ import pytest
 
 from app.study.export import TABLES, export
 from app.study.replay import check
-from app.study.session import run_headless
+from app.study.session import run_session
 from app.study.store import close_session, find_sessions
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -92,7 +92,7 @@ def files(tmp_path_factory) -> Path:
 @pytest.fixture(scope="module")
 def session(files) -> Path:
     """One recorded 3 s session driven by the input scenario."""
-    return run_headless("P01", files / "short.toml", files / "sessions", files / "visit.toml")
+    return run_session("P01", files / "short.toml", files / "sessions", files / "visit.toml")
 
 
 def query(path: Path, sql: str) -> list[tuple]:

@@ -262,13 +262,13 @@ def test_replay_window_seeks_pauses_and_changes_speed(protocols):
     import time
 
     from app.host.remote_replay import ReplaySim
-    from app.study.session import run_headless, state_digest
+    from app.study.session import run_session, state_digest
     from app.window.app import Options
     from app.window.backends import open_window
     from app.window.replay_app import ReplayApp
 
     (protocols / "six.toml").write_text(PROTOCOL.format(duration=6.0), encoding="utf-8")
-    path = run_headless("P10", protocols / "six.toml", protocols / "sessions")
+    path = run_session("P10", protocols / "six.toml", protocols / "sessions")
     try:
         window = open_window("null", SIZE)
     except WindowUnavailable as exc:

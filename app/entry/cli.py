@@ -41,7 +41,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
 def cmd_run(args: argparse.Namespace) -> int:
     """Open the exhibit window (or, with --headless, play the demo scenario and print the focus)."""
     if args.headless:
-        return cmd_run_headless(args)
+        return cmd_headless(args)
     from app.config import load_config
     from app.devices.choice import choose_device
     from app.window.app import run_window
@@ -83,15 +83,19 @@ def cmd_screenshot(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_run_headless(args: argparse.Namespace) -> int:
-    """Run the demo scenario headless and print what the creature attends to."""
-    from app.headless import configure, play
+def cmd_headless(args: argparse.Namespace) -> int:
+    """`run --headless`: play a scenario (the demo by default) and print what the creature attends to."""
+    from app.headless import configure, for_ticks, run_headless, scenario_runtime
     from app.scenario import load_scenario
 
     scenario = load_scenario(Path(args.scenario) if args.scenario else DEMO)
     config = configure(scenario, args.profile, args.seed)
-    last = None
-    for _runtime, snapshot in play(scenario, config):
+    runtime = scenario_runtime(scenario, config)
+    last: tuple | None = None
+
+    def tick() -> None:
+        nonlocal last
+        snapshot = runtime.tick()
         d = snapshot.thought.decision
         now = (d.focus, d.rules)
         if now != last:
@@ -101,6 +105,11 @@ def cmd_run_headless(args: argparse.Namespace) -> int:
             print(f"t={snapshot.state.t:6.2f}s  focus: {d.focus or 'nothing'} {kind}  "
                   f"rules: {', '.join(d.rules) or '-'}  {where}", flush=True)
             last = now
+
+    try:
+        run_headless(tick, for_ticks(runtime, round(scenario.duration / config.physics.control_dt)))
+    finally:
+        runtime.close()
     return 0
 
 

@@ -96,7 +96,7 @@ def cmd_kiosk(args: argparse.Namespace) -> int:
                                 verbose=args.verbose, device=args.device, physics=args.physics)
     from app.config import load_config
     from app.kiosk.counters import Counters
-    from app.kiosk.headless import run_headless
+    from app.kiosk.headless import soak
     from app.kiosk.logs import close_logging, setup_logging
     from app.kiosk.notify import notifier_from_env
 
@@ -114,7 +114,7 @@ def cmd_kiosk(args: argparse.Namespace) -> int:
     counters = Counters(db, kiosk.counters.retention_days)
     notifier = notifier_from_env()
     try:
-        report = run_headless(config, kiosk, args.seconds, counters=counters, notifier=notifier)
+        report = soak(config, kiosk, args.seconds, counters=counters, notifier=notifier)
     finally:
         notifier.close()
         close_logging()

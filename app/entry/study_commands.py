@@ -70,7 +70,7 @@ def _sessions_root(args: argparse.Namespace) -> Path:
 def cmd_study(args: argparse.Namespace) -> int:
     """Run one participant's session; prints the session folder."""
     from app.study.protocol import check_code, resolve_protocol
-    from app.study.session import check_protocol_file, run_headless, unfinished
+    from app.study.session import check_protocol_file, run_session, unfinished
 
     check_code(args.participant)
     protocol_path = resolve_protocol(args.protocol)
@@ -90,7 +90,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     input_path = Path(args.input) if args.input else None
     if input_path is not None and input_path.is_dir():
         raise SettingsError(str(input_path), "", "is a directory; --input needs a scenario TOML file")
-    path = run_headless(args.participant, protocol_path, root, input_path, args.seed, args.realtime, lsl=args.lsl)
+    path = run_session(args.participant, protocol_path, root, input_path, args.seed, args.realtime, lsl=args.lsl)
     print(path)
     return 0
 

@@ -1,6 +1,6 @@
 """The kiosk loop without a window: simulated visitors, as fast as the machine runs (soak tests).
 
-`run_headless` plays `seconds` of simulated time through a `KioskController` whose visitor is
+`soak` plays `seconds` of simulated time through a `KioskController` whose visitor is
 a `RandomVisitor` drawing from the runtime's seeded generator, one frame per control tick,
 and returns a `SoakReport`: resets and how well each restored the scene, repairs, non-finite
 states seen, and resident memory samples from /proc/self/statm.
@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from app.config import Config
+from app.headless import run_headless
 from app.kiosk.controller import FrameResult, KioskController
 from app.kiosk.counters import Counters
 from app.kiosk.kiosk_config import KioskConfig
@@ -88,28 +89,31 @@ def _finite(controller: KioskController) -> bool:
     return all(np.isfinite(a).all() for a in arrays)
 
 
-def run_headless(config: Config, kiosk: KioskConfig, seconds: float, counters: Counters | None = None,
-                 visitor: RandomVisitor | None = None, notifier: NullNotifier | None = None,
-                 sample_every: float = 5.0,
-                 on_frame: Callable[[KioskController, FrameResult], None] | None = None) -> SoakReport:
-    """Run the kiosk loop for `seconds` of simulated time with random visitors; one frame per tick."""
+def soak(config: Config, kiosk: KioskConfig, seconds: float, counters: Counters | None = None,
+         visitor: RandomVisitor | None = None, notifier: NullNotifier | None = None, sample_every: float = 5.0,
+         on_frame: Callable[[KioskController, FrameResult], None] | None = None) -> SoakReport:
+    """Run the kiosk loop for `seconds` of simulated time with random visitors, one frame per tick
+    (through the one headless loop, `app.headless.run_headless`)."""
     visitor = visitor or RandomVisitor()
     controller = KioskController(config, kiosk, visitor, counters=counters, notifier=notifier)
     report = SoakReport()
     start = time.perf_counter()
-    next_sample = 0.0
+    next_sample = [0.0]
+
+    def tick() -> None:
+        controller.tick()
+        if not _finite(controller):
+            report.non_finite_frames += 1
+        result = controller.frame(visitor.drain(), time.monotonic())
+        report.ticks += 1
+        if on_frame is not None:
+            on_frame(controller, result)
+        if controller.now >= next_sample[0]:
+            report.rss.append((controller.now, resident_bytes()))
+            next_sample[0] += sample_every
+
     try:
-        while controller.now < seconds:
-            controller.tick()
-            if not _finite(controller):
-                report.non_finite_frames += 1
-            result = controller.frame(visitor.drain(), time.monotonic())
-            report.ticks += 1
-            if on_frame is not None:
-                on_frame(controller, result)
-            if controller.now >= next_sample:
-                report.rss.append((controller.now, resident_bytes()))
-                next_sample += sample_every
+        run_headless(tick, lambda: controller.now >= seconds)
     finally:
         report.wall_seconds = time.perf_counter() - start
         report.sim_seconds = controller.now

@@ -19,7 +19,7 @@ from pathlib import Path
 from app.config import load_config
 from app.kiosk.controller import FrameResult, KioskController
 from app.kiosk.counters import Counters
-from app.kiosk.headless import SoakReport, resident_bytes, run_headless
+from app.kiosk.headless import SoakReport, resident_bytes, soak
 from app.kiosk.kiosk_config import load_kiosk_config
 from app.kiosk.logs import close_logging, setup_logging
 from app.kiosk.visitor import RandomVisitor
@@ -86,7 +86,7 @@ def main(argv: list[str] | None = None) -> int:
         visitor = RandomVisitor(away_mean=args.away, stay=(10.0, 120.0))
         progress = SoakStatus(seconds)
         try:
-            report = run_headless(config, kiosk, seconds, counters=counters, visitor=visitor, sample_every=30.0,
+            report = soak(config, kiosk, seconds, counters=counters, visitor=visitor, sample_every=30.0,
                                   on_frame=progress)
         finally:
             close_logging()

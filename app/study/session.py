@@ -6,8 +6,8 @@ and opens the writer thread.  `wrap(driver)` puts the protocol's schedule and th
 record around any driver; `log(snapshot, creature)` is called after every control tick
 with the runtime's snapshot and writes the attention state, the inputs that tick consumed
 and the events they make (focus changes, rule onsets, grabs, schedule steps, markers, and
-the onsets and ends each registered sense counts: touches).  `run_headless` drives a whole
-session from a scenario file's inputs.
+the onsets and ends each registered sense counts: touches).  `run_session` drives a whole
+session from a scenario file's inputs (through `app.headless.run_headless`).
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ import numpy as np
 
 import app
 from app.config import Config, ObjectSpec
-from app.headless import resolve_config
+from app.headless import for_ticks, resolve_config, run_headless
 from app.runtime import Driver, NoInput, Runtime, Snapshot
 from app.scenario import Scenario, ScenarioDriver, load_scenario
 from app.senses.items import Sense
@@ -392,7 +392,7 @@ def unfinished(root: Path) -> list[Path]:
     return [s.path for s in find_sessions(root) if not s.finished and not (s.end_reason or "").startswith("unreadable")]
 
 
-def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | None = None,
+def run_session(code: str, protocol_path: Path, root: Path, input_path: Path | None = None,
                  seed: int | None = None, realtime: bool = False,
                  on_tick: Callable[[Runtime, Snapshot], None] | None = None, lsl: bool = False) -> Path:
     """A whole session without a window, its inputs from a scenario file (or nobody at the exhibit).
@@ -424,18 +424,16 @@ def run_headless(code: str, protocol_path: Path, root: Path, input_path: Path | 
     runtime.driver = session.wrap(inner)
     ticks = round(protocol.duration / setup.config.physics.control_dt)
     dt = setup.config.physics.control_dt
-    start = time.monotonic()
+
+    def tick() -> None:
+        snapshot = runtime.tick()
+        session.log(snapshot, runtime.world.creature)
+        if on_tick is not None:
+            on_tick(runtime, snapshot)
+
     previous = terminate_on_sigterm()
     try:
-        for k in range(ticks):
-            snapshot = runtime.tick()
-            session.log(snapshot, runtime.world.creature)
-            if on_tick is not None:
-                on_tick(runtime, snapshot)
-            if realtime:
-                wait = start + (k + 1) * dt - time.monotonic()
-                if wait > 0:
-                    time.sleep(wait)
+        run_headless(tick, for_ticks(runtime, ticks), dt if realtime else None)
     except KeyboardInterrupt:
         session.close(END_SIGINT, complete=False)
         raise
