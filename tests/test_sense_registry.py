@@ -81,6 +81,8 @@ def test_the_registry_holds_vision_then_touch() -> None:
     assert [s.kind for s in senses()] == ["visual", "touch"]
     with pytest.raises(ValueError, match="registered already"):
         register(senses()[0])
+    with pytest.raises(ValueError, match="remembered items"):
+        register(Sense("memory", SMELL.sensor))
 
 
 #: An apple behind the creature's head, out of view: only smell can tell it is there.

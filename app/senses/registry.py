@@ -17,7 +17,9 @@ _SENSES: dict[str, Sense] = {}
 
 def register(sense: Sense) -> Sense:
     """Add a sense after those registered (its items follow theirs); a kind is registered once."""
-    if sense.kind in _SENSES or sense.kind == "memory":  # "memory": attention's remembered items
+    if sense.kind == "memory":
+        raise ValueError("'memory' is the kind of attention's remembered items, not a sense's")
+    if sense.kind in _SENSES:
         raise ValueError(f"a sense of kind {sense.kind!r} is registered already")
     _SENSES[sense.kind] = sense
     return sense
