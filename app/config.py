@@ -30,6 +30,7 @@ class PhysicsConfig:
     control_steps: int = field(metadata=rule(1, 1000))
     solver_iterations: int = field(metadata=rule(1, 500))
     max_catch_up_steps: int = field(metadata=rule(1, 100000))
+    damping_share: float = field(default=1.5, metadata=rule(0.01, 2.0))
 
     @property
     def control_dt(self) -> float:

@@ -755,9 +755,28 @@ class World:
         self._limit_count = 0  # the limit springs are added to the new torques at the next step
 
     def set_joint_damping(self, damping: dict[int, float]) -> None:
-        """Joint damping (N m s/rad) per pybullet joint, applied by pybullet every step."""
+        """Joint damping (N m s/rad) per pybullet joint, applied by pybullet every step.
+
+        pybullet applies it explicitly, so in one step it takes dt * c / I of a link's own spin,
+        where c sums the damping of the joints at the link's two ends: a light link between two
+        strongly damped joints (the abdomen, between waist and chest) would swing back further
+        than it came.  Such a link gets added rotational inertia (as MuJoCo's joint armature)
+        until that share is at most `physics.damping_share`; its mass, shape and the PD gains stay."""
+        ph, cr, dt = self.physics, self.creature, self.config.physics.dt
         for link, value in damping.items():
-            self.physics.changeDynamics(self.creature.body_id, link, jointDamping=value)
+            ph.changeDynamics(cr.body_id, link, jointDamping=value)
+        ends = dict.fromkeys(range(len(cr.link_parent)), 0.0)
+        for link, value in damping.items():
+            ends[link] += value
+            parent = int(cr.link_parent[link])
+            if parent >= 0:
+                ends[parent] += value
+        share = self.config.physics.damping_share
+        for link, c in ends.items():
+            least = dt * c / share
+            inertia = cr.link_inertia[link]
+            if float(np.min(inertia)) < least:
+                ph.changeDynamics(cr.body_id, link, localInertiaDiagonal=[max(float(i), least) for i in inertia])
 
     def set_joint_limits(self, spec: LimitSpec) -> None:
         """Hold every body joint within its limits from now on: the hinges get pybullet's own
