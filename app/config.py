@@ -182,6 +182,7 @@ class ReachConfig:
     gesture_reach: float = field(default=0.58, metadata=rule(0.0, 10.0))
     gesture_open_time: float = field(default=0.6, metadata=rule(0.01, 10.0))
     gesture_lean_deg: float = field(default=0.0, metadata=rule(0.0, 30.0))
+    arc_height: float = field(default=0.0, metadata=rule(0.0, 0.5))
 
 
 @dataclass(frozen=True)
@@ -193,6 +194,11 @@ class IKConfig:
     null_space_gain: float = field(metadata=rule(0.0, 100.0))
     task_gain: float = field(metadata=rule(0.0, 1000.0))
     max_lead_deg: float = field(metadata=rule(0.0, 180.0))
+    trunk_weight: float = field(default=0.3, metadata=rule(0.0, 10.0))
+    trunk_twist_weight: float = field(default=0.3, metadata=rule(0.0, 10.0))
+    edge_clearance: float = field(default=0.0, metadata=rule(0.0, 0.5))
+    edge_band: float = field(default=0.0, metadata=rule(0.0, 0.5))
+    edge_gain: float = field(default=0.0, metadata=rule(0.0, 100.0))
 
 
 @dataclass(frozen=True)

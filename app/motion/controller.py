@@ -16,6 +16,7 @@ import numpy as np
 
 from app.config import Config
 from app.mind import Decision
+from app.motion.clearance import EdgeClearance
 from app.motion.gaze import Gaze, GazeCommand
 from app.motion.grasp import Handling
 from app.motion.idle import Idle
@@ -27,8 +28,6 @@ from app.world.body import Creature
 from app.world.limits import LimitSpec
 from app.world.state import WorldState
 
-#: IK weight of the trunk joints relative to the arm's: the trunk helps only a little.
-TRUNK_WEIGHT = 0.3
 ARM_PARTS = ("upper_arm", "lower_arm", "hand")
 TRUNK_PARTS = ("abdomen", "chest")
 HEAD_PARTS = ("neck", "head")
@@ -90,6 +89,7 @@ class BodyController:
         #: `idle.breath_rate` are for other code (a startle) to use.
         self.idle = Idle(config.idle, self.dt, rng if rng is not None else np.random.default_rng(config.seed))
         self.reach = Reach(creature, config.reach)
+        self.edge = EdgeClearance(creature, config.scene, config.ik)
         self.body_joints = [j for j in creature.joints if j.kind != "eye"]
         self.ball = [j for j in self.body_joints if j.kind == "ball"]
         self.hinge = [j for j in self.body_joints if j.kind == "hinge"]
@@ -143,9 +143,18 @@ class BodyController:
         return mask
 
     def _weights(self, hand: str) -> np.ndarray:
-        arm = self._mask(lambda n: _group(n) in ARM_PARTS and n.endswith(hand))
-        trunk = self._mask(lambda n: _group(n) in TRUNK_PARTS)
-        return arm + TRUNK_WEIGHT * trunk
+        """IK column weights (D,) of a reaching palm: its arm's DOFs 1, the trunk's bend
+        `ik.trunk_weight`, the trunk's turn about its long axis (its twist axis) `ik.trunk_twist_weight`."""
+        ik = self.config.ik
+        weights = self._mask(lambda n: _group(n) in ARM_PARTS and n.endswith(hand))
+        twist_axis = {p.name: np.asarray(p.twist_axis, dtype=float) for p in self.creature.parts}
+        for j in self.body_joints:
+            if _group(j.name) in TRUNK_PARTS:
+                along = twist_axis[j.name] / np.linalg.norm(twist_axis[j.name])
+                for k, axis in enumerate(j.axes):
+                    share = float(np.dot(axis, along)) ** 2  # 1 for the DOF about the long axis, 0 across
+                    weights[j.dof.start + k] = ik.trunk_weight + share * (ik.trunk_twist_weight - ik.trunk_weight)
+        return weights
 
     def _gains(self) -> tuple[np.ndarray, np.ndarray]:
         """PD gains per DOF: each DOF's rest inertia about its own axis (subtree as one rigid
@@ -190,12 +199,27 @@ class BodyController:
         self._posture = (idle.breath, idle.sway)
         reaching = self.reach.update(t, state, decision.target if decision.reach else None,
                                      decision.target_size)
+        # The hands on their way to what it reaches for (or held out towards it): the ones whose
+        # forearm swings forward over the table's edge.  Hands resting, carrying or led are left be.
+        outward = tuple(h for h in reaching if handling is None or h not in handling.goals)
         if handling is not None and handling.goals:
             reaching = {**reaching, **handling.goals}
         palms = self.reach.palms(state)
 
         rows: list[np.ndarray] = []
         errors: list[np.ndarray] = []
+        # A reaching arm's segments near the table's edge are lifted over it by the arm's own joints
+        # (app/motion/clearance.py); while one is, its palm moves by its arm alone too, faded with the
+        # lift: a palm free to use the trunk would lean it in, carrying the forearm back onto the edge
+        # or twisting the trunk.
+        edge = self.edge.rows(state, outward)
+        lifting = {h: max((w for e, w in zip(edge.hands, edge.weight, strict=True) if e == h), default=0.0)
+                   for h in ("left", "right")}
+        if len(edge.rows):
+            lin, _ = jacobian(state, self.table, edge.rows, edge.points, axes, origins)
+            masks = np.asarray([self.arm_only[h] for h in edge.hands])
+            rows.append(edge.weight[:, None] * np.einsum("pi,pid->pd", edge.away, lin) * masks)
+            errors.append(edge.weight * edge.speed)
         if reaching:
             hand_rows = np.asarray([self.reach.palm_rows[h] for h in reaching])
             points = np.asarray([palms[h] for h in reaching])
@@ -205,7 +229,9 @@ class BodyController:
                 # A palm carrying something, or held out towards what it cannot reach, moves by its
                 # arm alone (a held-out hand would otherwise bend the trunk further and further).
                 carried = (handling is not None and hand in handling.goals) or hand in self.reach.gesturing
-                rows.append(lin[k] * (self.arm_only[hand] if carried else self.arm_weight[hand]))
+                alone = 1.0 if carried else lifting[hand]
+                weights = self.arm_only[hand] * alone + self.arm_weight[hand] * (1.0 - alone)
+                rows.append(lin[k] * weights)
                 errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
         if gaze.head_omega is not None:
             _, rot = jacobian(state, self.table, np.asarray([self.head_row]),

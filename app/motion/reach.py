@@ -1,7 +1,8 @@
 """Reaching movement controller: minimum-jerk paths of the palms towards the focus.
 
 The nearer hand reaches (both when the target is near the midline).  A path is planned
-from the palm's current position to a point `grasp_offset` short of the target, clamped to
+from the palm's current position (arcing up by `arc_height` at mid-movement, over the table's
+edge and down onto what it takes) to a point `grasp_offset` short of the target, clamped to
 the arm's length; a target farther than the arm's length plus `lean_distance` is not reached
 for at all; it is re-planned from the current state when the target moves by more
 than `replan_distance`, and not while the target moves faster than `wait_speed`.
@@ -34,13 +35,15 @@ REPLAN_FROM_PALM = 0.05
 
 @dataclass
 class Plan:
-    """One hand's minimum-jerk path."""
+    """One hand's minimum-jerk path, raised by `arc` (m) at mid-movement (4 f (1 - f) of it at
+    fraction f of the way: up with no jolt at either end)."""
 
     start: np.ndarray
     delta: np.ndarray
     t0: float
     duration: float
     aim: np.ndarray
+    arc: float = 0.0
 
     def done(self, t: float) -> bool:
         """Whether the path has been run to its end."""
@@ -49,7 +52,12 @@ class Plan:
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """Desired palm position and velocity (3,) at time t."""
         fraction, rate = min_jerk((t - self.t0) / self.duration)
-        return self.start + self.delta * fraction, self.delta * rate / self.duration
+        position = self.start + self.delta * fraction
+        velocity = self.delta * rate / self.duration
+        if self.arc:
+            position[2] += self.arc * 4.0 * fraction * (1.0 - fraction)
+            velocity[2] += self.arc * 4.0 * (1.0 - 2.0 * fraction) * rate / self.duration
+        return position, velocity
 
 
 class Reach:
@@ -149,7 +157,7 @@ class Reach:
         return (self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))) / self.speed
 
     def _plan(self, start: np.ndarray, aim: np.ndarray, t: float) -> Plan:
-        return Plan(start.copy(), aim - start, t, self._duration(aim - start), aim)
+        return Plan(start.copy(), aim - start, t, self._duration(aim - start), aim, self.config.arc_height)
 
     def _aim(self, shoulder: np.ndarray, target: np.ndarray, size: float) -> np.ndarray:
         """The point the palm goes to: short of the target's surface, within the arm's length."""
