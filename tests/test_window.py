@@ -90,6 +90,21 @@ def test_frames_show_creature_and_overlay(app) -> None:
     assert panel_mask(plain[10:60, 15:120]).mean() < 0.05
 
 
+def test_a_screenshot_notes_the_simulated_time_it_shows(app, tmp_path: Path) -> None:
+    """An F12 screenshot's PNG says which simulated moment it shows (a test of a loaded window
+    waits on that, not on the wall clock), and the frame reads back whole."""
+    from app.render.offscreen import png_notes
+    from app.window.app import SIM_TIME_NOTE
+
+    for _ in range(30):
+        app.runtime.tick()
+    path = app.screenshot(tmp_path / "frame.png")
+    assert float(png_notes(path)[SIM_TIME_NOTE]) == pytest.approx(app.runtime.snapshot.state.t, abs=1e-3)
+    assert app.runtime.snapshot.state.t == pytest.approx(0.6)
+    img = read_png(path)
+    assert img.shape == (SIZE[1], SIZE[0], 3) and creature_mask(img).mean() > 0.02
+
+
 def test_mouse_moves_the_hand_under_the_cursor(app) -> None:
     """Moving the mouse puts the hand's target on the ray through the cursor; the wheel pushes it
     away from the viewer; ticks pass it to the world."""

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import struct
 import zlib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -115,8 +116,9 @@ def render_png(state: WorldState, creature: Creature, config: Config, path: str 
     return write_png(path, image)
 
 
-def write_png(path: str | Path, image: np.ndarray) -> Path:
-    """Write an RGB image (height, width, 3) uint8 as an 8-bit PNG (stdlib zlib only)."""
+def write_png(path: str | Path, image: np.ndarray, notes: Mapping[str, str] | None = None) -> Path:
+    """Write an RGB image (height, width, 3) uint8 as an 8-bit PNG (stdlib zlib only), with
+    `notes` as tEXt chunks (Latin-1 keyword -> text; e.g. the simulated time a window's frame shows)."""
     img = np.ascontiguousarray(image, dtype=np.uint8)
     height, width = img.shape[:2]
     raw = np.hstack([np.zeros((height, 1), np.uint8), img.reshape(height, width * 3)]).tobytes()
@@ -126,11 +128,29 @@ def write_png(path: str | Path, image: np.ndarray) -> Path:
         return struct.pack(">I", len(body)) + kind + body + struct.pack(">I", crc)
 
     header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
-    data = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(raw, 6))
+    text = b"".join(chunk(b"tEXt", key.encode("latin-1") + b"\0" + value.encode("latin-1"))
+                    for key, value in (notes or {}).items())
+    data = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + text + chunk(b"IDAT", zlib.compress(raw, 6))
             + chunk(b"IEND", b""))
     out = Path(path)
     out.write_bytes(data)
     return out
+
+
+def png_notes(path: str | Path) -> dict[str, str]:
+    """The tEXt chunks of a PNG (keyword -> text), as `write_png` writes its notes."""
+    data = Path(path).read_bytes()
+    if data[:8] != b"\x89PNG\r\n\x1a\n":
+        raise ValueError(f"{path} is not a PNG")
+    notes, pos = {}, 8
+    while pos + 8 <= len(data):
+        (length,) = struct.unpack(">I", data[pos:pos + 4])
+        kind, body = data[pos + 4:pos + 8], data[pos + 8:pos + 8 + length]
+        pos += 12 + length
+        if kind == b"tEXt" and b"\0" in body:
+            key, value = body.split(b"\0", 1)
+            notes[key.decode("latin-1")] = value.decode("latin-1")
+    return notes
 
 
 def read_png(path: str | Path) -> np.ndarray:

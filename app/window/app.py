@@ -50,6 +50,9 @@ from app.world.scene import Pick
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
 SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
+#: The PNG note (tEXt keyword) of an F12 screenshot giving the simulated time it shows, in seconds:
+#: screenshots can be matched with a session's log, and a test can wait on simulated time.
+SIM_TIME_NOTE = "Simulated time"
 #: Shown to visitors in the exhibit view when nobody has moved the mouse for HINT_AFTER_S.
 HINT = "Move the mouse: the blue hand is yours. Press on an apple to take it."
 HINT_AFTER_S = 20.0
@@ -412,7 +415,8 @@ class ExhibitApp:
             self._shots += 1
             path = folder / f"vcreature-{self._shots:03d}.png"
         self.draw(1 / 60)
-        out = write_png(path, self.window.read_pixels())
+        t = self.sim.snapshot.state.t
+        out = write_png(path, self.window.read_pixels(), {SIM_TIME_NOTE: f"{t:.3f}"})
         print(f"screenshot: {out}", flush=True)
         return out
 
