@@ -14,17 +14,22 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-import pytest
 
 from app.config import load_config
 from app.render.camera import exhibit_camera
-from app.render.offscreen import read_png
+from app.render.offscreen import png_notes, read_png
+from app.window.app import SIM_TIME_NOTE
 from tests.test_window import ROOT, wait_for_file, wait_for_window, xdo
 
 SIZE = (960, 540)
 #: Where the cursor waits before each attempt, relative to the apple as seen (px): from the
 #: image's left, right, above, below (nearer the viewer) and above-left.
 SIDES = ((-170, 0), (170, 0), (0, -130), (0, 110), (-120, -100))
+#: Simulated seconds over which frames must agree for an apple to count as at rest.
+SETTLE_S = 1.5
+#: Wall seconds any one wait may take at most: only a window that has stopped simulating (hung)
+#: reaches it; a loaded machine's slow frames are waited for in simulated time.
+WALL_GUARD_S = 300.0
 
 
 def apple_mask(img: np.ndarray, label: str) -> np.ndarray:
@@ -82,46 +87,56 @@ class Visitor:
     def key(self, name: str) -> None:
         xdo(self.display, "key", "--window", self.window, name)
 
-    def look(self) -> np.ndarray:
-        """The frame now (F12)."""
+    def look(self) -> tuple[np.ndarray, float]:
+        """The frame now (F12) and the simulated time it shows (s, from the PNG's note)."""
         self.key("F12")
         self.count += 1
         path = wait_for_file(self.shots, self.count, timeout=60.0)[-1]  # a loaded machine draws slowly
         for _ in range(50):  # the window may still be writing it
             try:
-                return read_png(path)
-            except (zlib.error, ValueError, OSError):
+                return read_png(path), float(png_notes(path)[SIM_TIME_NOTE])
+            except (zlib.error, ValueError, OSError, KeyError):
                 time.sleep(0.1)
-        return read_png(path)
+        return read_png(path), float(png_notes(path)[SIM_TIME_NOTE])
 
-    def settled(self, label: str, timeout: float = 40.0) -> tuple[float, float] | None:
-        """Where the apple is seen once frames over a second and a half agree (it has stopped rolling
-        or falling; a loaded machine runs the simulation slower than the wall clock, and a frame
-        or two may show no new simulated time)."""
+    def settled(self, label: str, within: float = 30.0) -> tuple[float, float] | None:
+        """Where the apple is seen once the frames over the last SETTLE_S simulated seconds (at
+        least three) agree: it has stopped rolling or falling; after `within` simulated seconds,
+        where it is seen then.  Simulated time, not the wall clock: a loaded machine runs the
+        simulation at a fifth of real time or less, and draws a frame a second or two apart."""
         seen: list[tuple[float, tuple[float, float] | None]] = []
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            seen.append((time.monotonic(), seen_at(self.look(), label)))
-            recent = [at for t, at in seen if t >= seen[-1][0] - 1.5]
-            if seen[-1][0] - seen[0][0] >= 1.5 and len(recent) >= 3:
-                if all(at is None for at in recent):
+        guard = time.monotonic() + WALL_GUARD_S
+        while time.monotonic() < guard:
+            img, t = self.look()
+            seen.append((t, seen_at(img, label)))
+            before = [s for s, _ in seen if s <= t - SETTLE_S]
+            if before:
+                recent = [at for s, at in seen if s >= before[-1]]
+                if len(recent) >= 3 and all(at is None for at in recent):
                     return None
-                if all(at is not None for at in recent) and \
+                if len(recent) >= 3 and all(at is not None for at in recent) and \
                         max(np.hypot(a[0] - recent[-1][0], a[1] - recent[-1][1]) for a in recent) < 4.0:
                     return recent[-1]
-            time.sleep(0.3)
-        return seen[-1][1]
+            if t - seen[0][0] > within:
+                return seen[-1][1]
+            time.sleep(0.2)
+        raise AssertionError(f"the window showed {seen[-1][0] - seen[0][0]:.1f} simulated s in {WALL_GUARD_S} s")
 
     def until_seen(self, label: str, test: Callable[[tuple[float, float]], bool],
-                   timeout: float = 30.0) -> bool:
-        """Whether a frame within `timeout` s shows the apple where `test` says."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            at = seen_at(self.look(), label)
+                   within: float = 4.0) -> bool:
+        """Whether a frame within `within` simulated seconds shows the apple where `test` says."""
+        first: float | None = None
+        guard = time.monotonic() + WALL_GUARD_S
+        while time.monotonic() < guard:
+            img, t = self.look()
+            at = seen_at(img, label)
             if at is not None and test(at):
                 return True
+            first = t if first is None else first
+            if t - first > within:
+                return False
             time.sleep(0.2)
-        return False
+        raise AssertionError(f"the window showed too little simulated time in {WALL_GUARD_S} s")
 
 
 def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
@@ -138,7 +153,7 @@ def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
     visitor.button(True)
     up = (at[0], at[1] - 90)
     visitor.glide(at, up, 6, 0.05)
-    lifted = visitor.until_seen(label, lambda now: now[1] < at[1] - 40, timeout=12.0)
+    lifted = visitor.until_seen(label, lambda now: now[1] < at[1] - 40)
     if lifted:
         visitor.glide(up, (at[0], at[1] - 8), 6, 0.05)
         visitor.until_seen(label, lambda now: now[1] > at[1] - 25)  # down on the table again
@@ -159,7 +174,6 @@ t_touch = 1000.0
 """
 
 
-@pytest.mark.xfail(reason="open: on the merged build a press takes the apple (it is outlined as held) but the drag up lifts it about 20 px, not the 40 px the test asks; under investigation", strict=False)  # noqa: E501
 def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
     """Five presses on each apple from five sides lift it at least four times; a short swing
     throws the green apple over 25 cm from where the swing began (so at least 20 cm beyond where it
@@ -192,7 +206,7 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
         # R: both apples glide home.
         visitor.key("r")
         starts = {label: start_pixel(label) for label in homes}
-        back = {label: visitor.until_seen(label, lambda now, h=home: np.hypot(*np.subtract(now, h)) < 8)
+        back = {label: visitor.until_seen(label, lambda now, h=home: np.hypot(*np.subtract(now, h)) < 8, within=10.0)
                 for label, home in starts.items()}
     finally:
         proc.send_signal(signal.SIGTERM)
