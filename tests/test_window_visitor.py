@@ -176,8 +176,8 @@ t_touch = 1000.0
 
 def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
     """Five presses on each apple from five sides lift it at least four times; a short swing
-    throws the green apple over 25 cm from where the swing began (so at least 20 cm beyond where it
-    was let go); R puts both apples back where the scene started them."""
+    throws the green apple over 25 cm from where the swing began and 20 cm beyond where it was
+    let go; R puts both apples back where the scene started them."""
     shots = tmp_path / "shots"
     env = {**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(ROOT), "VCREATURE_SCREENSHOT_DIR": str(shots)}
     profile = tmp_path / "visitor.toml"
@@ -190,16 +190,20 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
         visitor = Visitor(xvfb, wait_for_window(xvfb, "vcreature", proc, timeout=120.0), shots)
         homes = {label: visitor.settled(label) for label in ("redapple", "greenapple")}
         lifts = {label: [attempt(visitor, label, side) for side in SIDES] for label in homes}
-        # The throw: take the green apple, lift it, then a short quick swing to the right (8 cm),
-        # letting go while moving.  A drop lands within about 10 cm of where the swing began.
+        # The throw: take the green apple, lift it, carry it to the middle of the table, then a
+        # short quick swing back to the left (8 cm), letting go while moving: out over the free
+        # table, not into the red apple on the right (which stopped it 22 cm on).  A drop lands
+        # within about 10 cm of where the swing began.
         at = visitor.settled("greenapple")
         grasped = on_table(at)
         visitor.glide((at[0] - 150, at[1]), at, 4, 0.05)
         visitor.button(True)
         visitor.glide(at, (at[0], at[1] - 60), 4, 0.05)
         assert visitor.until_seen("greenapple", lambda now: now[1] < at[1] - 30), "the green apple was not taken"
+        middle = (at[0] + 110, at[1] - 60)
+        visitor.glide((at[0], at[1] - 60), middle, 4, 0.05)
         carried = visitor.settled("greenapple")
-        visitor.glide((at[0], at[1] - 60), (at[0] + 70, at[1] - 60), 4, 0.02)
+        visitor.glide(middle, (middle[0] - 70, middle[1]), 4, 0.02)
         visitor.button(False)
         time.sleep(0.5)
         landed = visitor.settled("greenapple")
@@ -230,4 +234,8 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
     swing = origin + d * float((grasped - origin) @ forward) / float(d @ forward)
     travel = float(np.linalg.norm((on_table(landed) - swing)[:2]))
     assert travel >= 0.25, f"the throw took the apple {travel:.2f} m from where the swing began"
+    origin, d = camera.ray((carried[0] - 70, carried[1]), SIZE)  # where the swing ended: let go
+    let_go = origin + d * float((grasped - origin) @ forward) / float(d @ forward)
+    beyond = float(np.linalg.norm((on_table(landed) - let_go)[:2]))
+    assert beyond >= 0.20, f"the throw landed the apple {beyond:.2f} m from where it was let go"
     assert all(back.values()), f"R did not bring the apples home: {back}"
