@@ -11,6 +11,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import time
 
@@ -87,18 +88,28 @@ def senses_share(n_objects: int = 200, profile: str | None = None) -> float:
     return float(np.median(samples)) / config.physics.control_dt
 
 
-def main() -> None:
-    """Print the figures with their targets (the loop figures are medians of three runs)."""
+def main(argv: list[str] | None = None) -> None:
+    """Print the figures with their targets (the loop figures are medians of three runs);
+    `--only objects` measures just the 200-object figures (a few seconds, not minutes)."""
+    parser = argparse.ArgumentParser(prog="python -m app.entry.bench", description=__doc__.splitlines()[0])
+    parser.add_argument("--only", choices=("loop", "objects"), default=None,
+                        help="measure only the full loop's figures or only the 200-object ones")
+    args = parser.parse_args(argv)
     cores = os.sched_getaffinity(0)
     os.sched_setaffinity(0, {min(cores)})  # the figures are for one core
-    runs = [full_loop(5.0) for _ in range(3)]
-    rtf = float(np.median([r for r, _ in runs]))
-    overhead = float(np.median([o for _, o in runs]))
-    paper_share = senses_share(profile="paper")
-    share = senses_share()
+    if args.only != "objects":
+        runs = [full_loop(5.0) for _ in range(3)]
+        rtf = float(np.median([r for r, _ in runs]))
+        overhead = float(np.median([o for _, o in runs]))
+    if args.only != "loop":
+        paper_share = senses_share(profile="paper")
+        share = senses_share()
     os.sched_setaffinity(0, cores)
-    print(f"full headless loop real-time factor: {rtf:6.2f}x   (target >= 2x)")
-    print(f"non-step cost / bare step:           {overhead:6.3f}    (target <= 0.35)")
+    if args.only != "objects":
+        print(f"full headless loop real-time factor: {rtf:6.2f}x   (target >= 2x)")
+        print(f"non-step cost / bare step:           {overhead:6.3f}    (target <= 0.35)")
+    if args.only == "loop":
+        return
     print(f"senses+attention+AI, 200 objects:    {100 * paper_share:6.2f}% of a control period (paper.toml)")
     print(f"  with vision rays and memory:       {100 * share:6.2f}% of a control period (target <= 10%)")
 
