@@ -8,10 +8,14 @@ with this client's id bound, so code reads like pybullet's own documentation.
 from __future__ import annotations
 
 import functools
+import itertools
 import os
 import sys
+from collections.abc import Sequence
 from types import ModuleType
 from typing import Any
+
+import numpy as np
 
 
 def _quiet_import() -> ModuleType:
@@ -60,6 +64,15 @@ class Physics:
             function = functools.partial(function, physicsClientId=self.__dict__["client"])
         self.__dict__[name] = function
         return function
+
+    def base_states(self, body_ids: Sequence[int]) -> np.ndarray:
+        """Position (3), orientation (4, x y z w), velocity (3) and spin (3) of each body's base,
+        (N, 13).  Read every control tick for every object, so written for speed: pybullet's
+        own functions with the client's id passed by position, one array made from all."""
+        pose, move, client = pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity, self.client
+        rows = [(*pose(body, client), *move(body, client)) for body in body_ids]
+        flat = itertools.chain.from_iterable(itertools.chain.from_iterable(rows))
+        return np.fromiter(flat, dtype=float, count=13 * len(rows)).reshape(len(rows), 13)
 
     def step(self) -> None:
         """Advance the simulation by one fixed step of `dt` seconds."""

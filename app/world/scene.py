@@ -116,6 +116,19 @@ class Thing:
     shape: Shape
 
 
+@dataclass(frozen=True)
+class Listing:
+    """What `read_state` reports of the objects that stays while they stay the same (the same
+    `Thing`s in the same order): names, labels, body_ids, radius (N,), shapes (N,)."""
+
+    things: list[Thing]
+    names: tuple[str, ...]
+    labels: tuple[str, ...]
+    body_ids: list[int]
+    radius: np.ndarray
+    shapes: tuple[Shape, ...]
+
+
 class World:
     """Builds the scene in a `Physics` and is the only writer of its bodies."""
 
@@ -125,6 +138,7 @@ class World:
         self.config = config
         scene = config.scene
         self._things: list[Thing] = []
+        self._listed: Listing | None = None  # the objects' fixed columns (see `_listing`)
         self._by_name: dict[str, Thing] = {}
         self._by_id: dict[int, Thing] = {}
         self.creature: Creature = build_creature(physics, body)
@@ -892,19 +906,25 @@ class World:
                                              self._torque_mode, forces=forces)
 
     # -- per control tick ------------------------------------------------------------------
+    def _listing(self) -> Listing:
+        """The objects' fixed columns, made again only when an object comes, goes or changes."""
+        things = self._things
+        listing = self._listed
+        if listing is None or listing.things != things:
+            listing = self._listed = Listing(
+                list(things), tuple(th.name for th in things), tuple(th.label for th in things),
+                [th.body_id for th in things], np.asarray([th.radius for th in things], dtype=float),
+                tuple(th.shape for th in things))
+        return listing
+
     def read_state(self, t: float, step: int) -> WorldState:
         """Everything senses, motion and rendering need, read from the simulation once."""
         ph = self.physics
         cr = self.creature
-        things = self._things
-        n = len(things)
-        get_pose, get_velocity = ph.getBasePositionAndOrientation, ph.getBaseVelocity
-        poses = [get_pose(thing.body_id) for thing in things]
-        moves = [get_velocity(thing.body_id) for thing in things]
-        pos = np.array([p for p, _ in poses], dtype=float).reshape(n, 3)
-        orn = np.array([o for _, o in poses], dtype=float).reshape(n, 4)
-        vel = np.array([v for v, _ in moves], dtype=float).reshape(n, 3)
-        ang = np.array([w for _, w in moves], dtype=float).reshape(n, 3)
+        listing = self._listing()
+        bases = ph.base_states(listing.body_ids)
+        pos, orn = bases[:, 0:3].copy(), bases[:, 3:7].copy()
+        vel, ang = bases[:, 7:10].copy(), bases[:, 10:13].copy()
         nl = len(cr.link_parent)
         links = ph.getLinkStates(cr.body_id, list(range(nl)), computeLinkVelocity=1,
                                  computeForwardKinematics=1)
@@ -941,10 +961,9 @@ class World:
         events, self._events = tuple(self._events), []
         return WorldState(
             t=t, step=step,
-            names=tuple(th.name for th in things), labels=tuple(th.label for th in things),
+            names=listing.names, labels=listing.labels,
             obj_pos=pos, obj_orn=orn, obj_vel=vel, obj_angvel=ang,
-            obj_radius=np.asarray([th.radius for th in things]),
-            obj_shapes=tuple(th.shape for th in things),
+            obj_radius=listing.radius.copy(), obj_shapes=listing.shapes,
             link_com=com, frame_pos=frame, frame_rot=quat_to_matrix(quat),
             lin_vel=lin, ang_vel=angv,
             ball_q=np.asarray([s[0] for s in ball]), ball_w=np.asarray([s[1] for s in ball]),
