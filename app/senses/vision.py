@@ -88,10 +88,11 @@ def in_view(state: WorldState, eyes: Eyes, config: VisionConfig) -> np.ndarray:
 
 
 def _percept(state: WorldState, eyes: Eyes, rows: np.ndarray, visible: np.ndarray | None) -> VisualPercept:
+    index = rows.tolist()  # plain ints index a tuple faster than numpy's
     return VisualPercept(
         eyes=eyes,
-        names=tuple(state.names[i] for i in rows),
-        labels=tuple(state.labels[i] for i in rows),
+        names=tuple(map(state.names.__getitem__, index)),
+        labels=tuple(map(state.labels.__getitem__, index)),
         pos=state.obj_pos[rows], orn=state.obj_orn[rows],
         vel=state.obj_vel[rows], angvel=state.obj_angvel[rows], radius=state.obj_radius[rows],
         visible=visible,
@@ -141,8 +142,32 @@ class Vision:
         self.creature = creature
         self.config = config
         self.sight = sight
-        self._answers: dict[str, np.ndarray] = {}  # name -> (2 * ray_points,) latest answers
+        # The latest answers per object row of the last state, (N, 2 * ray_points), for the
+        # rows in view then (`_has`, (N,)); `_rows_of` those rows' names, so that a change of
+        # the world's objects carries each body's answers over by name.
+        self._names: tuple[str, ...] = ()
+        self._answers = np.ones((0, 0), dtype=bool)
+        self._has = np.zeros(0, dtype=bool)
         self._cursor = 0
+
+    def _known(self, state: WorldState, rows: np.ndarray, per_body: int) -> np.ndarray:
+        """The latest answers (K, per_body) of the bodies in view, rows (K,), all True for a
+        body not in view at the last tick (not tested yet counts as seen)."""
+        answers, has = self._answers, self._has
+        if state.names != self._names and len(self._names):  # an object came or went: by name
+            where = {n: i for i, n in enumerate(state.names)}
+            old = [(i, where[n]) for i, n in enumerate(self._names) if has[i] and n in where]
+            moved = np.ones((len(state.names), answers.shape[1]), dtype=bool)
+            now = np.zeros(len(state.names), dtype=bool)
+            if old:
+                before, after = np.array(old).T
+                moved[after], now[after] = answers[before], True
+            answers, has = moved, now
+        if answers.shape[1] != per_body or len(has) != len(state.names):  # ray_points changed
+            return np.ones((len(rows), per_body), dtype=bool)
+        known = answers[rows]
+        known[~has[rows]] = True
+        return known
 
     def see(self, state: WorldState) -> VisualPercept:
         """The bodies in view that some line of sight from either eye reaches."""
@@ -153,19 +178,13 @@ class Vision:
         rows = in_view(state, eyes, config)
         count = config.ray_points
         per_body = 2 * count
-        names = [state.names[i] for i in rows]
         total = len(rows) * per_body
         if total <= config.max_rays:
             chosen = np.arange(total)
         else:
             chosen = (self._cursor + np.arange(config.max_rays)) % total
             self._cursor = int((self._cursor + config.max_rays) % total)
-        answers = np.ones((len(names), per_body), dtype=bool)  # a body not tested yet counts as seen
-        known = self._answers
-        for k, n in enumerate(names):
-            row = known.get(n)
-            if row is not None:
-                answers[k] = row
+        answers = self._known(state, rows, per_body)
         body, sample = np.divmod(chosen, per_body)
         if len(chosen):
             # Sample points only for the bodies tested this tick (a few of 200 in a crowd).
@@ -174,9 +193,14 @@ class Vision:
             ends = np.concatenate([sample_points(centre, radius, eye, count) for eye in eyes.each_position],
                                   axis=1)                                        # (T, 2*count, 3)
             starts = np.repeat(eyes.each_position, count, axis=0)                # (2*count, 3)
+            names = state.names
             answers[body, sample] = self.sight.reaches(
-                starts[sample], ends[local, sample], [names[b] for b in body])
-        self._answers = {n: answers[k] for k, n in enumerate(names)}
-        fraction = answers.mean(axis=1) if names else np.zeros(0)
+                starts[sample], ends[local, sample], [names[i] for i in rows[body].tolist()])
+        self._names = state.names
+        self._answers = np.ones((len(state.names), per_body), dtype=bool)
+        self._answers[rows] = answers
+        self._has = np.zeros(len(state.names), dtype=bool)
+        self._has[rows] = True
+        fraction = answers.mean(axis=1) if len(rows) else np.zeros(0)
         seen = fraction > 0.0
         return _percept(state, eyes, rows[seen], fraction[seen])
