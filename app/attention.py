@@ -94,6 +94,23 @@ def optical_flow(pos: np.ndarray, vel: np.ndarray, angvel: np.ndarray, eyes: np.
     return config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin
 
 
+def key_row(key: tuple[str, str, str], seen: tuple[str, ...], touch: TouchPercept,
+            recalled: tuple[str, ...]) -> int:
+    """Row of the item with identity `key` (kind, name, part) among the seen, then the touch,
+    then the remembered items (-1: none), found without building every item's key."""
+    kind, name, part = key
+    if kind == VISUAL and not part:
+        return seen.index(name) if name in seen else -1
+    if kind == TOUCH:
+        for i, (other, touched) in enumerate(zip(touch.others, touch.parts, strict=True)):
+            if other == name and touched == part:
+                return len(seen) + i
+        return -1
+    if kind == MEMORY and not part:
+        return len(seen) + len(touch.others) + recalled.index(name) if name in recalled else -1
+    return -1
+
+
 def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
            interests: Mapping[str, float],
            previous: tuple[str, str, str] | None = None) -> AttentionState:
@@ -114,11 +131,10 @@ def attend(visual: VisualPercept, touch: TouchPercept, config: AttentionConfig,
     if len(names):
         score = a_bot + a_top
         if previous is not None:
-            for i in range(len(names)):
-                if (kinds[i], names[i], parts[i]) == previous:
-                    score = score.copy()
-                    score[i] += config.focus_hysteresis
-                    break
+            i = key_row(previous, visual.names, touch, ())
+            if i >= 0:
+                score = score.copy()
+                score[i] += config.focus_hysteresis
         focus = int(np.argmax(score))
     visible = np.concatenate([visual.fraction, np.ones(len(touch.others))])
     return AttentionState(names, kinds, parts, labels, a_bot, a_top, target, size, focus, visible)
@@ -161,7 +177,7 @@ class Attention:
         self.config, self.memory_config = config, memory
         self.memory = WorkingMemory(memory, scene)
         self.previous: tuple[str, str, str] | None = None
-        self.familiar: dict[str, float] = {}
+        self._familiar = np.zeros(0)  # familiarity per memory row, (N,) (0 for one never attended)
         self.left_at: dict[str, float] = {}
         self._felt_at: dict[str, float] = {}       # toucher -> when it was last felt (news only)
         self._contact_since: dict[str, float] = {}  # toucher -> when its present bout of touching began
@@ -178,6 +194,11 @@ class Attention:
         self.config, self.memory_config = config, memory
         self.memory.config = memory
 
+    def familiarity(self, name: str) -> float:
+        """How familiar the named object is, 0 new ... 1 fully habituated."""
+        row = self.memory.row.get(name)
+        return float(self._familiar[row]) if row is not None and row < len(self._familiar) else 0.0
+
     def update(self, t: float, visual: VisualPercept, touch: TouchPercept,
                interests: Mapping[str, float]) -> AttentionState:
         """Score every item at time t and pick the focus."""
@@ -190,6 +211,11 @@ class Attention:
         self._t = t
         surprise_v, novelty_v = self.memory.observe(t, visual, touch)
         recall = self.memory.recall(t)
+        memory = self.memory
+        familiar = self._familiar
+        if len(familiar) < len(memory.names):  # objects sensed for the first time: not familiar
+            familiar = self._familiar = np.concatenate([familiar, np.zeros(len(memory.names) - len(familiar))])
+        rows = np.concatenate([memory.rows_of(visual.names), memory.rows_of(touch.others), recall.rows])
         names = visual.names + touch.others + recall.names
         nv, nt, nm = len(visual.names), len(touch.others), len(recall.names)
         kinds = (VISUAL,) * nv + (TOUCH,) * nt + (MEMORY,) * nm
@@ -215,8 +241,8 @@ class Attention:
         self._felt_at.update({o: t for o in felt})
         own = np.asarray([self._own_bout.get(o, False) for o in touch.others], dtype=bool)
         new_touch = {o for o in begun if not self._own_bout[o]}
-        for name in new_touch:
-            self.familiar[name] = 0.0  # a change makes an object new again: a touch not there before
+        if new_touch:  # a change makes an object new again: a touch not there before
+            familiar[memory.rows_of(tuple(new_touch))] = 0.0
         # Touch adapts: a resting touch (a paw lying on an apple, a hand it holds) presses on and
         # stops drawing the eyes by its pressure within about `touch_adapt` s; a push goes on pulling.
         bout = np.asarray([t - self._contact_since.get(o, t) for o in touch.others])
@@ -230,13 +256,11 @@ class Attention:
         extra = np.concatenate([config.k_U * surprise_v + mc.novelty * novelty_v,
                                 np.zeros(nt + nm)])
         top[nv + nt:] *= recall.weight
-        for k, name in enumerate(visual.names):  # a surprise makes an object new again
-            if surprise_v[k] > mc.change_surprise:
-                self.familiar[name] = 0.0
+        familiar[rows[:nv][surprise_v > mc.change_surprise]] = 0.0  # a surprise makes an object new again
         if focus_name in new_touch or (focus_name in visual.names
                                        and surprise_v[visual.names.index(focus_name)] > mc.change_surprise):
             self._held_since, self._held_familiar = t, 0.0  # the watched thing changed: a fresh look at it
-        h = np.asarray([self.familiar.get(n, 0.0) for n in names])
+        h = familiar[rows]
         gain = habituation_gain(h, mc)
         a_bot = (flow + extra) * gain
         a_top = np.where(top > 0.0, top * gain, top)
@@ -251,8 +275,10 @@ class Attention:
                                          or interrupted):
             self._glance = None
         quiet = not nv or float(np.max(a_bot[:nv] * (1.0 - h[:nv]))) < mc.quiet
-        idle = in_view & np.concatenate([np.asarray([n != focus_name for n in visual.names], dtype=bool),
-                                         np.zeros(nt + nm, dtype=bool)])
+        idle = in_view.copy()
+        idle[nv:] = False
+        if focus_name in visual.names:
+            idle[visual.names.index(focus_name)] = False
         # the more familiar the watched thing was when this look at it began, the sooner the eyes
         # wander: patience x (1 - h)^boredom (a first look lasts `patience`, later ones less)
         patience = mc.patience * (1.0 - self._held_familiar) ** mc.boredom
@@ -269,12 +295,14 @@ class Attention:
         if mc.ior > 0.0:
             recent = {n: 1.0 - (t - when) / mc.ior_time for n, when in self.left_at.items()
                       if n != focus_name and t - when < mc.ior_time}  # the few things left lately
-            damp = np.asarray([recent.get(n, 0.0) for n in names]) if recent else np.zeros(len(names))
+            damp = np.zeros(len(names))
+            for name, share in recent.items():  # every item of that object (seen, felt, remembered)
+                damp[rows == memory.row[name]] = share
             score = score - mc.ior * damp
-        keys = [(kinds[i], names[i], parts[i]) for i in range(len(names))]
         focus = -1
         if names:
-            previous_row = keys.index(self.previous) if self.previous in keys else -1
+            previous_row = key_row(self.previous, visual.names, touch, recall.names) \
+                if self.previous is not None else -1
             if previous_row < 0 and focus_name in names:  # the same thing sensed another way now
                 previous_row = names.index(focus_name)
             if previous_row >= 0:
@@ -286,25 +314,21 @@ class Attention:
                 interrupt = (kinds[focus] == TOUCH and fresh) or news[focus] > mc.interrupt_surprise
                 if not interrupt:
                     focus = previous_row
-        key = keys[focus] if focus >= 0 else None
+        key = (kinds[focus], names[focus], parts[focus]) if focus >= 0 else None
         if key != self.previous:
             self._changed_at = t
             if key is None or focus_name != key[1]:
                 if focus_name is not None and (key is None or key[0] != TOUCH):  # a touch draws the
                     self.left_at[focus_name] = t  # eyes without inhibiting the way back
                 self._held_since = t
-                self._held_familiar = self.familiar.get(key[1], 0.0) if key is not None else 0.0
+                self._held_familiar = float(familiar[rows[focus]]) if key is not None else 0.0
         self.previous = key
         # familiarity: the focused object grows familiar, the others recover
         grow, fade = 1.0 - np.exp(-dt / mc.bore_time), np.exp(-dt / mc.recover_time)
-        now = key[1] if key is not None else None
-        familiar = self.familiar
-        familiar.update({n: 0.0 for n in names if n not in familiar})
-        watched = familiar.get(now, 0.0)
-        self.familiar = dict(zip(familiar, (np.fromiter(familiar.values(), float, len(familiar)) * fade).tolist(),
-                                 strict=True))
-        if now is not None:
-            self.familiar[now] = watched + (1.0 - watched) * grow
+        watched = float(familiar[rows[focus]]) if focus >= 0 else 0.0
+        familiar = self._familiar = familiar * fade
+        if focus >= 0:
+            familiar[rows[focus]] = watched + (1.0 - watched) * grow
         visible = np.concatenate([visual.fraction, np.ones(nt + nm)])
         target = np.concatenate([visual.pos.reshape(-1, 3), touch.at.reshape(-1, 3), recall.pos.reshape(-1, 3)])
         size = np.concatenate([visual.radius, np.zeros(nt), recall.radius])

@@ -33,7 +33,8 @@ ON_TABLE_GAP = 0.01
 @dataclass(frozen=True)
 class Recall:
     """Remembered objects not sensed now, still in attention: names, labels (M,); pos, vel (M, 3)
-    predicted; radius (M,); weight (M,) the share of their interest they keep (fading to 0)."""
+    predicted; radius (M,); weight (M,) the share of their interest they keep (fading to 0);
+    rows (M,) their rows in the memory."""
 
     names: tuple[str, ...]
     labels: tuple[str, ...]
@@ -41,6 +42,7 @@ class Recall:
     vel: np.ndarray
     radius: np.ndarray
     weight: np.ndarray
+    rows: np.ndarray
 
 
 class WorkingMemory:
@@ -86,8 +88,11 @@ class WorkingMemory:
             self.mode = np.concatenate([self.mode, np.full(k, -1)])  # -1: no prediction yet
             self.is_hand = np.concatenate([self.is_hand, [lab == "pointer" for _, lab in new]])
             self.is_table = np.concatenate([self.is_table, [lab == "table" for _, lab in new]])
-        row = self.row
-        return np.fromiter((row[n] for n in names), dtype=int, count=len(names))
+        return self.rows_of(names)
+
+    def rows_of(self, names: tuple[str, ...]) -> np.ndarray:
+        """Rows (K,) of objects already remembered (KeyError for one never sensed)."""
+        return np.fromiter(map(self.row.__getitem__, names), dtype=int, count=len(names))
 
     def _on_table(self, pos: np.ndarray, radius: np.ndarray) -> np.ndarray:
         scene = self.scene
@@ -119,10 +124,12 @@ class WorkingMemory:
         coast = np.minimum(tau, config.hand_coast)
         coasting = tau < config.hand_coast  # (R, 1): still going on, or stopped by now
         hand = mode == HAND
-        pos[hand], vel[hand] = p[hand] + v[hand] * coast[hand], v[hand] * coasting[hand]
+        if hand.any():
+            pos[hand], vel[hand] = p[hand] + v[hand] * coast[hand], v[hand] * coasting[hand]
         carried = mode == CARRIED
-        pos[carried] = p[carried] + self._hand_vel * coast[carried]
-        vel[carried] = self._hand_vel * coasting[carried]
+        if carried.any():
+            pos[carried] = p[carried] + self._hand_vel * coast[carried]
+            vel[carried] = self._hand_vel * coasting[carried]
         table = mode == TABLE
         if table.any():
             speed = np.linalg.norm(v[table, :2], axis=1, keepdims=True)
@@ -185,5 +192,6 @@ class WorkingMemory:
         age = t - self.seen_at
         rows = np.flatnonzero((age > 0.0) & (age < config.give_up) & (self.mode >= 0))
         pos, vel = self.predict(rows, age[rows])
-        return Recall(tuple(self.names[r] for r in rows), tuple(self.labels[r] for r in rows), pos, vel,
-                      self.radius[rows].copy(), config.weight * (1.0 - age[rows] / config.give_up))
+        index = rows.tolist()
+        return Recall(tuple(map(self.names.__getitem__, index)), tuple(map(self.labels.__getitem__, index)),
+                      pos, vel, self.radius[rows].copy(), config.weight * (1.0 - age[rows] / config.give_up), rows)
