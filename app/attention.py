@@ -249,10 +249,14 @@ class Attention:
         adapt = np.where(touch.resting | own, np.exp(-bout / mc.touch_adapt), 1.0)
         # a remembered thing draws the eyes by the motion expected of it, with the share of its
         # interest it keeps: an apple carried out of sight pulls as it did while seen
-        recalled = optical_flow(recall.pos, recall.vel, np.zeros_like(recall.vel), visual.eyes.position, config)
-        flow = np.concatenate([visual_salience(visual, config),
+        # (Eq. 5 for the seen and the remembered bodies at once: row by row the same numbers)
+        both = optical_flow(np.concatenate([visual.pos.reshape(-1, 3), recall.pos]),
+                            np.concatenate([visual.vel.reshape(-1, 3), recall.vel]),
+                            np.concatenate([visual.angvel.reshape(-1, 3), np.zeros_like(recall.vel)]),
+                            visual.eyes.position, config)
+        flow = np.concatenate([both[:nv],
                                np.where(expected, 0.0, config.k_P * touch.pressure * adapt),
-                               recalled * recall.weight])
+                               both[nv:] * recall.weight])
         extra = np.concatenate([config.k_U * surprise_v + mc.novelty * novelty_v,
                                 np.zeros(nt + nm)])
         top[nv + nt:] *= recall.weight

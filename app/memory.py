@@ -28,6 +28,8 @@ from app.senses.vision import VisualPercept
 STILL, TABLE, FLIGHT, CARRIED, HAND = 0, 1, 2, 3, 4
 #: m: an object whose bottom is this close to the table top (or the floor) rests or rolls on it
 ON_TABLE_GAP = 0.01
+_G = np.array([0.0, 0.0, GRAVITY])
+_HALF_G = 0.5 * _G  # (0.5 g) t t, as the formula reads
 
 
 @dataclass(frozen=True)
@@ -140,9 +142,8 @@ class WorkingMemory:
             vel[table, :2] = direction * np.maximum(speed - a * tau[table], 0.0)
         flight = mode == FLIGHT
         if flight.any():
-            g = np.array([0.0, 0.0, GRAVITY])
             t_f = tau[flight]
-            fp, fv = p[flight] + v[flight] * t_f + 0.5 * g * t_f * t_f, v[flight] + g * t_f
+            fp, fv = p[flight] + v[flight] * t_f + _HALF_G * t_f * t_f, v[flight] + _G * t_f
             over = ((scene.table_x[0] <= fp[:, 0]) & (fp[:, 0] <= scene.table_x[1])
                     & (scene.table_y[0] <= fp[:, 1]) & (fp[:, 1] <= scene.table_y[1])
                     & (p[flight, 2] - radius[flight] >= scene.table_top - ON_TABLE_GAP))
