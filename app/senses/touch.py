@@ -9,6 +9,7 @@ sharp edge presses harder than a broad push of the same force.  Several points o
 
 from __future__ import annotations
 
+import math
 from collections import defaultdict
 from dataclasses import dataclass
 
@@ -55,6 +56,11 @@ class TouchPercept:
     gripped: np.ndarray
 
 
+def length(v: np.ndarray) -> float:
+    """|v| of a vector (3,): numpy's norm (the square root of v.v), without its checks."""
+    return math.sqrt(v.dot(v))
+
+
 def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> float:
     """Curvature radius of a shape's surface at a point given in the shape's link frame."""
     if shape.kind in ("sphere", "capsule"):
@@ -68,7 +74,7 @@ def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> f
 
 def hertz_area(force: float, r1: float, r2: float, e1: float, e2: float) -> float:
     """Contact area (m^2) of two elastic bodies of radii r1, r2 (inf = flat) pressed by force."""
-    curvature = (0.0 if np.isinf(r1) else 1.0 / r1) + (0.0 if np.isinf(r2) else 1.0 / r2)
+    curvature = (0.0 if math.isinf(r1) else 1.0 / r1) + (0.0 if math.isinf(r2) else 1.0 / r2)
     radius = min(1.0 / curvature, FLAT_RADIUS) if curvature > 0 else FLAT_RADIUS
     modulus = 1.0 / ((1 - POISSON**2) / e1 + (1 - POISSON**2) / e2)
     a = (3.0 * force * radius / (4.0 * modulus)) ** (1.0 / 3.0)
@@ -127,12 +133,12 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
         # point (a table's centre would be in the lap), so it does not jump between contacts.
         point = weights @ np.asarray([c.other_position for c in contacts])
         toward = state.obj_pos[oi] - point
-        span = float(np.linalg.norm(toward))
+        span = length(toward)
         at.append(point + toward * min(1.0, float(state.obj_radius[oi]) / max(span, 1e-9)))
         toucher = state.obj_vel[oi] + cross(state.obj_angvel[oi], centre - state.obj_pos[oi])
         held = any(c.gripped for c in contacts)
         gripped.append(held)
-        resting.append(not held and float(np.linalg.norm(toucher)) < config.resting_speed)
+        resting.append(not held and length(toucher) < config.resting_speed)
     def rows(values: list) -> np.ndarray:
         return np.asarray(values, dtype=float).reshape(len(values), 3)
 
