@@ -6,7 +6,8 @@
   scene in the same run;
 - senses + attention + AI for 200 sensed objects, as a share of one control period: the
   paper's model (no lines of sight, no memory) and the default profile's (vision rays from both
-  eyes, working memory, prediction and habituation), each alone.
+  eyes, working memory, prediction and habituation), each alone, with the median share of
+  each part of it (reading the world, vision, touch, attention, the character AI).
 """
 
 from __future__ import annotations
@@ -57,9 +58,18 @@ def full_loop(seconds: float = 10.0) -> tuple[float, float]:
     return seconds / wall, (wall - step_time) / step_time
 
 
+#: The parts of the 200-object figure, in the order a tick runs them.
+PARTS = ("world read", "vision", "touch", "attention", "mind")
+
+
 def senses_share(n_objects: int = 200, profile: str | None = None) -> float:
     """Senses + attention + AI time for n objects, over one control period (the profile's vision
     and attention: rays and memory with the default, neither with `paper`)."""
+    return senses_parts(n_objects, profile)[0]
+
+
+def senses_parts(n_objects: int = 200, profile: str | None = None) -> tuple[float, dict[str, float]]:
+    """`senses_share` and the median share of each of its `PARTS`, from the same ticks."""
     config = load_config(profile)
     runtime = Runtime(config, ())
     rng = np.random.default_rng(0)
@@ -75,17 +85,25 @@ def senses_share(n_objects: int = 200, profile: str | None = None) -> float:
             raise RuntimeError(f"no room for {n_objects} apples above the table")
     agent = runtime.agent
     samples = []
+    clock = time.perf_counter
     for _ in range(30):
         runtime.tick()
-        t0 = time.perf_counter()
+        t0 = clock()
         state = runtime.world.read_state(runtime.clock.t, runtime.clock.step)
+        t1 = clock()
         visual = agent.vision.see(state)
+        t2 = clock()
         touch = feel(state, agent.creature, config.touch)
+        t3 = clock()
         attention = agent.attention.update(state.t + 1e-3, visual, touch, agent.mind.interests)
+        t4 = clock()
         agent.mind.decide(attention)
-        samples.append(time.perf_counter() - t0)
+        samples.append((t0, t1, t2, t3, t4, clock()))
     runtime.close()
-    return float(np.median(samples)) / config.physics.control_dt
+    marks = np.asarray(samples)
+    period = config.physics.control_dt
+    parts = {name: float(np.median(marks[:, k + 1] - marks[:, k])) / period for k, name in enumerate(PARTS)}
+    return float(np.median(marks[:, -1] - marks[:, 0])) / period, parts
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -102,8 +120,8 @@ def main(argv: list[str] | None = None) -> None:
         rtf = float(np.median([r for r, _ in runs]))
         overhead = float(np.median([o for _, o in runs]))
     if args.only != "loop":
-        paper_share = senses_share(profile="paper")
-        share = senses_share()
+        paper_share, paper_parts = senses_parts(profile="paper")
+        share, parts = senses_parts()
     os.sched_setaffinity(0, cores)
     if args.only != "objects":
         print(f"full headless loop real-time factor: {rtf:6.2f}x   (target >= 2x)")
@@ -112,6 +130,8 @@ def main(argv: list[str] | None = None) -> None:
         return
     print(f"senses+attention+AI, 200 objects:    {100 * paper_share:6.2f}% of a control period (paper.toml)")
     print(f"  with vision rays and memory:       {100 * share:6.2f}% of a control period (target <= 10%)")
+    for name in PARTS:
+        print(f"    {name + ':':31s}{100 * paper_parts[name]:6.2f}% (paper.toml)  {100 * parts[name]:6.2f}%")
 
 
 if __name__ == "__main__":
