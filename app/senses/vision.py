@@ -75,8 +75,9 @@ def eyes_of(state: WorldState, creature: Creature) -> Eyes:
     """The eyes' mean position and unit gaze (the eyeballs' local +x axes)."""
     rows = [creature.part_link["eye_left"] + 1, creature.part_link["eye_right"] + 1]
     each_pos = state.frame_pos[rows]
-    each_gaze = state.frame_rot[rows][:, :, 0]
-    return Eyes(each_pos.mean(axis=0), unit(each_gaze.sum(axis=0)), each_pos, each_gaze)
+    each_gaze = state.frame_rot[rows, :, 0]
+    # (the mean of the two as numpy's mean takes it, sum over count, without its overhead)
+    return Eyes((each_pos[0] + each_pos[1]) / 2, unit(each_gaze.sum(axis=0)), each_pos, each_gaze)
 
 
 def in_view(state: WorldState, eyes: Eyes, config: VisionConfig) -> np.ndarray:
@@ -201,6 +202,6 @@ class Vision:
         self._answers[rows] = answers
         self._has = np.zeros(len(state.names), dtype=bool)
         self._has[rows] = True
-        fraction = answers.mean(axis=1) if len(rows) else np.zeros(0)
+        fraction = np.count_nonzero(answers, axis=1) / per_body  # the share of rays that reach it
         seen = fraction > 0.0
         return _percept(state, eyes, rows[seen], fraction[seen])
