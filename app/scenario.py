@@ -18,7 +18,7 @@ import numpy as np
 
 from app.bounds import MAX_DURATION, MAX_SEED, WORLD_RADIUS
 from app.config import ObjectSpec
-from app.settings import SettingsError, build, read_toml, rule
+from app.settings import SettingsError, build, flatten_dotted, read_toml, rule
 from app.world.scene import GrabError, SpawnError, World
 
 ACTIONS = ("pointer", "shake", "grab", "release", "spawn", "remove", "set", "marker", "impulse")
@@ -98,7 +98,7 @@ def load_scenario(path: Path) -> Scenario:
         if "set" in raw and not isinstance(raw["set"], Mapping):
             raise SettingsError(source, f"{key}.set", "expected a table of dotted keys")
         if "set" in raw:
-            raw["set"] = dict(_flatten(raw["set"]))
+            raw["set"] = flatten_dotted(raw["set"])
         if raw.get("release") is False:
             raise SettingsError(source, f"{key}.release", "expected true")
         event = build(Event, raw, source, key)
@@ -122,19 +122,7 @@ def load_scenario(path: Path) -> Scenario:
         if event.t > scenario.duration:
             raise SettingsError(source, f"events[{i}].t", f"{event.t} is after the end (duration "
                                 f"{scenario.duration}); events must lie within the run")
-    return replace(scenario, events=tuple(built), objects=built_objects, set=dict(_flatten(overrides)))
-
-
-def _flatten(table: Mapping[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
-    """Nested TOML tables (from dotted keys) back to dotted keys."""
-    out: list[tuple[str, Any]] = []
-    for key, value in table.items():
-        dotted = f"{prefix}.{key}" if prefix else key
-        if isinstance(value, Mapping):
-            out += _flatten(value, dotted)
-        else:
-            out.append((dotted, value))
-    return out
+    return replace(scenario, events=tuple(built), objects=built_objects, set=flatten_dotted(overrides))
 
 
 class ScenarioError(Exception):

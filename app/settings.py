@@ -185,6 +185,18 @@ def get_dotted(node: Any, dotted: str) -> Any:
     return node
 
 
+def flatten_dotted(table: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
+    """Nested TOML tables (as `a.b = 1` reads) back to dotted keys ({'a.b': 1}), in file order."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        dotted = f"{prefix}.{key}" if prefix else str(key)
+        if isinstance(value, Mapping):
+            out.update(flatten_dotted(value, dotted))
+        else:
+            out[dotted] = value
+    return out
+
+
 def set_dotted(data: dict[str, Any], dotted: str, value: Any) -> dict[str, Any]:
     """A copy of `data` with the value at a dotted key replaced (tables created as needed)."""
     head, _, rest = dotted.partition(".")

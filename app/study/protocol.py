@@ -18,7 +18,7 @@ from typing import Any
 
 from app.bounds import MAX_DURATION, MAX_SEED
 from app.config import CONFIG_DIR, Config, check_live, load_config, resolve_profile
-from app.settings import SettingsError, build, read_toml, rule
+from app.settings import SettingsError, build, flatten_dotted, read_toml, rule
 
 STUDY_DIR = CONFIG_DIR / "studies"
 COUNTERBALANCE = ("none", "between", "within")
@@ -176,17 +176,7 @@ def _set_table(raw: Any, source: str, key: str) -> dict[str, Any]:
     """A `set` table (nested from dotted keys) flattened to dotted keys."""
     if not isinstance(raw, Mapping):
         raise SettingsError(source, key, "expected a table of dotted config keys")
-    out: dict[str, Any] = {}
-
-    def walk(table: Mapping[str, Any], prefix: str) -> None:
-        for k, v in table.items():
-            dotted = f"{prefix}.{k}" if prefix else str(k)
-            if isinstance(v, Mapping):
-                walk(v, dotted)
-            else:
-                out[dotted] = v
-    walk(raw, "")
-    return out
+    return flatten_dotted(raw)
 
 
 def _try(config: Config, changes: Mapping[str, Any], source: str, key: str) -> Config:
