@@ -95,10 +95,10 @@ def unplug_to_mouse(repeats: int = 3, timeout: float = 30.0) -> list[float]:
 def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, physics: str,
           realtime: bool = True) -> dict[str, Any]:
     """Run the window with the simulated device for WARMUP_S + `seconds`; the figures."""
+    from app.entry.window_bench import bench_window
     from app.host.remote import DEVICE_WINDOW_NICENESS, favour_physics
     from app.host.start import start_sim
     from app.window.app import ExhibitApp, Options
-    from app.window.backends import open_window
 
     samples: list[tuple[float, LoopStats, str]] = []
     levels: list[tuple[float, str]] = []  # the force ramp and the safety filter's reason, every frame
@@ -123,13 +123,7 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
     sim = start_sim(None, physics, DeviceChoice(SIMULATED_SPEC, script=SCRIPT), settings)
     if physics == "process":
         favour_physics(DEVICE_WINDOW_NICENESS)
-    try:
-        window = open_window(backend, size)
-    except BaseException:
-        sim.close()
-        raise
-    if window.kind == "glfw":
-        window.glfw.swap_interval(0)  # measure what the machine does, not the monitor's refresh
+    window = bench_window(sim, backend, size)
     app = SamplingApp(sim, window, Options(operator=overlay, max_seconds=WARMUP_S))
     try:
         app.run()

@@ -97,7 +97,6 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
     from app.host.remote import favour_physics
     from app.host.start import start_sim
     from app.window.app import ExhibitApp, Options
-    from app.window.backends import open_window
 
     class CircleApp(ExhibitApp):
         """The exhibit with the hand moved along `circle` as if by a steady mouse, with a sideways
@@ -132,13 +131,7 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
     sim = start_sim(None, physics)
     if physics == "process":
         favour_physics()
-    try:
-        window = open_window(backend, size)
-    except BaseException:
-        sim.close()
-        raise
-    if window.kind == "glfw":
-        window.glfw.swap_interval(0)  # measure what the machine draws, not the monitor's refresh
+    window = bench_window(sim, backend, size)
     app = CircleApp(sim, window, Options(operator=overlay, render_scale=render_scale, max_seconds=WARMUP_S))
     app.aids_shown = aids
     try:
@@ -161,6 +154,21 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
             "realtime_factor": sim_seconds / wall, "frames": float(len(frames)), "renderer": renderer,
             "render_scale": float(scale), "latency_median_ms": float(1000 * np.median(latency)),
             "latency_p95_ms": float(1000 * np.percentile(latency, 95)), "latency_samples": float(len(app.latencies))}
+
+
+def bench_window(sim: Any, backend: str, size: tuple[int, int]) -> Any:
+    """The benches' window for `sim` (which is closed if no window opens), drawing as fast as the
+    machine can: the figures are the machine's, not the monitor's refresh rate."""
+    from app.window.backends import open_window
+
+    try:
+        window = open_window(backend, size)
+    except BaseException:
+        sim.close()
+        raise
+    if window.kind == "glfw":
+        window.glfw.swap_interval(0)
+    return window
 
 
 def window_bench_parser(module: str, description: str) -> argparse.ArgumentParser:
