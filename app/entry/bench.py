@@ -90,9 +90,7 @@ def senses_parts(n_objects: int = 200, profile: str | None = None) -> tuple[floa
         t0 = clock()
         state = runtime.world.read_state(runtime.clock.t, runtime.clock.step)
         t1 = clock()
-        percepts = {}
-        for kind, sensor in agent.sensors.items():  # every registered sense (vision's rays, touch)
-            percepts[kind] = sensor.sense(state)
+        percepts = agent.sense(state)  # every registered sense (vision's rays, touch)
         t2 = clock()
         attention = agent.attention.update(state.t + 1e-3, percepts, agent.mind.interests)
         t3 = clock()
