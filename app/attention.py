@@ -11,7 +11,7 @@ registry's order; with memory on, vision and touch (the paper's senses) must be 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -129,7 +129,10 @@ class Attention:
     - touch adapts: a resting touch's pressure pull, or that of its own hand on the thing it
       attends (`OWN_ACT_PARTS`), fades over `touch_adapt` s from the start of its bout, so a paw
       lying on an apple is felt at first, then no longer draws the eyes; its own hand meeting
-      the attended thing is no news (it neither makes it new nor interrupts a fixation);
+      a thing it attended within `own_reach` s (a reach goes on while the eyes glance away) is no
+      news (it neither makes it new nor interrupts a fixation);
+    - a seen thing's flow is held, fading over `flow_hold` s, so a wave does not lose its pull at
+      each turn of the hand, where its speed passes through zero;
     - a focus (the same thing, however sensed) is kept for `min_dwell` unless a new touch (its
       toucher not felt for `retouch` s) or a surprise above `interrupt_surprise` interrupts;
       the item just left for another seen or remembered one is damped by `ior`, fading over
@@ -154,12 +157,26 @@ class Attention:
         self._felt_at: dict[str, float] = {}       # toucher -> when it was last felt (news only)
         self._contact_since: dict[str, float] = {}  # toucher -> when its present bout of touching began
         self._own_bout: dict[str, bool] = {}        # toucher -> its present bout began as its own act
+        self._attended_at: dict[str, float] = {}   # thing -> when it was last the focus
+        self._flow_held: dict[str, tuple[float, float]] = {}  # seen thing -> (held flow, when)
         self._changed_at = 0.0      # when the focus key last changed
         self._held_since = 0.0      # when the focused object last changed
         self._held_familiar = 0.0   # the focused object's familiarity then
         self._glance: str | None = None  # what a curious look goes to, until _glance_until
         self._glance_until = 0.0
         self._t: float | None = None
+
+    def _held_flow(self, t: float, pull: np.ndarray, seen_rows: np.ndarray, seen: Sequence[str]) -> np.ndarray:
+        """pull (K,) with each seen thing's flow held: at least what it showed, fading over
+        `flow_hold` s since, so a wave's pull lasts through the turns of the hand."""
+        held = self._flow_held
+        last = np.asarray([held.get(n, (0.0, t))[0] for n in seen])
+        since = np.asarray([t - held.get(n, (0.0, t))[1] for n in seen])
+        now = np.maximum(pull[seen_rows], last * np.exp(-since / self.memory_config.flow_hold))
+        held.update(zip(seen, zip(now.tolist(), [t] * len(seen), strict=True), strict=True))
+        out = pull.copy()
+        out[seen_rows] = now
+        return out
 
     def reconfigure(self, config: AttentionConfig, memory: MemoryConfig) -> None:
         """New tuning; what is remembered and familiar carries on."""
@@ -209,7 +226,8 @@ class Attention:
             if o in begun:
                 self._contact_since[o] = t
                 # a visitor taking its hand is not its own act, though its hand meets the visitor's
-                self._own_bout[o] = o == focus_name and part.startswith(OWN_ACT_PARTS) and not held
+                self._own_bout[o] = (t - self._attended_at.get(o, -np.inf) <= mc.own_reach
+                                     and part.startswith(OWN_ACT_PARTS) and not held)
         self._felt_at.update({o: t for o in felt})
         own = np.asarray([self._own_bout.get(o, False) for o in touch.others], dtype=bool)
         new_touch = {o for o in begun if not self._own_bout[o]}
@@ -223,7 +241,8 @@ class Attention:
         # a remembered thing draws the eyes by the motion expected of it, with the share of its
         # interest it keeps: an apple carried out of sight pulls as it did while seen
         recalled = optical_flow(recall.pos, recall.vel, np.zeros_like(recall.vel), visual.eyes.position, config)
-        flow = np.concatenate([np.where(expected_all, 0.0, items.pull * adapt), recalled * recall.weight])
+        pull = self._held_flow(t, items.pull, seen_rows, visual.names) if mc.flow_hold > 0.0 else items.pull
+        flow = np.concatenate([np.where(expected_all, 0.0, pull * adapt), recalled * recall.weight])
         extra = np.zeros(ns + nm)
         extra[seen_rows] = config.k_U * surprise_v + mc.novelty * novelty_v
         top[ns:] *= recall.weight
@@ -303,6 +322,7 @@ class Attention:
                                  strict=True))
         if now is not None:
             self.familiar[now] = watched + (1.0 - watched) * grow
+            self._attended_at[now] = t
         visible = np.concatenate([items.visible, np.ones(nm)])
         target = np.concatenate([items.target, recall.pos.reshape(-1, 3)])
         size = np.concatenate([items.size, recall.radius])

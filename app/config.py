@@ -96,6 +96,8 @@ class MemoryConfig:
     min_dwell: float = field(default=0.0, metadata=rule(0.0, 10.0))
     interrupt_surprise: float = field(default=1.0, metadata=rule(0.0, 100.0))
     retouch: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    own_reach: float = field(default=0.0, metadata=rule(0.0, 100.0))
+    flow_hold: float = field(default=0.0, metadata=rule(0.0, 100.0))
     touch_adapt: float = field(default=1e4, metadata=rule(0.001, 1e6))
     ior: float = field(default=0.0, metadata=rule(0.0, 100.0))
     ior_time: float = field(default=1.0, metadata=rule(0.001, 100.0))

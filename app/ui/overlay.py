@@ -71,6 +71,8 @@ MEMORY_GAINS = (
     ("memory.min_dwell", 0.0, 1.0, "%.2f s"),
     ("memory.interrupt_surprise", 0.0, 3.0, "%.2f"),
     ("memory.retouch", 0.0, 5.0, "%.2f s"),
+    ("memory.own_reach", 0.0, 5.0, "%.2f s"),
+    ("memory.flow_hold", 0.0, 2.0, "%.2f s"),
     ("memory.touch_adapt", 0.01, 10.0, "%.2f s"),
     ("memory.ior", 0.0, 2.0, "%.2f"),
     ("memory.ior_time", 0.01, 5.0, "%.2f s"),
