@@ -14,12 +14,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 
 import numpy as np
 
 from app.config import ObjectSpec, load_config
 from app.runtime import Runtime
+from app.settings import SettingsError
 from app.world.scene import SpawnError
 
 #: Draws per object before the bench gives up finding it a free place (a few are ever needed).
@@ -31,9 +33,10 @@ def _scene() -> tuple[ObjectSpec, ...]:
             ObjectSpec("redapple", (0.55, 0.0, -0.26)))
 
 
-def full_loop(seconds: float = 10.0) -> tuple[float, float]:
-    """(real-time factor, non-step overhead / bare step) over `seconds` simulated."""
-    config = load_config()
+def full_loop(seconds: float = 10.0, profile: str | None = None) -> tuple[float, float]:
+    """(real-time factor, non-step overhead / bare step) over `seconds` simulated, with the
+    default profile or the named one laid over it (e.g. a file that sets 1 kHz physics)."""
+    config = load_config(profile)
     runtime = Runtime(config, _scene())
     ticks = int(seconds / config.physics.control_dt)
     for _ in range(25):  # settle
@@ -109,11 +112,18 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(prog="python -m app.entry.bench", description=__doc__.splitlines()[0])
     parser.add_argument("--only", choices=("loop", "objects"), default=None,
                         help="measure only the full loop's figures or only the 200-object ones")
+    parser.add_argument("--profile", default=None,
+                        help="profile (name or .toml file) laid over default.toml for the full loop")
     args = parser.parse_args(argv)
+    try:
+        load_config(args.profile)  # a bad profile is one line and exit 2, before any figure
+    except SettingsError as error:
+        print(f"bench: {error}", file=sys.stderr)
+        raise SystemExit(2) from None
     cores = os.sched_getaffinity(0)
     os.sched_setaffinity(0, {min(cores)})  # the figures are for one core
     if args.only != "objects":
-        runs = [full_loop(5.0) for _ in range(3)]
+        runs = [full_loop(5.0, args.profile) for _ in range(3)]
         rtf = float(np.median([r for r, _ in runs]))
         overhead = float(np.median([o for _, o in runs]))
     if args.only != "loop":
