@@ -74,9 +74,15 @@ class Physics:
         flat = itertools.chain.from_iterable(itertools.chain.from_iterable(rows))
         return np.fromiter(flat, dtype=float, count=13 * len(rows)).reshape(len(rows), 13)
 
+    def raw(self, name: str) -> Any:
+        """pybullet's own function `name`, unbound: called with this client's id (`client`) last
+        by position.  For the calls of every physics step, where the keyword a bound function
+        passes costs up to half a microsecond more than the call itself."""
+        return getattr(pybullet, name)
+
     def step(self) -> None:
         """Advance the simulation by one fixed step of `dt` seconds."""
-        self.stepSimulation()
+        pybullet.stepSimulation(self.client)
 
     def close(self) -> None:
         """Disconnect; safe to call twice."""

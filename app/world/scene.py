@@ -218,7 +218,16 @@ class World:
         self._limit_gate: list[float] = []  # per body joint: |w| (ball) or |angle| margin (hinge)
         self._limit_low: list[float] = []
         self._limit_high: list[float] = []
-        self._limit_table: list[tuple[int, int, float, float, float]] = []
+        self._ball_limits: list[tuple[int, int, float]] = []
+        self._hinge_limits: list[tuple[int, int, float, float]] = []
+        # The calls of every physics step, unbound (`Physics.raw`), with the client's id by position.
+        self._client = physics.client
+        self._base_pose = physics.raw("getBasePositionAndOrientation")
+        self._base_velocity = physics.raw("getBaseVelocity")
+        self._push = physics.raw("applyExternalForce")
+        self._joint_states = physics.raw("getJointStatesMultiDof")
+        self._contact_points = physics.raw("getContactPoints")
+        self._motor_array = physics.raw("setJointMotorControlMultiDofArray")
         # Joint state rows, read in one call per tick: all joints' links in DOF order.
         self._joint_links = list(self.creature.motor_links)
         row_of = {link: i for i, link in enumerate(self._joint_links)}
@@ -862,36 +871,40 @@ class World:
                 self._limit_gate.append(0.0)
                 self._limit_low.append(float(next(low)))
                 self._limit_high.append(float(next(high)))
-        #: per body joint: (its row, its kind index, the ball gate, the hinge's free range low, high)
-        self._limit_table = list(zip(range(len(self._limit_kind)), self._limit_kind, self._limit_gate,
-                                     self._limit_low, self._limit_high, strict=True))
+        #: per ball joint: (its row among the body joints, its index among the balls, its gate);
+        #: per hinge: (its row, its index among the hinges, its free range low, high)
+        rows = list(zip(self._limit_kind, self._limit_gate, self._limit_low, self._limit_high, strict=True))
+        self._ball_limits = [(k, kind, gate) for k, (kind, gate, _, _) in enumerate(rows) if kind >= 0]
+        self._hinge_limits = [(k, -1 - kind, low, high) for k, (kind, _, low, high) in enumerate(rows) if kind < 0]
 
     def _limit_torques(self) -> list[list[float]]:
         """The held torques plus the limit springs, from the joints' state now: a cheap test per
         joint, the springs only for joints in a soft zone."""
         limits = self._limits
         assert limits is not None
-        states = self.physics.getJointStatesMultiDof(self.creature.body_id, self._torque_links)
+        states = self._joint_states(self.creature.body_id, self._torque_links, self._client)
         held = self._torques
         out = held
-        for state, (k, kind, gate, low, high) in zip(states, self._limit_table, strict=True):
+        for k, i, gate in self._ball_limits:
+            state = states[k]
             pos = state[0]
-            if kind >= 0:
-                if abs(pos[3]) >= gate:
-                    continue
-                tx, ty, tz = limits.ball_torque(kind, pos, state[1])
-                if tx == 0.0 and ty == 0.0 and tz == 0.0:
-                    continue
-                if out is held:
-                    out = list(held)
-                torque = out[k]
-                out[k] = [torque[0] + tx, torque[1] + ty, torque[2] + tz]
-            else:
-                if low < pos[0] < high:
-                    continue
-                if out is held:
-                    out = list(held)
-                out[k] = [out[k][0] + limits.hinge_torque(-1 - kind, pos[0], state[1][0])]
+            if abs(pos[3]) >= gate:
+                continue
+            tx, ty, tz = limits.ball_torque(i, pos, state[1])
+            if tx == 0.0 and ty == 0.0 and tz == 0.0:
+                continue
+            if out is held:
+                out = list(held)
+            torque = out[k]
+            out[k] = [torque[0] + tx, torque[1] + ty, torque[2] + tz]
+        for k, i, low, high in self._hinge_limits:
+            state = states[k]
+            angle = state[0][0]
+            if low < angle < high:
+                continue
+            if out is held:
+                out = list(held)
+            out[k] = [out[k][0] + limits.hinge_torque(i, angle, state[1][0])]
         return out
 
     def set_eye_targets(self, angles: Sequence[float], rates: Sequence[float]) -> None:
@@ -908,7 +921,7 @@ class World:
     def _gather_contacts(self) -> None:
         """Keep, for each (creature link, other body) pair, the contact points of the step in
         which the pair pressed hardest since the last `read_state` (the peak of the tick)."""
-        points = self.physics.getContactPoints(bodyA=self.creature.body_id)
+        points = self._contact_points(self.creature.body_id, -1, -2, -2, self._client)  # bodyA: any B, any links
         if not points:
             return
         min_force = self._min_force
@@ -933,15 +946,16 @@ class World:
     def before_step(self) -> None:
         """Apply the hand's coupling force and the held joint torques for the coming step.
 
-        This runs every physics step, so it is written for speed: plain floats, four calls.  The
+        This runs every physics step, so it is written for speed: plain floats, pybullet's own
+        functions called with the client's id by position.  The
         hand's state it reads is handed to `step_observer` too, so no one reads it again."""
-        ph = self.physics
+        client = self._client
         pid = self.pointer.body_id
-        position, orientation = ph.getBasePositionAndOrientation(pid)
-        velocity, spin = ph.getBaseVelocity(pid)
+        position, orientation = self._base_pose(pid, client)
+        velocity, spin = self._base_velocity(pid, client)
         self.step_observer(position, velocity)
         if self._turn is not None:
-            ph.applyExternalTorque(pid, -1, turn_torque(orientation, spin, *self._turn), self._world_frame)
+            self.physics.applyExternalTorque(pid, -1, turn_torque(orientation, spin, *self._turn), self._world_frame)
         px, py, pz = position
         vx, vy, vz = velocity
         k, c = self._stiffness, self._damping
@@ -955,7 +969,7 @@ class World:
             fx, fy, fz = fx * s, fy * s, fz * s
         self._force = (fx, fy, fz)
         gx, gy, gz = self._tug
-        ph.applyExternalForce(pid, -1, (fx + gx, fy + gy, fz + gz + self._lift), (px, py, pz), self._world_frame)
+        self._push(pid, -1, (fx + gx, fy + gy, fz + gz + self._lift), (px, py, pz), self._world_frame, client)
         self._touch_count += 1
         if self._touch_count >= self._touch_every:
             self._touch_count = 0
@@ -966,8 +980,8 @@ class World:
                 self._limit_forces = self._limit_torques()
             self._limit_count += 1
             forces = self._limit_forces
-        ph.setJointMotorControlMultiDofArray(self.creature.body_id, self._torque_links,
-                                             self._torque_mode, forces=forces)
+        self._motor_array(self.creature.body_id, self._torque_links, self._torque_mode, forces=forces,
+                          physicsClientId=client)
 
     # -- per control tick ------------------------------------------------------------------
     def _listing(self) -> Listing:
