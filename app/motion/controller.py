@@ -20,10 +20,10 @@ from app.motion.clearance import EdgeClearance
 from app.motion.gaze import Gaze, GazeCommand
 from app.motion.grasp import Handling
 from app.motion.idle import Idle
-from app.motion.kinematics import dof_axes, dof_table, gravity_torques, jacobian
+from app.motion.kinematics import dof_axes, dof_table, gravity_torques, linear_jacobian, rotational_jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
-from app.rotations import clamp_swing_twist, quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
+from app.rotations import clamp_swing_twist, norm, quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
 from app.world.body import Creature
 from app.world.limits import LimitSpec
 from app.world.state import WorldState
@@ -31,6 +31,8 @@ from app.world.state import WorldState
 ARM_PARTS = ("upper_arm", "lower_arm", "hand")
 TRUNK_PARTS = ("abdomen", "chest")
 HEAD_PARTS = ("neck", "head")
+#: rad: the eyes' command moving less than this in a tick (0.3 deg) counts as still (fixational drift may start)
+STILL_STEP = float(np.radians(0.3))
 
 
 def limb_rows(creature: Creature, part: str) -> np.ndarray:
@@ -132,6 +134,8 @@ class BodyController:
         self.trunk_rows = [i for i, j in enumerate(self.ball) if _group(j.name) in TRUNK_PARTS]
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
+        self._head_rows = np.asarray([self.head_row])
+        self._identity = np.eye(creature.ndof)  # (D, D), for the IK's null-space projector; never written
         #: Per body part, the link rows of its limb (`limb_rows`): the weight a held limb relaxes.
         self.limbs = {p.name: limb_rows(creature, p.name) for p in creature.parts}
 
@@ -193,7 +197,7 @@ class BodyController:
         if handling is not None and handling.look is not None:
             look_at = handling.look
         gaze = self.gaze.update(t, state, look_at)
-        still = float(np.max(np.abs(gaze.rates))) * self.dt < np.radians(0.3)
+        still = float(np.abs(gaze.rates).max()) * self.dt < STILL_STEP
         idle = self.idle.update(t, self.gaze.started_deg, gaze.mode == "pursuit" and still)
         gaze = replace(gaze, angles=gaze.angles + idle.eye_offset)
         self._posture = (idle.breath, idle.sway)
@@ -216,14 +220,14 @@ class BodyController:
         lifting = {h: max((w for e, w in zip(edge.hands, edge.weight, strict=True) if e == h), default=0.0)
                    for h in ("left", "right")}
         if len(edge.rows):
-            lin, _ = jacobian(state, self.table, edge.rows, edge.points, axes, origins)
+            lin = linear_jacobian(self.table, edge.rows, edge.points, axes, origins)
             masks = np.asarray([self.arm_only[h] for h in edge.hands])
             rows.append(edge.weight[:, None] * np.einsum("pi,pid->pd", edge.away, lin) * masks)
             errors.append(edge.weight * edge.speed)
         if reaching:
             hand_rows = np.asarray([self.reach.palm_rows[h] for h in reaching])
             points = np.asarray([palms[h] for h in reaching])
-            lin, _ = jacobian(state, self.table, hand_rows, points, axes, origins)
+            lin = linear_jacobian(self.table, hand_rows, points, axes, origins)
             for k, hand in enumerate(reaching):
                 want, velocity, _ = reaching[hand]
                 # A palm carrying something, or held out towards what it cannot reach, moves by its
@@ -234,8 +238,7 @@ class BodyController:
                 rows.append(lin[k] * weights)
                 errors.append(velocity + self.config.ik.task_gain * (want - palms[hand]))
         if gaze.head_omega is not None:
-            _, rot = jacobian(state, self.table, np.asarray([self.head_row]),
-                              state.frame_pos[[self.head_row]], axes, origins)
+            rot = rotational_jacobian(self.table, self._head_rows, axes)
             rows.append(rot[0] * self.head_mask)
             errors.append(gaze.head_omega)
         rest_pull = self._rest_error() * -self.config.ik.null_space_gain
@@ -243,14 +246,15 @@ class BodyController:
             jac = np.concatenate(rows, axis=0)
             err = np.concatenate(errors)
             lam2 = self.config.ik.damping**2
-            solve = jac.T @ np.linalg.solve(jac @ jac.T + lam2 * np.eye(len(err)), np.eye(len(err)))
-            qdot = solve @ err + (np.eye(len(rest_pull)) - solve @ jac) @ rest_pull
+            eye = np.eye(len(err))
+            solve = jac.T @ np.linalg.solve(jac @ jac.T + lam2 * eye, eye)
+            qdot = solve @ err + (self._identity - solve @ jac) @ rest_pull
         else:
             qdot = rest_pull
         qdot[self.eye_dofs] = 0.0
         step = qdot * self.dt
         limit = np.radians(self.config.ik.max_step_deg)
-        biggest = float(np.max(np.abs(step))) if len(step) else 0.0
+        biggest = float(np.abs(step).max()) if len(step) else 0.0
         if biggest > limit:
             step *= limit / biggest
         self._integrate(step, state)
@@ -326,7 +330,7 @@ class BodyController:
         ref = quat_multiply(self.ball_ref, rotvec_to_quat(step[self.ball_dofs]))
         vec = quat_to_rotvec(clamp_swing_twist(ref, self.twist_axes, self.ball_swing, self.ball_twist))
         lead = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), rotvec_to_quat(vec)))
-        lead_norm = np.linalg.norm(lead, axis=1)
+        lead_norm = norm(lead)
         max_lead = np.radians(self.config.ik.max_lead_deg)
         lead *= (np.minimum(lead_norm, max_lead) / np.maximum(lead_norm, 1e-12))[:, None]
         self.ball_ref = quat_multiply(state.ball_q, rotvec_to_quat(lead))

@@ -66,23 +66,35 @@ def dof_axes(state: WorldState, table: DofTable) -> tuple[np.ndarray, np.ndarray
 def jacobian(state: WorldState, table: DofTable, rows: np.ndarray, points: np.ndarray,
              axes: np.ndarray, origins: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Positional (P, 3, D) and rotational (P, 3, D) Jacobians of points (P, 3) on link rows (P,)."""
+    return linear_jacobian(table, rows, points, axes, origins), rotational_jacobian(table, rows, axes)
+
+
+def linear_jacobian(table: DofTable, rows: np.ndarray, points: np.ndarray, axes: np.ndarray,
+                    origins: np.ndarray) -> np.ndarray:
+    """Positional Jacobians (P, 3, D) of points (P, 3) on link rows (P,) (`jacobian`'s first
+    half, for callers that need no rotation: the reaching palms, the limbs' weight)."""
     lever = points[:, None, :] - origins[None, :, :]            # (P, D, 3)
     lin = cross(axes[None, :, :], lever)                         # (P, D, 3)
     mask = table.moves[rows][:, :, None]                          # (P, D, 1)
-    lin = np.where(mask, lin, 0.0).transpose(0, 2, 1)
-    rot = np.where(mask, axes[None, :, :], 0.0).transpose(0, 2, 1)
-    return lin, rot
+    return np.where(mask, lin, 0.0).transpose(0, 2, 1)
+
+
+def rotational_jacobian(table: DofTable, rows: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """Rotational Jacobians (P, 3, D) of link rows (P,) (`jacobian`'s second half: the head)."""
+    mask = table.moves[rows][:, :, None]                          # (P, D, 1)
+    return np.where(mask, axes[None, :, :], 0.0).transpose(0, 2, 1)
 
 
 def gravity_torques(state: WorldState, table: DofTable, masses: np.ndarray, g: float,
                     axes: np.ndarray, origins: np.ndarray) -> np.ndarray:
     """Joint torques (D,) that hold every link's weight: sum over links of J_com^T m g_up.
 
-    masses (L+1,) with the fixed waist's row at 0 (it needs no holding)."""
-    lin, _ = jacobian(state, table, np.arange(len(masses)), state.link_com, axes, origins)
-    lift = np.zeros((len(masses), 3))
-    lift[:, 2] = -g * masses
-    return np.einsum("pid,pi->d", lin, lift)
+    masses (L+1,) with the fixed waist's row at 0 (it needs no holding).  The weight is along z
+    alone, so only the z row of each link's positional Jacobian is made: (axis x lever)_z."""
+    lever = state.link_com[:, None, :] - origins[None, :, :]                  # (L+1, D, 3)
+    lin_z = axes[None, :, 0] * lever[:, :, 1] - axes[None, :, 1] * lever[:, :, 0]
+    lin_z = np.where(table.moves, lin_z, 0.0)                                 # (L+1, D)
+    return (lin_z * (-g * masses)[:, None]).sum(axis=0)
 
 
 def joint_velocities(state: WorldState, creature: Creature) -> np.ndarray:
