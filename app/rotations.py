@@ -121,10 +121,10 @@ def clamp_swing_twist(q: np.ndarray, axis: np.ndarray, swing: np.ndarray, twist:
     tw = np.concatenate([axis * along[:, None], q[:, 3:4]], axis=1)
     tw /= np.maximum(norm(tw, keepdims=True), 1e-12)
     sw = quat_multiply(q, quat_conjugate(tw))
-    tw_vec = quat_to_rotvec(tw)
-    sw_vec = quat_to_rotvec(sw)
-    tw_norm = norm(tw_vec)
-    sw_norm = norm(sw_vec)
-    tw_vec *= (np.minimum(tw_norm, twist) / np.maximum(tw_norm, 1e-12))[:, None]
-    sw_vec *= (np.minimum(sw_norm, swing) / np.maximum(sw_norm, 1e-12))[:, None]
-    return quat_multiply(rotvec_to_quat(sw_vec), rotvec_to_quat(tw_vec))
+    # Both parts (twist rows first) through each step at once: the same arithmetic per row.
+    n = len(q)
+    vec = quat_to_rotvec(np.concatenate([tw, sw]))
+    size = norm(vec)
+    vec *= (np.minimum(size, np.concatenate([twist, swing])) / np.maximum(size, 1e-12))[:, None]
+    parts = rotvec_to_quat(vec)
+    return quat_multiply(parts[n:], parts[:n])

@@ -66,11 +66,13 @@ class Gaze:
         head's pose half a tick ahead (a feed-forward like the vestibulo-ocular reflex)."""
         turn = quat_to_matrix(rotvec_to_quat(state.ang_vel[self.head_row] * self.dt / 2.0))
         rot = turn @ state.frame_rot[self.head_row]
-        out = []
-        for row in self.eye_rows:
-            d = rot.T @ (target - state.frame_pos[row])
-            out += [np.arctan2(d[1], d[0]), np.arctan2(-d[2], np.hypot(d[0], d[1]))]
-        return np.clip(np.asarray(out), -self.limits, self.limits)
+        d = np.empty((3, len(self.eye_rows)))  # each eye's target direction in the head frame, a column each
+        for k, row in enumerate(self.eye_rows):
+            d[:, k] = rot.T @ (target - state.frame_pos[row])
+        out = np.empty((len(self.eye_rows), 2))  # (yaw, pitch) per eye
+        out[:, 0] = np.arctan2(d[1], d[0])
+        out[:, 1] = np.arctan2(-d[2], np.hypot(d[0], d[1]))
+        return np.clip(out.ravel(), -self.limits, self.limits)
 
     def error(self, state: WorldState, target: np.ndarray) -> float:
         """Angle (rad) between the eyes' mean gaze and the direction to the target."""

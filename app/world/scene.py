@@ -233,7 +233,8 @@ class World:
         row_of = {link: i for i, link in enumerate(self._joint_links)}
         self._ball_rows = [row_of[j.links[0]] for j in self.creature.joints if j.kind == "ball"]
         self._hinge_rows = [row_of[j.links[0]] for j in self.creature.joints if j.kind == "hinge"]
-        self._eye_rows = [row_of[link] for j in self.creature.joints if j.kind == "eye" for link in j.links]
+        self._eye_links = [link for j in self.creature.joints if j.kind == "eye" for link in j.links]
+        self._eye_rows = [row_of[link] for link in self._eye_links]
         self.strays_removed = 0  #: objects taken out because they left the world (`remove_strays`)
         for i, spec in enumerate(objects if objects is not None else scene.objects):
             try:
@@ -910,9 +911,8 @@ class World:
     def set_eye_targets(self, angles: Sequence[float], rates: Sequence[float]) -> None:
         """Servo the four eye hinges (yaw_l, pitch_l, yaw_r, pitch_r) to angles (rad)."""
         gaze = self.config.gaze
-        links = [link for j in self.creature.joints if j.kind == "eye" for link in j.links]
         self.physics.setJointMotorControlArray(
-            self.creature.body_id, links, self.physics.POSITION_CONTROL,
+            self.creature.body_id, self._eye_links, self.physics.POSITION_CONTROL,
             targetPositions=list(angles), targetVelocities=list(rates),
             positionGains=[gaze.eye_motor_gain] * 4, velocityGains=[1.0] * 4,
             forces=[gaze.eye_motor_force] * 4)
