@@ -59,13 +59,17 @@ class Gaze:
         self.unseen_since = 0.0
         self.head_engaged = False
         self.started_deg = 0.0  # size of a saccade that started this tick (0: none), for blinks
+        self._ahead_for: WorldState | None = None  # the state `_ahead` was solved for
+        self._ahead = np.eye(3)  # the head's rotation half a tick ahead in that state (3, 3)
 
     def angles_for(self, state: WorldState, target: np.ndarray) -> np.ndarray:
         """Eye angles (4,) that point both eyes at the target, within their range.  The head
         keeps turning while the servo holds these angles for a tick, so they are solved for the
         head's pose half a tick ahead (a feed-forward like the vestibulo-ocular reflex)."""
-        turn = quat_to_matrix(rotvec_to_quat(state.ang_vel[self.head_row] * self.dt / 2.0))
-        rot = turn @ state.frame_rot[self.head_row]
+        if state is not self._ahead_for:  # the same head pose for every target of this tick
+            turn = quat_to_matrix(rotvec_to_quat(state.ang_vel[self.head_row] * self.dt / 2.0))
+            self._ahead_for, self._ahead = state, turn @ state.frame_rot[self.head_row]
+        rot = self._ahead
         d = np.empty((3, len(self.eye_rows)))  # each eye's target direction in the head frame, a column each
         for k, row in enumerate(self.eye_rows):
             d[:, k] = rot.T @ (target - state.frame_pos[row])
@@ -123,13 +127,13 @@ class Gaze:
         elif self.mode == "pursuit":
             self.command, self.fixation = desired, target.copy()
         return GazeCommand(self.command.copy(), (self.command - previous) / self.dt,
-                           self._head(state, target), self.mode)
+                           self._head(state, target, eyes), self.mode)
 
-    def _head(self, state: WorldState, target: np.ndarray) -> np.ndarray | None:
-        """Angular velocity (3,) asked of the head, or None while the eyes manage alone."""
+    def _head(self, state: WorldState, target: np.ndarray, eyes: np.ndarray) -> np.ndarray | None:
+        """Angular velocity (3,) asked of the head, or None while the eyes manage alone (eyes:
+        the point between them (3,))."""
         rot = state.frame_rot[self.head_row]
         forward = rot[:, 0]
-        eyes = state.frame_pos[self.eye_rows].mean(axis=0)
         to_target = target - eyes
         angle = float(angle_between(forward, to_target))
         if angle > np.radians(self.config.head_join_deg):
