@@ -11,8 +11,10 @@ registry's order; with memory on, vision and touch (the paper's senses) must be 
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import operator
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from itertools import compress, filterfalse, repeat
 
 import numpy as np
 
@@ -74,6 +76,16 @@ class AttentionState:
     def focus_key(self) -> tuple[str, str, str] | None:
         """Identity of the focus, or None."""
         return self.key(self.focus) if self.focus >= 0 else None
+
+
+def _each(function: Callable[[str], object], values: tuple[str, ...], dtype: type) -> np.ndarray:
+    """function(v) for every v of a tuple of names, kinds or labels, (K,) of dtype."""
+    return np.fromiter(map(function, values), dtype, len(values))
+
+
+def _looked_up(table: Mapping[str, float], names: tuple[str, ...]) -> np.ndarray:
+    """table[n] for every name, 0 for a name not in it, (K,)."""
+    return np.fromiter(map(table.get, names, repeat(0.0)), float, len(names))
 
 
 def habituation_gain(familiarity: np.ndarray, memory: MemoryConfig) -> np.ndarray:
@@ -189,11 +201,12 @@ class Attention:
         kinds = items.kinds + (MEMORY,) * nm
         parts = items.parts + ("",) * nm
         labels = items.labels + recall.labels
-        seen_rows = np.flatnonzero(np.asarray(kinds, dtype=object) == VISUAL)  # (nv,) the visual rows, in order
-        felt_rows = np.flatnonzero(np.asarray(kinds, dtype=object) == TOUCH)   # (nt,) the touch rows, in order
+        # Per-item lookups below are C-level passes (map over the tuples), not Python loops.
+        seen_rows = np.flatnonzero(_each(VISUAL.__eq__, kinds, bool))  # (nv,) the visual rows, in order
+        felt_rows = np.flatnonzero(_each(TOUCH.__eq__, kinds, bool))   # (nt,) the touch rows, in order
         nv = len(seen_rows)
         lut = {label: interests.get(label, 0.0) for label in set(labels)}  # a few labels, many items
-        top = np.asarray([lut[label] for label in labels], dtype=float)
+        top = _each(lut.__getitem__, labels, float)
         # A resting touch by a known thing (the table under its arms) is no news, as in `attend`.
         expected_all = items.resting & (top[:ns] < 0.0)
         expected = expected_all[felt_rows]
@@ -227,13 +240,13 @@ class Attention:
         extra = np.zeros(ns + nm)
         extra[seen_rows] = config.k_U * surprise_v + mc.novelty * novelty_v
         top[ns:] *= recall.weight
-        for k, name in enumerate(visual.names):  # a surprise makes an object new again
-            if surprise_v[k] > mc.change_surprise:
-                self.familiar[name] = 0.0
+        changed = surprise_v > mc.change_surprise
+        for name in compress(visual.names, changed.tolist()):  # a surprise makes an object new again
+            self.familiar[name] = 0.0
         if focus_name in new_touch or (focus_name in visual.names
                                        and surprise_v[visual.names.index(focus_name)] > mc.change_surprise):
             self._held_since, self._held_familiar = t, 0.0  # the watched thing changed: a fresh look at it
-        h = np.asarray([self.familiar.get(n, 0.0) for n in names])
+        h = _looked_up(self.familiar, names)
         gain = habituation_gain(h, mc)
         a_bot = (flow + extra) * gain
         a_top = np.where(top > 0.0, top * gain, top)
@@ -245,12 +258,12 @@ class Attention:
         score = score + in_view * mc.curiosity * (1.0 - h)  # the unfamiliar things in view draw the eyes
         news = extra.copy()  # surprise and novelty: what may cut a fixation or a glance short
         # a glance ends at a new touch or a change of anything seen (the surprise that makes it new)
-        interrupted = bool(new_touch) or bool(np.any(surprise_v > mc.change_surprise))
+        interrupted = bool(new_touch) or bool(np.any(changed))
         if self._glance is not None and (t >= self._glance_until or self._glance not in visual.names
                                          or interrupted):
             self._glance = None
         quiet = not nv or float(np.max(a_bot[seen_rows] * (1.0 - h[seen_rows]))) < mc.quiet
-        idle = in_view & np.asarray([n != focus_name for n in names], dtype=bool)
+        idle = in_view & np.fromiter(map(operator.ne, names, repeat(focus_name)), bool, len(names))
         # the more familiar the watched thing was when this look at it began, the sooner the eyes
         # wander: patience x (1 - h)^boredom (a first look lasts `patience`, later ones less)
         patience = mc.patience * (1.0 - self._held_familiar) ** mc.boredom
@@ -267,9 +280,9 @@ class Attention:
         if mc.ior > 0.0:
             recent = {n: 1.0 - (t - when) / mc.ior_time for n, when in self.left_at.items()
                       if n != focus_name and t - when < mc.ior_time}  # the few things left lately
-            damp = np.asarray([recent.get(n, 0.0) for n in names]) if recent else np.zeros(len(names))
+            damp = _looked_up(recent, names) if recent else np.zeros(len(names))
             score = score - mc.ior * damp
-        keys = [(kinds[i], names[i], parts[i]) for i in range(len(names))]
+        keys = list(zip(kinds, names, parts, strict=True))
         focus = -1
         if names:
             previous_row = keys.index(self.previous) if self.previous in keys else -1
@@ -297,7 +310,7 @@ class Attention:
         grow, fade = 1.0 - np.exp(-dt / mc.bore_time), np.exp(-dt / mc.recover_time)
         now = key[1] if key is not None else None
         familiar = self.familiar
-        familiar.update({n: 0.0 for n in names if n not in familiar})
+        familiar.update(dict.fromkeys(filterfalse(familiar.__contains__, names), 0.0))
         watched = familiar.get(now, 0.0)
         self.familiar = dict(zip(familiar, (np.fromiter(familiar.values(), float, len(familiar)) * fade).tolist(),
                                  strict=True))

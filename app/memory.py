@@ -73,7 +73,9 @@ class WorkingMemory:
 
     def _rows(self, names: tuple[str, ...], labels: tuple[str, ...], t: float) -> np.ndarray:
         """Rows of the named objects, adding the ones never sensed before."""
-        new = [(n, lab) for n, lab in zip(names, labels, strict=True) if n not in self.row]
+        known = self.row.__contains__
+        new = [] if all(map(known, names)) else [(n, lab) for n, lab in zip(names, labels, strict=True)
+                                                   if not known(n)]
         if new:
             k = len(new)
             for n, lab in new:

@@ -115,11 +115,16 @@ def in_view(state: WorldState, eyes: Eyes, config: VisionConfig) -> np.ndarray:
     return np.flatnonzero((cosine >= np.cos(np.radians(config.fov_deg) / 2.0)) & (distance <= config.max_range))
 
 
+def _picked(values: tuple[str, ...], rows: np.ndarray) -> tuple[str, ...]:
+    """values[rows] of a tuple of names or labels, (K,) (one C-level pass, not a Python loop)."""
+    return tuple(map(values.__getitem__, rows.tolist()))
+
+
 def _percept(state: WorldState, eyes: Eyes, rows: np.ndarray, visible: np.ndarray | None) -> VisualPercept:
     return VisualPercept(
         eyes=eyes,
-        names=tuple(state.names[i] for i in rows),
-        labels=tuple(state.labels[i] for i in rows),
+        names=_picked(state.names, rows),
+        labels=_picked(state.labels, rows),
         pos=state.obj_pos[rows], orn=state.obj_orn[rows],
         vel=state.obj_vel[rows], angvel=state.obj_angvel[rows], radius=state.obj_radius[rows],
         visible=visible,
@@ -169,7 +174,10 @@ class Vision:
         self.creature = creature
         self.config = config
         self.sight = sight
-        self._answers: dict[str, np.ndarray] = {}  # name -> (2 * ray_points,) latest answers
+        # The latest answers, (N, 2 * ray_points) bool, one row per object of the world's listing
+        # `_listed` (all True for an object that was out of view last tick: not tested yet).
+        self._answers = np.ones((0, 0), dtype=bool)
+        self._listed: tuple[str, ...] = ()
         self._cursor = 0
 
     def reconfigure(self, config: Config) -> None:
@@ -180,6 +188,21 @@ class Vision:
         """`see`, as every sensor is asked."""
         return self.see(state)
 
+    def _known(self, names: tuple[str, ...], per_body: int) -> np.ndarray:
+        """The latest answers, (N, per_body), aligned with the world's `names` (N,): while the
+        objects stay the same, last tick's array; when one comes or goes, each object keeps its
+        row by name (a new one: all True).  A new `ray_points` starts every object afresh."""
+        known = self._answers
+        if names == self._listed and known.shape[1:] == (per_body,):
+            return known
+        aligned = np.ones((len(names), per_body), dtype=bool)
+        if known.shape[1:] == (per_body,):
+            row = {n: k for k, n in enumerate(self._listed)}
+            for k, n in enumerate(names):
+                if n in row:
+                    aligned[k] = known[row[n]]
+        return aligned
+
     def see(self, state: WorldState) -> VisualPercept:
         """The bodies in view that some line of sight from either eye reaches."""
         config = self.config
@@ -189,19 +212,14 @@ class Vision:
         rows = in_view(state, eyes, config)
         count = config.ray_points
         per_body = 2 * count
-        names = [state.names[i] for i in rows]
+        names = list(_picked(state.names, rows))
         total = len(rows) * per_body
         if total <= config.max_rays:
             chosen = np.arange(total)
         else:
             chosen = (self._cursor + np.arange(config.max_rays)) % total
             self._cursor = int((self._cursor + config.max_rays) % total)
-        answers = np.ones((len(names), per_body), dtype=bool)  # a body not tested yet counts as seen
-        known = self._answers
-        for k, n in enumerate(names):
-            row = known.get(n)
-            if row is not None:
-                answers[k] = row
+        answers = self._known(state.names, per_body)[rows]  # a body not tested yet counts as seen
         body, sample = np.divmod(chosen, per_body)
         if len(chosen):
             # Sample points only for the bodies tested this tick (a few of 200 in a crowd).
@@ -212,7 +230,9 @@ class Vision:
             starts = np.repeat(eyes.each_position, count, axis=0)                # (2*count, 3)
             answers[body, sample] = self.sight.reaches(
                 starts[sample], ends[local, sample], [names[b] for b in body])
-        self._answers = {n: answers[k] for k, n in enumerate(names)}
+        latest = np.ones((len(state.names), per_body), dtype=bool)
+        latest[rows] = answers
+        self._answers, self._listed = latest, state.names
         fraction = answers.mean(axis=1) if names else np.zeros(0)
         seen = fraction > 0.0
         return _percept(state, eyes, rows[seen], fraction[seen])
