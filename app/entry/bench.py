@@ -7,7 +7,10 @@
 - senses + attention + AI for 200 sensed objects, as a share of one control period: the
   paper's model (no lines of sight, no memory) and the default profile's (vision rays from both
   eyes, working memory, prediction and habituation), each alone, with the median share of
-  each part of it (reading the world, vision, touch, attention, the character AI).
+  each part of it (reading the world, vision, touch, attention, the character AI).  Each is
+  given with and without reading the world (`World.read_state`): that read is the world's
+  snapshot of the tick, which the renderer, the trace and the session log take too, so it is
+  paid whether or not anything senses it; what the creature's mind adds is the figure without.
 """
 
 from __future__ import annotations
@@ -61,14 +64,20 @@ def full_loop(seconds: float = 10.0) -> tuple[float, float]:
 PARTS = ("world read", "senses", "attention", "mind")
 
 
+#: The totals of the 200-object figure: every part, and every part but the world read, in wall
+#: time (the figure) and in the bench thread's CPU time (the same on a quiet core; on a busy
+#: machine it leaves out the time other processes take the core, so runs there compare).
+TOTALS = ("with world read", "without world read", "with world read, CPU time", "without world read, CPU time")
+
+
 def senses_share(n_objects: int = 200, profile: str | None = None) -> float:
-    """Senses + attention + AI time for n objects, over one control period (the profile's vision
-    and attention: rays and memory with the default, neither with `paper`)."""
-    return senses_parts(n_objects, profile)[0]
+    """World read + senses + attention + AI time for n objects, over one control period (the
+    profile's vision and attention: rays and memory with the default, neither with `paper`)."""
+    return senses_parts(n_objects, profile)[0][TOTALS[0]]
 
 
-def senses_parts(n_objects: int = 200, profile: str | None = None) -> tuple[float, dict[str, float]]:
-    """`senses_share` and the median share of each of its `PARTS`, from the same ticks."""
+def senses_parts(n_objects: int = 200, profile: str | None = None) -> tuple[dict[str, float], dict[str, float]]:
+    """The median share of each of `TOTALS` and of each of its `PARTS`, from the same ticks."""
     config = load_config(profile)
     runtime = Runtime(config, ())
     rng = np.random.default_rng(0)
@@ -84,7 +93,11 @@ def senses_parts(n_objects: int = 200, profile: str | None = None) -> tuple[floa
             raise RuntimeError(f"no room for {n_objects} apples above the table")
     agent = runtime.agent
     samples = []
-    clock = time.perf_counter
+    wall, cpu = time.perf_counter, time.thread_time
+
+    def clock() -> tuple[float, float]:
+        return wall(), cpu()
+
     for _ in range(30):
         runtime.tick()
         t0 = clock()
@@ -97,10 +110,15 @@ def senses_parts(n_objects: int = 200, profile: str | None = None) -> tuple[floa
         agent.mind.decide(attention)
         samples.append((t0, t1, t2, t3, clock()))
     runtime.close()
-    marks = np.asarray(samples)
+    marks = np.asarray(samples)  # (ticks, 5 marks, wall and CPU)
     period = config.physics.control_dt
-    parts = {name: float(np.median(marks[:, k + 1] - marks[:, k])) / period for k, name in enumerate(PARTS)}
-    return float(np.median(marks[:, -1] - marks[:, 0])) / period, parts
+
+    def share(first: int, last: int, kind: int = 0) -> float:
+        return float(np.median(marks[:, last, kind] - marks[:, first, kind])) / period
+
+    parts = {name: share(k, k + 1) for k, name in enumerate(PARTS)}
+    totals = dict(zip(TOTALS, (share(0, 4), share(1, 4), share(0, 4, 1), share(1, 4, 1)), strict=True))
+    return totals, parts
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -125,10 +143,12 @@ def main(argv: list[str] | None = None) -> None:
         print(f"non-step cost / bare step:           {overhead:6.3f}    (target <= 0.35)")
     if args.only == "loop":
         return
-    print(f"senses+attention+AI, 200 objects:    {100 * paper_share:6.2f}% of a control period (paper.toml)")
-    print(f"  with vision rays and memory:       {100 * share:6.2f}% of a control period (target <= 10%)")
+    print("senses+attention+AI, 200 objects, share of a control period (target <= 10%):")
+    print(f"  {'':31s}{'paper.toml':>12s}  {'default (rays, memory)':>24s}")
+    for name in TOTALS:
+        print(f"  {name + ':':31s}{100 * paper_share[name]:11.2f}%  {100 * share[name]:23.2f}%")
     for name in PARTS:
-        print(f"    {name + ':':31s}{100 * paper_parts[name]:6.2f}% (paper.toml)  {100 * parts[name]:6.2f}%")
+        print(f"    {name + ':':29s}{100 * paper_parts[name]:11.2f}%  {100 * parts[name]:23.2f}%")
 
 
 if __name__ == "__main__":
