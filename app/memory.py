@@ -120,40 +120,36 @@ class WorkingMemory:
 
     def predict(self, rows: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The forward model: (positions (R, 3), velocities (R, 3)) of rows `tau` (R,) seconds
-        after each was last sensed."""
+        after each was last sensed.  Each mode's formula runs over all R rows at once and
+        `np.where` keeps each row's own (element by element the same arithmetic as on the
+        mode's rows alone, so the same values, in a few passes instead of one per mode)."""
         config, scene = self.config, self.scene
         p, v, mode, radius = self.pos[rows], self.vel[rows], self.mode[rows], self.radius[rows]
         tau = tau[:, None]
-        pos, vel = p.copy(), np.zeros_like(v)
         coast = np.minimum(tau, config.hand_coast)
         coasting = tau < config.hand_coast  # (R, 1): still going on, or stopped by now
-        hand = mode == HAND
-        if hand.any():
-            pos[hand], vel[hand] = p[hand] + v[hand] * coast[hand], v[hand] * coasting[hand]
-        carried = mode == CARRIED
-        if carried.any():
-            pos[carried] = p[carried] + self._hand_vel * coast[carried]
-            vel[carried] = self._hand_vel * coasting[carried]
-        table = mode == TABLE
-        if table.any():
-            speed = np.linalg.norm(v[table, :2], axis=1, keepdims=True)
-            a = config.table_deceleration
-            run = np.minimum(tau[table], speed / a) if a > 0 else tau[table]
-            direction = v[table, :2] / np.maximum(speed, 1e-9)
-            pos[table, :2] = p[table, :2] + direction * (speed * run - 0.5 * a * run * run)
-            vel[table, :2] = direction * np.maximum(speed - a * tau[table], 0.0)
-        flight = mode == FLIGHT
-        if flight.any():
-            t_f = tau[flight]
-            fp, fv = p[flight] + v[flight] * t_f + _HALF_G * t_f * t_f, v[flight] + _G * t_f
-            over = ((scene.table_x[0] <= fp[:, 0]) & (fp[:, 0] <= scene.table_x[1])
-                    & (scene.table_y[0] <= fp[:, 1]) & (fp[:, 1] <= scene.table_y[1])
-                    & (p[flight, 2] - radius[flight] >= scene.table_top - ON_TABLE_GAP))
-            ground = np.where(over, scene.table_top, scene.floor) + radius[flight]
-            landed = fp[:, 2] < ground  # it lands and stays there
-            fp[landed, 2], fv[landed] = ground[landed], 0.0
-            pos[flight], vel[flight] = fp, fv
-        return pos, vel
+        hand, carried = (mode == HAND)[:, None], (mode == CARRIED)[:, None]
+        table, flight = (mode == TABLE)[:, None], (mode == FLIGHT)[:, None]
+        # the hand coasts on; what it carries moves with it; the rest stays (still) unless below
+        pos = np.where(hand, p + v * coast, np.where(carried, p + self._hand_vel * coast, p))
+        vel = np.where(hand, v * coasting, np.where(carried, self._hand_vel * coasting, 0.0))
+        # on the table: it rolls or slides straight on and stops, decelerating
+        speed = np.linalg.norm(v[:, :2], axis=1, keepdims=True)
+        a = config.table_deceleration
+        run = np.minimum(tau, speed / a) if a > 0 else tau
+        direction = v[:, :2] / np.maximum(speed, 1e-9)
+        pos[:, :2] = np.where(table, p[:, :2] + direction * (speed * run - 0.5 * a * run * run), pos[:, :2])
+        vel[:, :2] = np.where(table, direction * np.maximum(speed - a * tau, 0.0), vel[:, :2])
+        # in flight: it falls, and lands and stays on the table (if it was above it) or the floor
+        fp, fv = p + v * tau + _HALF_G * tau * tau, v + _G * tau
+        over = ((scene.table_x[0] <= fp[:, 0]) & (fp[:, 0] <= scene.table_x[1])
+                & (scene.table_y[0] <= fp[:, 1]) & (fp[:, 1] <= scene.table_y[1])
+                & (p[:, 2] - radius >= scene.table_top - ON_TABLE_GAP))
+        ground = np.where(over, scene.table_top, scene.floor) + radius
+        landed = fp[:, 2] < ground
+        fp[:, 2] = np.where(landed, ground, fp[:, 2])
+        fv = np.where(landed[:, None], 0.0, fv)
+        return np.where(flight, fp, pos), np.where(flight, fv, vel)
 
     def observe(self, t: float, visual: VisualPercept, touch: TouchPercept) -> tuple[np.ndarray, np.ndarray]:
         """Take this tick's percepts; returns (surprise (K,), novelty (K,)) for the visual rows:

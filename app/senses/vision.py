@@ -146,12 +146,15 @@ def _rim(count: int) -> tuple[np.ndarray, np.ndarray]:
     return np.array([np.cos(a) for a in angles]), np.array([np.sin(a) for a in angles])
 
 
-def sample_points(centre: np.ndarray, radius: np.ndarray, eye: np.ndarray, count: int) -> np.ndarray:
-    """`count` points per body, (K, count, 3): the centre, then count - 1 points evenly around
-    it at POINT_SPREAD of its radius, on the disc facing `eye` (3,) (first to its side)."""
+def sample_points(centre: np.ndarray, radius: np.ndarray, eyes: np.ndarray, count: int) -> np.ndarray:
+    """`count` points per body and eye, (K, E * count, 3), eye after eye: for each eye (E, 3) the
+    centre, then count - 1 points evenly around it at POINT_SPREAD of its radius, on the disc
+    facing that eye (first to its side).  All eyes in one pass (broadcast over a leading eye
+    axis: element by element the arithmetic of one eye at a time)."""
+    k, e = len(centre), len(eyes)
     if count <= 1:
-        return np.stack([centre], axis=1)
-    d = centre - eye
+        return np.repeat(centre[:, None, :], e, axis=1)
+    d = centre[None, :, :] - eyes[:, None, :]                     # (E, K, 3)
     d /= np.maximum(norm(d, keepdims=True), 1e-9)
     side = cross(d, _UP)
     small = norm(side) < 1e-6
@@ -161,8 +164,11 @@ def sample_points(centre: np.ndarray, radius: np.ndarray, eye: np.ndarray, count
     up = cross(side, d)
     r = (POINT_SPREAD * radius)[:, None, None]
     cos, sin = _rim(count)
-    around = centre[:, None, :] + r * (cos[:, None] * side[:, None, :] + sin[:, None] * up[:, None, :])
-    return np.concatenate([centre[:, None, :], around], axis=1)
+    around = centre[:, None, :] + r * (cos[:, None] * side[..., None, :] + sin[:, None] * up[..., None, :])
+    points = np.empty((e, k, count, 3))
+    points[:, :, 0] = centre
+    points[:, :, 1:] = around
+    return points.transpose(1, 0, 2, 3).reshape(k, e * count, 3)
 
 
 class Vision:
@@ -225,8 +231,7 @@ class Vision:
             # Sample points only for the bodies tested this tick (a few of 200 in a crowd).
             tested, local = np.unique(body, return_inverse=True)
             centre, radius = state.obj_pos[rows[tested]], state.obj_radius[rows[tested]]
-            ends = np.concatenate([sample_points(centre, radius, eye, count) for eye in eyes.each_position],
-                                  axis=1)                                        # (T, 2*count, 3)
+            ends = sample_points(centre, radius, eyes.each_position, count)      # (T, 2*count, 3)
             starts = np.repeat(eyes.each_position, count, axis=0)                # (2*count, 3)
             answers[body, sample] = self.sight.reaches(
                 starts[sample], ends[local, sample], [names[b] for b in body])

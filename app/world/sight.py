@@ -10,11 +10,15 @@ so a ray leaves them freely.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from operator import itemgetter
 
 import numpy as np
 
 from app.physics import Physics
 from app.world.scene import World
+
+#: The first field of a ray's result: the unique id of the body it hit first (-1: none).
+_FIRST = itemgetter(0)
 
 
 class RayCaster:
@@ -31,7 +35,7 @@ class RayCaster:
         if len(targets) == 0:
             return np.zeros(0, dtype=bool)
         ids = {name: self.world.thing(name).body_id for name in set(targets)}
-        aimed = np.fromiter((ids[name] for name in targets), dtype=int, count=len(targets))
+        aimed = np.fromiter(map(ids.__getitem__, targets), dtype=int, count=len(targets))
         hits = self.physics.rayTestBatch(starts.tolist(), ends.tolist(), numThreads=1)
-        first = np.fromiter((h[0] for h in hits), dtype=int, count=len(hits))
+        first = np.fromiter(map(_FIRST, hits), dtype=int, count=len(hits))
         return (first == aimed) | (first < 0)
