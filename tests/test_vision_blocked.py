@@ -55,3 +55,26 @@ def test_an_apple_behind_another_is_hidden_until_that_one_is_gone() -> None:
     assert all(seen(line, "greenapple") for line in between(trace("hidden_behind_apple", "paper"), 0.0, 0.3))
     after = [seen(line, "greenapple") for line in between(lines, 1.6, 3.0)]  # the red apple is gone
     assert max(item["visible"] for item in after if item) >= 0.5
+
+
+def test_each_eye_aims_at_points_on_the_disc_that_faces_it() -> None:
+    """The sample points of both eyes, made in one pass: for each body and eye the centre, then
+    points at POINT_SPREAD of the radius around it, across that eye's own line of sight."""
+    import numpy as np
+
+    from app.senses.vision import POINT_SPREAD, sample_points
+
+    centre = np.array([[0.4, 0.1, -0.26], [0.3, -0.2, -0.1], [0.0, 0.0, -0.5]])  # the last straight below
+    radius = np.array([0.04, 0.05, 0.03])
+    eyes = np.array([[0.0, 0.03, 0.0], [0.0, -0.03, 0.0]])
+    count = 5
+    points = sample_points(centre, radius, eyes, count)
+    assert points.shape == (3, 2 * count, 3)
+    for e, eye in enumerate(eyes):
+        own = points[:, e * count:(e + 1) * count]
+        assert np.allclose(own[:, 0], centre)
+        offsets = own[:, 1:] - centre[:, None, :]
+        assert np.allclose(np.linalg.norm(offsets, axis=2), POINT_SPREAD * radius[:, None])
+        sight = (centre - eye) / np.linalg.norm(centre - eye, axis=1, keepdims=True)
+        assert np.allclose(np.einsum("kpc,kc->kp", offsets, sight), 0.0)  # across this eye's line of sight
+    assert not np.allclose(points[:2, 1:count], points[:2, count + 1:])  # each eye has its own disc
