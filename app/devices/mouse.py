@@ -16,13 +16,18 @@ the tick (a loaded machine), the grasp comes before any move the visitor made af
 A press on nothing names nothing: the grab takes the nearest apple within the gap once the hand
 is at its target (ARRIVED).  Either tries for up to GRAB_WINDOW_S; nothing in reach, or a grasp
 the world refuses (a body part the world cannot hold), is no error.  A release lets go
-with the velocity of the hand's target over the last THROW_WINDOW_S (a throw when it moved, a
-placing when still), not the hand's velocity at the instant the button came up: a visitor's
-flick slows before the button is let go.  The apple leaves once the hand has carried out the
-moves that came before the release (at most RELEASE_WAIT_S later): a slow frame that brings a
-whole flick and the release together still throws from where the flick ended, not drops the
-apple where it began.  With the button up the hand passes through the
-apples (it still touches the creature): moving to an apple never pushes it out of reach.
+with the velocity the visitor gave the hand's target over the last THROW_WINDOW_S before the
+button came up (a throw when it moved, a placing when still), not the hand's velocity at that
+instant: a flick slows before the button is let go.  The window measures it on its side, from
+the input events' own times (`point`, `aim` and `push` take them; `throw_velocity_at` reads
+them), so a slow window or physics behind real time does not change it, and hands it over with
+the release as one number of the simulation's input (a recorded session replays it); input
+without times (a script) falls back to the target's path over the last ticks.  The apple
+leaves once the hand has carried out the moves that came before the release (at most
+RELEASE_WAIT_S later): a slow frame that brings a whole flick and the release together still
+throws from where the flick ended, not drops the apple where it began.  With the button up the
+hand passes through the apples (it still touches the creature): moving to an apple never pushes
+it out of reach.
 """
 
 from __future__ import annotations
@@ -53,8 +58,17 @@ THROW_WINDOW_S = 0.1
 #: letting go at once would drop the apple where the flick began.  Twice the hand's ~0.1 s to
 #: cover a flick; a hand held back (by the creature) lets go then anyway.
 RELEASE_WAIT_S = 0.2
-#: Fastest throw (m/s): a wild flick still lands the apple near the table, not across the room.
-THROW_MAX_SPEED = 3.0
+#: Fastest throw (m/s): a wild flick still lands the apple on the table's scale, not across the
+#: room: let go 10-20 cm over the top at 2 m/s it comes down 30-40 cm on and rolls to the rim (the
+#: top is 70 x 100 cm); a visitor's quick swing across the table is 0.5-1.5 m/s.
+THROW_MAX_SPEED = 2.0
+#: Seconds of timed moves kept for a throw: more than THROW_WINDOW_S, so the move before the
+#: window's start is there to say where the target was then.
+MOVES_KEPT_S = 1.0
+#: Seconds a move is taken to have travelled over at most: a moving mouse reports at 60-1000 Hz,
+#: so a longer gap between two moves means the cursor stood still, then moved just before the
+#: later one (a swing after a pause starts then, not at the pause's start).
+MOVE_SPAN_S = 0.05
 #: Metres between the hand's surface and the point a press picked: the hand stops short of it,
 #: inside the grasp gap, so it grasps without touching (and pushing away) what it came for.
 APPROACH_GAP = 0.01
@@ -79,6 +93,8 @@ class MouseDriver:
         self._jump_m = 0.0  # metres the target moved in the last tick (more than ARRIVED: moves came in a batch)
         self._button = False  # the button is down: the hand bumps into apples (World.set_pointer_solid)
         self._path: deque[tuple[float, np.ndarray]] = deque()  # (t, target) of recent ticks
+        self._moves: deque[tuple[float, np.ndarray]] = deque()  # (input time s, target) of recent timed moves
+        self._given: np.ndarray | None = None  # a release's velocity measured from timed input
 
     def hold(self, position: Sequence[float]) -> None:
         """Take over the hand where it is (after a device let go of it): no jump, no fling, and no
@@ -86,11 +102,13 @@ class MouseDriver:
         self.target = np.clip(np.asarray(position, dtype=float), BOX_LOW, BOX_HIGH)
         self._sent = self.target.copy()
         self._grab_left = None
+        self._moves.clear()
 
     def point(self, camera: Camera, pixel: tuple[float, float], size: tuple[int, int],
-              horizontal: bool = False) -> None:
+              horizontal: bool = False, at: float | None = None) -> None:
         """Put the hand where the ray through `pixel` meets the camera-facing plane through it, or
-        with `horizontal` (Shift) the level plane through it, so that it keeps its height."""
+        with `horizontal` (Shift) the level plane through it, so that it keeps its height; `at` is
+        the move event's time (s, the window's input clock), None for an untimed one."""
         origin, direction = camera.ray(pixel, size)
         forward = -camera.view[2, :3].astype(float)  # the camera looks along -z of its view frame
         if horizontal:
@@ -103,17 +121,53 @@ class MouseDriver:
             return
         hit = origin + direction * (depth / denom)
         self.target = np.clip(hit, BOX_LOW, BOX_HIGH)
+        self._note(at)
 
-    def aim(self, pick: Pick, direction: Sequence[float], hand_radius: float) -> None:
+    def aim(self, pick: Pick, direction: Sequence[float], hand_radius: float, at: float | None = None) -> None:
         """Send the hand along the viewer's ray (unit `direction` (3,)) to just short of the point
-        `pick` met: its surface APPROACH_GAP in front of it, at the depth the visitor saw."""
+        `pick` met: its surface APPROACH_GAP in front of it, at the depth the visitor saw; the
+        press's time `at` starts the timed moves afresh (a jump in depth is no motion to throw with)."""
         d = np.asarray(direction, dtype=float)
         self.target = np.clip(pick.point - d * (hand_radius + APPROACH_GAP), BOX_LOW, BOX_HIGH)
+        self._moves.clear()
+        self._note(at)
 
-    def push(self, camera: Camera, notches: float) -> None:
-        """Move the hand along the view direction: wheel up (positive) moves it away from the viewer."""
+    def push(self, camera: Camera, notches: float, at: float | None = None) -> None:
+        """Move the hand along the view direction: wheel up (positive) moves it away from the
+        viewer; `at` is the wheel event's time."""
         forward = -camera.view[2, :3].astype(float)
         self.target = np.clip(self.target + forward * WHEEL_STEP * notches, BOX_LOW, BOX_HIGH)
+        self._note(at)
+
+    def _note(self, at: float | None) -> None:
+        """Keep the target as a timed move at input time `at` (never before the last one kept)."""
+        if at is None:
+            return
+        at = max(float(at), self._moves[-1][0]) if self._moves else float(at)
+        self._moves.append((at, self.target.copy()))
+        while len(self._moves) > 2 and self._moves[1][0] < at - MOVES_KEPT_S:
+            self._moves.popleft()
+
+    def _moved_to(self, t: float) -> np.ndarray:
+        """Where the timed moves put the target at input time `t`: the last move before it, on
+        the way to the next one over at most MOVE_SPAN_S before that one arrived."""
+        moves = self._moves
+        if t <= moves[0][0]:
+            return moves[0][1]
+        for (t0, p0), (t1, p1) in zip(list(moves)[:-1], list(moves)[1:], strict=True):
+            if t < t1:
+                start = max(t0, t1 - MOVE_SPAN_S)
+                share = 0.0 if t <= start else (t - start) / max(t1 - start, 1e-9)
+                return p0 + (p1 - p0) * share
+        return moves[-1][1]
+
+    def throw_velocity_at(self, at: float) -> np.ndarray | None:
+        """Velocity (3,) m/s the timed moves gave the target over the THROW_WINDOW_S of input time
+        before `at` (the release event's time), capped at THROW_MAX_SPEED; None with no timed move."""
+        if not self._moves:
+            return None
+        velocity = (self._moved_to(at) - self._moved_to(at - THROW_WINDOW_S)) / THROW_WINDOW_S
+        return capped(velocity)
 
     def grab(self, name: str | None = None, at: Sequence[float] | None = None) -> None:
         """Ask to grasp `name` (an apple or body part picked on screen), the hand put at `at` (3,)
@@ -123,26 +177,28 @@ class MouseDriver:
         self._grab_name = name
         self._jump = None if name is None else np.asarray(self.target if at is None else at, dtype=float)
         self._release, self._throw, self._release_wait = False, None, 0.0  # (pressed again: it keeps holding)
+        self._given = None
         self._button = True
 
-    def release(self) -> None:
-        """Ask to let go (the left button came up); a grab still pending is dropped."""
+    def release(self, velocity: Sequence[float] | None = None) -> None:
+        """Ask to let go (the left button came up), with `velocity` (3,) m/s measured from timed
+        input (`throw_velocity_at`), or None: the target's path over the last ticks; a grab still
+        pending is dropped."""
         self._grab_left = None
         self._grab_name = None
         self._jump = None
         self._release = True
+        self._given = None if velocity is None else capped(np.asarray(velocity, dtype=float))
         self._button = False
 
     def throw_velocity(self) -> np.ndarray:
         """Velocity (3,) m/s of the target over the last THROW_WINDOW_S of ticks, capped at
-        THROW_MAX_SPEED; zeros before two ticks have passed."""
+        THROW_MAX_SPEED; zeros before two ticks have passed (untimed input's throw)."""
         if len(self._path) < 2:
             return np.zeros(3)
         t1, p1 = self._path[-1]
         t0, p0 = self._path[0]
-        velocity = (p1 - p0) / max(t1 - t0, 1e-9)
-        speed = float(np.linalg.norm(velocity))
-        return velocity * (THROW_MAX_SPEED / speed) if speed > THROW_MAX_SPEED else velocity
+        return capped((p1 - p0) / max(t1 - t0, 1e-9))
 
     def before_tick(self, t: float, world: World, rng: np.random.Generator) -> Mapping[str, Any]:
         """Send the target and how fast it moved since the last tick, then apply a pending grab or
@@ -187,11 +243,11 @@ class MouseDriver:
         ARRIVED in one tick), once the hand has carried them out (within ARRIVED of the target) or
         RELEASE_WAIT_S has passed, so the apple leaves from where the flick ended."""
         if world.held is None:
-            self._release, self._throw, self._release_wait = False, None, 0.0
+            self._release, self._throw, self._release_wait, self._given = False, None, 0.0, None
             world.release(None)
             return
         if self._throw is None:
-            self._throw = self.throw_velocity()
+            self._throw = self._given if self._given is not None else self.throw_velocity()
             if self._jump_m <= ARRIVED:  # the hand has followed the moves (it trails by ~1 cm): let go now
                 self._release_wait = RELEASE_WAIT_S
         hand = world.hand_position()
@@ -199,7 +255,13 @@ class MouseDriver:
             self._release_wait += dt
             return
         world.release(self._throw)
-        self._release, self._throw, self._release_wait = False, None, 0.0
+        self._release, self._throw, self._release_wait, self._given = False, None, 0.0, None
+
+
+def capped(velocity: np.ndarray) -> np.ndarray:
+    """`velocity` (3,) m/s scaled down to THROW_MAX_SPEED where it is faster."""
+    speed = float(np.linalg.norm(velocity))
+    return velocity * (THROW_MAX_SPEED / speed) if speed > THROW_MAX_SPEED else velocity
 
 
 def nearest_to_grab(world: World) -> str | None:

@@ -101,9 +101,10 @@ class LocalHost:
         """Ask the mouse driver to grasp `name` (or the nearest apple in reach) from its next tick."""
         self.mouse.grab(name)
 
-    def release(self) -> None:
-        """Ask the mouse driver to let go at its next tick."""
-        self.mouse.release()
+    def release(self, velocity: Sequence[float] | None = None) -> None:
+        """Ask the mouse driver to let go at its next tick, with `velocity` (3,) m/s from timed
+        input (None: from its last ticks)."""
+        self.mouse.release(velocity)
 
     def pick(self, origin: np.ndarray, direction: np.ndarray, slack: float = 0.0) -> Pick | None:
         """The apple or body part a viewer's ray meets first in the world as it is now."""
@@ -272,7 +273,7 @@ class PlaybackSim:
         """A recording's apples are not for taking: nothing is picked."""
         return None
 
-    def release(self) -> None:
+    def release(self, velocity: Sequence[float] | None = None) -> None:
         """No hand to let go."""
 
     def drain(self) -> list[Snapshot]:

@@ -42,7 +42,10 @@ class Grab:
 
 @dataclass(frozen=True)
 class Release:
-    """Let go of what the hand holds."""
+    """Let go of what the hand holds, with `velocity` (3,) m/s measured from the input events'
+    times on the window's side (None: the child's driver measures it over its ticks)."""
+
+    velocity: tuple[float, ...] | None = None
 
 
 @dataclass(frozen=True)

@@ -81,7 +81,7 @@ def apply_hand(message: ToChild, mouse: MouseDriver) -> bool:
     elif isinstance(message, Grab):
         mouse.grab(message.name, message.target)
     elif isinstance(message, Release):
-        mouse.release()
+        mouse.release(message.velocity)
     else:
         return False
     return True

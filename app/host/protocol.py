@@ -76,8 +76,9 @@ class Sim(Protocol):
         """Grasp `name` (or the nearest apple in reach) from the hand's next tick."""
         ...
 
-    def release(self) -> None:
-        """Let go at the hand's next tick."""
+    def release(self, velocity: Sequence[float] | None = None) -> None:
+        """Let go at the hand's next tick, with `velocity` (3,) m/s measured from the input's own
+        times (`MouseDriver.throw_velocity_at`), or None: from the hand's last ticks."""
         ...
 
     def pick(self, origin: np.ndarray, direction: np.ndarray, slack: float = 0.0) -> Pick | None:

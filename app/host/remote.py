@@ -23,7 +23,7 @@ session in the child (`StudyLink` is this side of it), `RemoteKiosk` the kiosk c
 from __future__ import annotations
 
 import os
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -170,10 +170,11 @@ class RemoteHost:
         self.send_pointer()
         self.send(Grab(name, tuple(float(v) for v in self.mouse.target)))
 
-    def release(self) -> None:
-        """Ask the child's mouse driver to let go (after the hand's latest target)."""
+    def release(self, velocity: Sequence[float] | None = None) -> None:
+        """Ask the child's mouse driver to let go (after the hand's latest target), with `velocity`
+        (3,) m/s from timed input, or None: measured over the child's ticks."""
         self.send_pointer()
-        self.send(Release())
+        self.send(Release(None if velocity is None else tuple(float(v) for v in velocity)))
 
     def pick(self, origin: np.ndarray, direction: np.ndarray, slack: float = 0.0) -> Pick | None:
         """The apple or body part a viewer's ray meets first in the latest snapshot (this side's

@@ -224,14 +224,14 @@ class ExhibitApp:
                     self.orbit.orbit(-(event.x - x0) * 0.4, (event.y - y0) * 0.3)
                     self._right_drag = (event.x, event.y)
                 elif not gui_mouse:
-                    self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size, self._shift)
+                    self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size, self._shift, event.t)
                     self._moved(event.x, event.y)
             elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_RIGHT:
                 self._right_drag = self.window.cursor() if event.action == glfw.PRESS else None
             elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_LEFT:
-                self._left_button(event.action == glfw.PRESS, gui_mouse)
+                self._left_button(event.action == glfw.PRESS, gui_mouse, event.t)
             elif event.kind == "scroll" and not gui_mouse:
-                self.mouse.push(self.camera(), event.dy)
+                self.mouse.push(self.camera(), event.dy, event.t)
 
     def _note_shift(self, event: Event) -> None:
         """Follow the Shift keys (move events carry no modifiers): from their own key events, and
@@ -241,9 +241,11 @@ class ExhibitApp:
         elif event.kind == "button":
             self._shift = bool(event.mods & glfw.MOD_SHIFT)
 
-    def _left_button(self, press: bool, gui_mouse: bool) -> None:
+    def _left_button(self, press: bool, gui_mouse: bool, at: float | None = None) -> None:
         """Left press: put the hand under the cursor (a touch arrives with no move before it), then
-        ask for a grasp; release: let go (a throw when moving).  Presses on the overlay are its own."""
+        ask for a grasp; release: let go, a throw when moving, with the velocity of the visitor's
+        moves over the last 0.1 s by the events' own times (`at`: this event's; None, untimed:
+        measured over the ticks).  Presses on the overlay are its own."""
         if press and not gui_mouse:
             # Where the last move event left the cursor (the window system sends a move before a
             # press, touches too): the cursor may be further on by now, with moves still queued.
@@ -251,14 +253,14 @@ class ExhibitApp:
             pick = self.pick_at(x, y)
             if pick is not None:  # what the visitor pressed on: the hand goes to it, at its depth
                 _, direction = self.camera().ray((x, y), self.window.window_size)
-                self.mouse.aim(pick, direction, self.sim.config.pointer.radius)
+                self.mouse.aim(pick, direction, self.sim.config.pointer.radius, at)
             else:
-                self.mouse.point(self.camera(), (x, y), self.window.window_size, self._shift)
+                self.mouse.point(self.camera(), (x, y), self.window.window_size, self._shift, at)
             self._moved(x, y)
             self.sim.grab(pick.name if pick is not None else None)
             self._left_down = True
         elif not press and self._left_down:
-            self.sim.release()
+            self.sim.release(None if at is None else self.mouse.throw_velocity_at(at))
             self._left_down = False
 
     def pick_at(self, x: float, y: float) -> Pick | None:

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from app.render.common import RenderUnavailable
+from app.window.event_times import EventTimes
 
 HEADLESS_HINT = "Run headless instead: vcreature scenario config/scenarios/demo.toml --trace out.jsonl"
 BACKENDS = ("glfw", "null")
@@ -33,7 +34,9 @@ class Event:
     """One input event, in glfw's codes so that every backend speaks the same language.
 
     kind: 'key' (key, action, mods), 'char' (codepoint in key), 'move' (x, y window pixels),
-    'button' (button, action, mods), 'scroll' (dx, dy), 'close'.
+    'button' (button, action, mods), 'scroll' (dx, dy), 'close'.  `t`: when the visitor made it,
+    in seconds of the window's input clock (`event_times`), None where nothing says (an
+    injected event without one): the hand's throw is measured over these times.
     """
 
     kind: str
@@ -45,6 +48,7 @@ class Event:
     button: int = 0
     dx: float = 0.0
     dy: float = 0.0
+    t: float | None = None
 
 
 class Window:
@@ -233,27 +237,29 @@ class GlfwWindow(Window):
         self._gl_flush = ctypes.CFUNCTYPE(None)(address) if address else None
         self.events: list[Event] = []
         self._callbacks: list[Callable[..., None]] = []
+        self.times = EventTimes(glfw, self.window)
         self._install_callbacks()
         self._sizes = self._query_sizes()
 
     def _install_callbacks(self) -> None:
-        """Turn glfw callbacks into queued Events (kept referenced so they are not collected)."""
-        glfw, push = self.glfw, self.events.append
+        """Turn glfw callbacks into queued Events with their times (kept referenced so they are not
+        collected)."""
+        glfw, push, times = self.glfw, self.events.append, self.times
 
         def key(_w: Any, k: int, _sc: int, action: int, mods: int) -> None:
-            push(Event("key", key=k, action=action, mods=mods))
+            push(Event("key", key=k, action=action, mods=mods, t=times.now()))
 
         def char(_w: Any, cp: int) -> None:
-            push(Event("char", key=cp))
+            push(Event("char", key=cp, t=times.now()))
 
         def move(_w: Any, x: float, y: float) -> None:
-            push(Event("move", x=x, y=y))
+            push(Event("move", x=x, y=y, t=times.motion(x, y)))
 
         def button(_w: Any, b: int, action: int, mods: int) -> None:
-            push(Event("button", button=b, action=action, mods=mods))
+            push(Event("button", button=b, action=action, mods=mods, t=times.button(action == glfw.PRESS, b)))
 
         def scroll(_w: Any, dx: float, dy: float) -> None:
-            push(Event("scroll", dx=dx, dy=dy))
+            push(Event("scroll", dx=dx, dy=dy, t=times.now()))
 
         def close(_w: Any) -> None:
             push(Event("close"))
@@ -268,8 +274,11 @@ class GlfwWindow(Window):
 
     def poll(self) -> list[Event]:
         """Process the window system's events and return them; sizes are read once here, since
-        each query is a round trip to the X server (about a millisecond under Xvfb)."""
+        each query is a round trip to the X server (about a millisecond under Xvfb).  The events'
+        times are noted from the X server's queue first (`event_times`)."""
+        self.times.scan()
         self.glfw.poll_events()
+        self.times.forget()
         self._sizes = self._query_sizes()
         events, self.events[:] = list(self.events), []
         return events

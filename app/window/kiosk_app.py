@@ -70,14 +70,14 @@ class KioskApp(ExhibitApp):
             elif event.kind == "key" and event.action == glfw.PRESS:
                 self.sim.key(key_from_glfw(event.key, event.mods, glfw))
             elif event.kind == "move":
-                self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size, self._shift)
+                self.mouse.point(self.camera(), (event.x, event.y), self.window.window_size, self._shift, event.t)
                 self._moved(event.x, event.y)
                 self.inputs.append(Input("move"))
             elif event.kind == "button" and event.button == glfw.MOUSE_BUTTON_LEFT:
-                self._left_button(event.action == glfw.PRESS, False)
+                self._left_button(event.action == glfw.PRESS, False, event.t)
                 self.inputs.append(Input("button"))
             elif event.kind == "scroll":
-                self.mouse.push(self.camera(), event.dy)
+                self.mouse.push(self.camera(), event.dy, event.t)
                 self.inputs.append(Input("scroll"))
         if self.window.should_close() and not self.quit:
             self.window.cancel_close()

@@ -1,0 +1,157 @@
+"""The visitor's throw by its input events' own times: the same swing of the mouse, however the
+window and the physics were paced while it came in, throws the apple at the same speed and far
+across the table (the null window, events injected with their times, the runtime ticked here)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import glfw
+import numpy as np
+import pytest
+
+from app.devices.mouse import THROW_MAX_SPEED, MouseDriver
+from app.window.backends import Event
+
+SIZE = (480, 270)
+#: The swing along -y (back over the red apple and where the green one lay), a move every 10 ms:
+#: 0.2 s at 0.6 m/s, then 0.1 s at 1.2 m/s, let go 5 ms after the last move.  Longer than the
+#: throw's 0.1 s, so a pacing that packs the whole swing into fewer ticks would show.
+SWING = [0.006 * k for k in range(1, 21)] + [0.12 + 0.012 * k for k in range(1, 11)]
+EVERY_S = 0.01
+
+
+@pytest.fixture()
+def app(null_exhibit) -> object:
+    """An ExhibitApp on the null backend."""
+    return null_exhibit(SIZE, max_frames=1)
+
+
+def ticks(app, n: int) -> None:
+    """Run n control ticks."""
+    for _ in range(n):
+        app.sim.runtime.tick()
+
+
+def send(app, *events: Event) -> None:
+    """Inject events and let the app handle them in one poll (one frame)."""
+    for event in events:
+        app.window.inject(event)
+    app.handle(app.window.poll())
+
+
+def move_to(app, point: np.ndarray, t: float | None) -> Event:
+    """A mouse move at input time `t` to where the world `point` shows."""
+    x, y = app.camera().project(np.asarray(point)[None], SIZE)[0]
+    return Event("move", x=float(x), y=float(y), t=t)
+
+
+def button(action: int, t: float | None) -> Event:
+    """The left button at input time `t`."""
+    return Event("button", button=glfw.MOUSE_BUTTON_LEFT, action=action, t=t)
+
+
+def pose(app, name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(position, velocity) of a body in the latest snapshot."""
+    state = app.sim.runtime.snapshot.state
+    i = state.names.index(name)
+    return state.obj_pos[i].copy(), state.obj_vel[i].copy()
+
+
+def take_and_carry(app, timed: bool) -> float:
+    """Press on the green apple where it is seen, lift it 10 cm and carry it 30 cm across the
+    table, over the red apple, and hold it still; returns the input time the swing
+    may start at (timed: the events carry times, else none)."""
+    apple, _ = pose(app, "greenapple")
+    to = apple + np.array([0.0, 0.3, 0.1])
+    t = 10.0
+    stamp = (lambda s: s) if timed else (lambda s: None)
+    send(app, move_to(app, apple + np.array([0.1, 0.0, 0.1]), stamp(t)))
+    ticks(app, 25)
+    send(app, move_to(app, apple, stamp(t + 0.5)), button(glfw.PRESS, stamp(t + 0.5)))
+    ticks(app, 10)
+    assert app.sim.runtime.world.held == "greenapple"
+    start = app.mouse.target.copy()
+    for k in range(1, 21):  # carried over 0.8 s, one move a 40 ms frame
+        send(app, move_to(app, start + (to - start) * k / 20, stamp(t + 0.5 + 0.04 * k)))
+        ticks(app, 2)
+    ticks(app, 40)  # held still for 0.8 s
+    return t + 2.5
+
+
+def swing(app, t0: float, pacing: str, timed: bool) -> tuple[float, np.ndarray]:
+    """The swing from the hand's target at input time t0 and its release, handled and ticked as
+    `pacing` says; returns the apple's speed along the table as it leaves the hand and where it
+    left.  Pacings: 'steady' (a frame per move, a tick per 20 ms), 'slow window' (the whole
+    swing and the release in one frame), 'physics behind' (a frame per move, no tick until the
+    release), 'slow mouse' (every other move: a mouse reporting every 20 ms, in frames of two)."""
+    base = app.mouse.target.copy()
+    stamp: Callable[[float], float | None] = (lambda s: s) if timed else (lambda s: None)
+    step = 2 if pacing == "slow mouse" else 1
+    events = [move_to(app, base + np.array([0.0, -SWING[k - 1], 0.0]), stamp(t0 + EVERY_S * k))
+              for k in range(step, len(SWING) + 1, step)]
+    events.append(button(glfw.RELEASE, stamp(t0 + EVERY_S * len(SWING) + 0.005)))
+    if pacing == "slow window":
+        send(app, *events)
+    elif pacing == "slow mouse":
+        for k in range(0, len(events), 2):
+            send(app, *events[k:k + 2])
+            ticks(app, 2)
+    else:
+        for k, event in enumerate(events):
+            send(app, event)
+            if pacing == "steady" and k % 2 == 1:
+                ticks(app, 1)
+    for _ in range(20):
+        if app.sim.runtime.world.held is None:
+            break
+        ticks(app, 1)
+    assert app.sim.runtime.world.held is None
+    at, velocity = pose(app, "greenapple")
+    return float(np.hypot(velocity[0], velocity[1])), at
+
+
+PACINGS = ("steady", "slow window", "physics behind", "slow mouse")
+
+
+def test_the_same_swing_throws_at_the_same_speed_however_paced(null_exhibit) -> None:
+    """The one swing (its last 0.1 s at 1.2 m/s) delivered four ways gives release speeds within
+    20 % of each other and near the swing's 1.2 m/s, and each throw lands the apple on the table at least
+    20 cm from where it was let go."""
+    speeds, travels = {}, {}
+    for pacing in PACINGS:
+        app = null_exhibit(SIZE, max_frames=1)
+        config = app.sim.config
+        t0 = take_and_carry(app, timed=True)
+        speeds[pacing], let_go = swing(app, t0, pacing, timed=True)
+        ticks(app, 100)  # 2 s: landed and rolled to rest
+        landed, velocity = pose(app, "greenapple")
+        assert landed[2] == pytest.approx(config.scene.table_top + 0.04, abs=0.01), (pacing, landed)
+        assert np.linalg.norm(velocity) < 0.05, (pacing, velocity)
+        travels[pacing] = float(np.linalg.norm((landed - let_go)[:2]))
+    low, high = min(speeds.values()), max(speeds.values())
+    assert high <= 1.2 * low, speeds
+    assert 0.8 <= low and high <= 1.4, speeds  # the swing's 1.2 m/s, not a drop or a fling
+    assert min(travels.values()) >= 0.20, travels
+
+
+def test_timed_throw_velocity_follows_the_visitor_not_the_ticks() -> None:
+    """The driver's measure: 10 cm in 0.1 s of input time is 1 m/s whenever the moves are told;
+    moves after a long pause count from just before they came; a still hand throws nothing; a
+    wild flick is capped; a press's jump in depth is no motion."""
+    mouse = MouseDriver([0.5, 0.0, -0.1])
+    mouse.target = np.array([0.5, 0.0, -0.1])
+    mouse._note(1.0)
+    for k in range(1, 11):  # 1 cm every 10 ms
+        mouse.target = np.array([0.5, 0.01 * k, -0.1])
+        mouse._note(1.0 + 0.01 * k)
+    v = mouse.throw_velocity_at(1.1)
+    assert v is not None and np.allclose(v, [0.0, 1.0, 0.0], atol=1e-9)
+    assert np.allclose(mouse.throw_velocity_at(1.6), 0.0)  # held still 0.5 s, then let go: placed
+    mouse.target = np.array([0.5, 0.15, -0.1])  # after 0.5 s still, 5 cm in the next 10 ms
+    mouse._note(1.61)
+    assert np.allclose(mouse.throw_velocity_at(1.61), [0.0, 0.5, 0.0], atol=1e-9)
+    mouse.target = np.array([0.5, 0.55, -0.1])  # 40 cm in 10 ms more
+    mouse._note(1.62)
+    assert np.linalg.norm(mouse.throw_velocity_at(1.62)) == pytest.approx(THROW_MAX_SPEED)
+    assert MouseDriver([0.5, 0.0, -0.1]).throw_velocity_at(1.0) is None  # untimed input: the ticks say
