@@ -125,10 +125,16 @@ class MouseDriver:
 
     def aim(self, pick: Pick, direction: Sequence[float], hand_radius: float, at: float | None = None) -> None:
         """Send the hand along the viewer's ray (unit `direction` (3,)) to just short of the point
-        `pick` met: its surface APPROACH_GAP in front of it, at the depth the visitor saw; the
-        press's time `at` starts the timed moves afresh (a jump in depth is no motion to throw with)."""
+        `pick` met: its surface APPROACH_GAP in front of it, at the depth the visitor saw, but its
+        underside no lower than the object's (`Pick.bottom`): a press low on an apple would put the
+        hand into the table, which pushes it up with the apple in its grasp, and the apple set down
+        again would hang from a hand resting on the table.  The press's time `at` starts the timed
+        moves afresh (a jump in depth is no motion to throw with)."""
         d = np.asarray(direction, dtype=float)
-        self.target = np.clip(pick.point - d * (hand_radius + APPROACH_GAP), BOX_LOW, BOX_HIGH)
+        target = pick.point - d * (hand_radius + APPROACH_GAP)
+        if pick.bottom is not None:
+            target[2] = max(target[2], pick.bottom + hand_radius)
+        self.target = np.clip(target, BOX_LOW, BOX_HIGH)
         self._moves.clear()
         self._note(at)
 

@@ -97,12 +97,15 @@ class SpawnError(Exception):
 
 @dataclass(frozen=True)
 class Pick:
-    """What a ray from the viewer meets first: an object's or a body part's name, where (3,), how far (m)."""
+    """What a ray from the viewer meets first: an object's or a body part's name, where (3,), how
+    far (m), and an object's lowest point (its centre's height less its radius, m; None for a body
+    part): the hand that takes it keeps above that, so set down it is the object that meets the table."""
 
     name: str
     point: np.ndarray
     distance: float
     part: bool  # a part of the creature's body (else an environment object)
+    bottom: float | None = None
 
 
 @dataclass(frozen=True)
@@ -755,7 +758,8 @@ class World:
             if along <= 0.0 or off > thing.radius + slack or (best is not None and along >= best.distance):
                 continue
             toward = (nearest - centre) / off if off > 1e-9 else -d
-            best = Pick(thing.name, centre + toward * min(off, thing.radius), along, False)
+            best = Pick(thing.name, centre + toward * min(off, thing.radius), along, False,
+                        float(centre[2]) - thing.radius)
         return best
 
     def _ray_hit(self, o: np.ndarray, d: np.ndarray, length: float) -> Pick | None:
@@ -775,7 +779,8 @@ class World:
             thing = self._by_id.get(body)
             if thing is None or thing.label not in self.config.scene.kinds:
                 return None
-            return Pick(thing.name, np.asarray(point), at, False)
+            centre_z = float(self.physics.getBasePositionAndOrientation(thing.body_id)[0][2])
+            return Pick(thing.name, np.asarray(point), at, False, centre_z - thing.radius)
         return None
 
     def pose_like(self, state: WorldState) -> None:

@@ -1,6 +1,7 @@
-"""The visitor's throw by its input events' own times: the same swing of the mouse, however the
-window and the physics were paced while it came in, throws the apple at the same speed and far
-across the table (the null window, events injected with their times, the runtime ticked here)."""
+"""The visitor's hand in the window: the throw by its input events' own times (the same swing of
+the mouse, however the window and the physics were paced while it came in, throws the apple at
+the same speed and far across the table), and an apple put down on the table rests on it (the
+null window, events injected with their times, the runtime ticked here)."""
 
 from __future__ import annotations
 
@@ -155,3 +156,54 @@ def test_timed_throw_velocity_follows_the_visitor_not_the_ticks() -> None:
     mouse._note(1.62)
     assert np.linalg.norm(mouse.throw_velocity_at(1.62)) == pytest.approx(THROW_MAX_SPEED)
     assert MouseDriver([0.5, 0.0, -0.1]).throw_velocity_at(1.0) is None  # untimed input: the ticks say
+
+
+#: Where a press lands on the apple as seen, as a share of its radius below its centre on the
+#: screen: the middle, its lower edge, and just below its outline (within the pick's slack).
+PRESSES = (0.0, 0.95, 1.25)
+#: Where the apple lies: as the scene starts it, and at the table's far left (seen more edge-on).
+PLACES = (None, (0.28, -0.3))
+
+
+@pytest.mark.parametrize("place", PLACES)
+def test_an_apple_put_down_rests_on_the_table(null_exhibit, place: tuple[float, float] | None) -> None:
+    """Taken by a press anywhere on it, lifted 10 cm and lowered onto the table (the cursor on
+    past it), the apple held reaches the table (its bottom within 3 mm of the top); let go, it
+    rests there (within 3 mm, under 5 cm/s) within 0.5 s and is still there 1 s later."""
+    app = null_exhibit(SIZE, max_frames=1)
+    world, config = app.sim.runtime.world, app.sim.config
+    top, radius = config.scene.table_top, config.scene.kinds["greenapple"].radius
+    if place is not None:
+        world.physics.resetBasePositionAndOrientation(world.thing("greenapple").body_id,
+                                                      [*place, top + radius], [0, 0, 0, 1])
+    ticks(app, 10)
+    t = 10.0
+    for press in PRESSES:
+        apple, _ = pose(app, "greenapple")
+        x, y = app.camera().project(apple[None], SIZE)[0]
+        _, below = app.camera().project((apple - [0.0, 0.0, radius])[None], SIZE)[0]
+        at = (float(x), float(y + press * (below - y)))
+        send(app, Event("move", x=at[0] + 60, y=at[1], t=t))
+        ticks(app, 20)
+        send(app, Event("move", x=at[0], y=at[1], t=t + 0.4), button(glfw.PRESS, t + 0.4))
+        ticks(app, 10)
+        assert world.held == "greenapple", (place, press)
+        for k in range(1, 11):  # up 10 cm as seen, then down past the table
+            send(app, Event("move", x=at[0], y=at[1] - 6.0 * k, t=t + 0.4 + 0.04 * k))
+            ticks(app, 2)
+        for k in range(1, 16):
+            send(app, Event("move", x=at[0], y=at[1] - 60.0 + 7.0 * k, t=t + 0.8 + 0.04 * k))
+            ticks(app, 2)
+        ticks(app, 25)
+        held_at, _ = pose(app, "greenapple")
+        assert abs(held_at[2] - radius - top) < 0.003, (place, press, held_at[2] - radius - top)
+        send(app, button(glfw.RELEASE, t + 2.0))
+        ticks(app, 25)  # 0.5 s
+        rest, velocity = pose(app, "greenapple")
+        assert world.held is None
+        assert abs(rest[2] - radius - top) < 0.003 and np.linalg.norm(velocity) < 0.05, (place, press, rest, velocity)
+        send(app, Event("move", x=at[0] + 60, y=at[1] - 60, t=t + 2.5))  # the hand goes away
+        ticks(app, 50)
+        later, _ = pose(app, "greenapple")
+        assert abs(later[2] - radius - top) < 0.003, (place, press, later)
+        t += 5.0
