@@ -207,3 +207,53 @@ def test_an_apple_put_down_rests_on_the_table(null_exhibit, place: tuple[float, 
         later, _ = pose(app, "greenapple")
         assert abs(later[2] - radius - top) < 0.003, (place, press, later)
         t += 5.0
+
+
+#: Run in a process of its own on the test's X server: a glfw window that does not poll while
+#: one xdotool run moves the cursor over it 10 times 30 ms apart, presses and lets go; then one
+#: poll.  Prints what came: the events' kinds and times, and whether they came from the server.
+FROZEN_WINDOW = """
+import json, subprocess, sys, time
+import glfw
+from app.window.backends import GlfwWindow
+window = GlfwWindow((320, 240), title="times")
+for _ in range(20):
+    window.poll()
+    time.sleep(0.05)
+xid = str(glfw.get_x11_window(window.window))
+chain = []
+for k in range(10):
+    chain += ["mousemove", "--window", xid, str(40 + 20 * k), "120", "sleep", "0.03"]
+subprocess.run(["xdotool", *chain, "mousedown", "1", "sleep", "0.05", "mouseup", "1"], check=True, timeout=60)
+time.sleep(0.3)
+polled = time.monotonic()
+events = window.poll()
+print(json.dumps({"server": window.times.from_server, "polled": polled,
+                  "events": [(e.kind, e.x, e.action, e.t) for e in events if e.kind in ("move", "button")]}))
+window.close()
+"""
+
+
+def test_a_frozen_window_still_gets_the_times_of_its_events(xvfb: str) -> None:
+    """A window that polls once after a whole swing and click (a slow frame) gets each move and
+    button event with the X server's time of it, not the poll's: the moves keep their spacing
+    (30 ms each; at least a third of their span is kept even on a loaded X server), in order,
+    the release after the press, all by the poll."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    result = subprocess.run([sys.executable, "-c", FROZEN_WINDOW], capture_output=True, text=True, timeout=120,
+                            env={**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(root)}, cwd=root)
+    assert result.returncode == 0, result.stderr
+    seen = json.loads(result.stdout.strip().splitlines()[-1])
+    assert seen["server"]
+    moves = [t for kind, _, _, t in seen["events"] if kind == "move"]
+    buttons = [(action, t) for kind, _, action, t in seen["events"] if kind == "button"]
+    assert len(moves) >= 9 and moves == sorted(moves), seen
+    assert moves[-1] - moves[0] >= 0.09, seen  # 0.24-0.27 s as sent; all at the poll's instant without
+    assert [a for a, _ in buttons] == [glfw.PRESS, glfw.RELEASE] and buttons[1][1] > buttons[0][1], seen
+    assert buttons[0][1] >= moves[-1] and buttons[1][1] <= seen["polled"] + 0.01, seen  # (the scan is in the poll)
