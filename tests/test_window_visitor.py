@@ -79,6 +79,17 @@ class Visitor:
             self.move(start[0] + (end[0] - start[0]) * k / steps, start[1] + (end[1] - start[1]) * k / steps)
             time.sleep(pause)
 
+    def swing(self, start: tuple[float, float], end: tuple[float, float], steps: int, pause: float) -> None:
+        """A flick from start to end in equal steps `pause` seconds apart, the button let go with
+        the last: one xdotool run, so that the X server gets (and times) the moves as paced, not
+        as fast as a loaded machine starts a process per move."""
+        chain: list[str] = []
+        for k in range(1, steps + 1):
+            x, y = start[0] + (end[0] - start[0]) * k / steps, start[1] + (end[1] - start[1]) * k / steps
+            chain += ["mousemove", "--window", self.window, str(int(x)), str(int(y))]
+            chain += ["sleep", str(pause)] if k < steps else []
+        xdo(self.display, *chain, "mouseup", "1")
+
     def button(self, down: bool) -> None:
         """The left button, as the X server's own input (XTEST) at the cursor: `--window` would send
         a synthetic event instead, which is not what a visitor's mouse makes."""
@@ -161,6 +172,43 @@ def attempt(visitor: Visitor, label: str, side: tuple[int, int]) -> bool:
     return lifted
 
 
+#: The throw's swing: 150 px to the left (about 18 cm across the table) in 6 moves 15 ms apart,
+#: let go with the last: a quick flick (the X server's times make it 1.1-1.7 m/s on a loaded
+#: machine), out over the free table towards its left end.
+SWING_PX, SWING_MOVES, SWING_PAUSE_S = 150, 6, 0.015
+
+
+def throw(visitor: Visitor, proc: subprocess.Popen, freeze: bool) -> tuple[np.ndarray, tuple[float, float],
+                                                                         tuple[float, float] | None]:
+    """Take the green apple, lift it 100 px (about 12 cm), carry it right over the red apple and
+    swing it back to the left, letting go past the red apple while moving: it flies on over the
+    table's middle and rolls towards the left end (from the table's left half it bounced back off
+    the rim 16 cm from where it was let go); with `freeze` the window is
+    stopped through the swing and the release.  Returns where it was grasped (world (3,)), where
+    the carried apple was seen before the swing, and where it came to rest (None: off the table)."""
+    at = visitor.settled("greenapple")
+    assert at is not None, "the green apple is not in view"
+    grasped = on_table(at)
+    visitor.glide((at[0] - 150, at[1]), at, 4, 0.05)
+    visitor.button(True)
+    visitor.glide(at, (at[0], at[1] - 100), 5, 0.05)
+    assert visitor.until_seen("greenapple", lambda now: now[1] < at[1] - 50), "the green apple was not taken"
+    middle = (at[0] + 330, at[1] - 100)  # over the table's right half, beyond the red apple
+    visitor.glide((at[0], at[1] - 100), middle, 8, 0.05)
+    carried = visitor.settled("greenapple")
+    assert carried is not None, "the carried apple is not in view"
+    if freeze:
+        proc.send_signal(signal.SIGSTOP)
+    try:
+        visitor.swing(middle, (middle[0] - SWING_PX, middle[1]), SWING_MOVES, SWING_PAUSE_S)
+    finally:
+        if freeze:
+            time.sleep(0.3)
+            proc.send_signal(signal.SIGCONT)
+    time.sleep(0.5)
+    return grasped, carried, visitor.settled("greenapple")
+
+
 #: The visitor's hand on its own: the creature looks at it, but reaches for nothing and takes no
 #: apple (its reaches, grasps, meals and tugs of war have tests of their own).  Otherwise it may
 #: eat the red apple before the visitor's first press (an eaten apple is gone for
@@ -175,9 +223,10 @@ t_touch = 1000.0
 
 
 def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: Path) -> None:  # noqa: F811
-    """Five presses on each apple from five sides lift it at least four times; a short swing
+    """Five presses on each apple from five sides lift it at least four times; a quick swing
     throws the green apple over 25 cm from where the swing began and 20 cm beyond where it was
-    let go; R puts both apples back where the scene started them."""
+    let go, also with the window frozen through the swing; R puts both apples back where the
+    scene started them."""
     shots = tmp_path / "shots"
     env = {**os.environ, "DISPLAY": xvfb, "PYTHONPATH": str(ROOT), "VCREATURE_SCREENSHOT_DIR": str(shots)}
     profile = tmp_path / "visitor.toml"
@@ -190,23 +239,14 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
         visitor = Visitor(xvfb, wait_for_window(xvfb, "vcreature", proc, timeout=120.0), shots)
         homes = {label: visitor.settled(label) for label in ("redapple", "greenapple")}
         lifts = {label: [attempt(visitor, label, side) for side in SIDES] for label in homes}
-        # The throw: take the green apple, lift it, carry it to the middle of the table, then a
-        # short quick swing back to the left (8 cm), letting go while moving: out over the free
-        # table, not into the red apple on the right (which stopped it 22 cm on).  A drop lands
-        # within about 10 cm of where the swing began.
-        at = visitor.settled("greenapple")
-        grasped = on_table(at)
-        visitor.glide((at[0] - 150, at[1]), at, 4, 0.05)
-        visitor.button(True)
-        visitor.glide(at, (at[0], at[1] - 60), 4, 0.05)
-        assert visitor.until_seen("greenapple", lambda now: now[1] < at[1] - 30), "the green apple was not taken"
-        middle = (at[0] + 110, at[1] - 60)
-        visitor.glide((at[0], at[1] - 60), middle, 4, 0.05)
-        carried = visitor.settled("greenapple")
-        visitor.glide(middle, (middle[0] - 70, middle[1]), 4, 0.02)
-        visitor.button(False)
-        time.sleep(0.5)
-        landed = visitor.settled("greenapple")
+        # Two throws of the green apple, the same swing each time: once as the window draws, once
+        # with the window frozen (SIGSTOP) until the swing and the release are over, so that it
+        # gets them in one poll (a slow frame) while the physics runs on; R between them.
+        throws = [throw(visitor, proc, False)]
+        visitor.key("r")
+        home = start_pixel("greenapple")
+        assert visitor.until_seen("greenapple", lambda now: np.hypot(*np.subtract(now, home)) < 8, within=10.0)
+        throws.append(throw(visitor, proc, True))
         # R: both apples glide home.
         visitor.key("r")
         starts = {label: start_pixel(label) for label in homes}
@@ -225,17 +265,21 @@ def test_a_visitor_lifts_each_apple_throws_one_and_resets(xvfb: str, tmp_path: P
     assert proc.returncode == 0 and "Traceback" not in err, err
     for label, results in lifts.items():
         assert sum(results) >= 4, f"{label} lifted in {sum(results)} of 5 presses: {results}"
-    assert landed is not None, "the thrown apple left the table"
-    # Where the swing began: the carried apple's pixel on the camera-facing plane it was carried
-    # in (through where it was grasped); the distance counted along the table.
     camera = exhibit_camera(SIZE[0] / SIZE[1])
-    origin, d = camera.ray(carried, SIZE)
     forward = -camera.view[2, :3].astype(float)
-    swing = origin + d * float((grasped - origin) @ forward) / float(d @ forward)
-    travel = float(np.linalg.norm((on_table(landed) - swing)[:2]))
-    assert travel >= 0.25, f"the throw took the apple {travel:.2f} m from where the swing began"
-    origin, d = camera.ray((carried[0] - 70, carried[1]), SIZE)  # where the swing ended: let go
-    let_go = origin + d * float((grasped - origin) @ forward) / float(d @ forward)
-    beyond = float(np.linalg.norm((on_table(landed) - let_go)[:2]))
-    assert beyond >= 0.20, f"the throw landed the apple {beyond:.2f} m from where it was let go"
+
+    def carried_plane(pixel: tuple[float, float], grasped: np.ndarray) -> np.ndarray:
+        """Where `pixel` shows a point of the camera-facing plane the apple was carried in
+        (through where it was grasped)."""
+        origin, d = camera.ray(pixel, SIZE)
+        return origin + d * float((grasped - origin) @ forward) / float(d @ forward)
+
+    for frozen, (grasped, carried, landed) in zip((False, True), throws, strict=True):
+        how = "with the window frozen" if frozen else "as the window drew"
+        assert landed is not None, f"the apple thrown {how} left the table"
+        travel = float(np.linalg.norm((on_table(landed) - carried_plane(carried, grasped))[:2]))
+        assert travel >= 0.25, f"the throw {how} took the apple {travel:.2f} m from where the swing began"
+        let_go = carried_plane((carried[0] - SWING_PX, carried[1]), grasped)
+        beyond = float(np.linalg.norm((on_table(landed) - let_go)[:2]))
+        assert beyond >= 0.20, f"the throw {how} landed the apple {beyond:.2f} m from where it was let go"
     assert all(back.values()), f"R did not bring the apples home: {back}"
