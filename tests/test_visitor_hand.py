@@ -257,3 +257,44 @@ def test_a_frozen_window_still_gets_the_times_of_its_events(xvfb: str) -> None:
     assert moves[-1] - moves[0] >= 0.09, seen  # 0.24-0.27 s as sent; all at the poll's instant without
     assert [a for a, _ in buttons] == [glfw.PRESS, glfw.RELEASE] and buttons[1][1] > buttons[0][1], seen
     assert buttons[0][1] >= moves[-1] and buttons[1][1] <= seen["polled"] + 0.01, seen  # (the scan is in the poll)
+
+
+def test_a_timed_throw_replays_bit_for_bit() -> None:
+    """The throw measured from the window's event times is one number of the simulation's input:
+    a study's recording holds it, and the replay (no window, no times) runs into the same state."""
+    from app.config import load_config
+    from app.runtime import Runtime
+    from app.study.recording import RecordingDriver, ReplayDriver, TickInput
+
+    config = load_config()
+    window_side = MouseDriver(config.pointer.start)  # the window's driver: events and their times
+    mouse = MouseDriver(config.pointer.start)        # the simulation's: what the messages say
+    live = Runtime(config, None, RecordingDriver(mouse))
+    live.world.set_pointer_target(mouse.target)
+    inputs: dict[int, TickInput] = {}
+    apple = next(np.asarray(o.position) for o in config.scene.objects if o.label == "greenapple")
+    thrown = None
+    for k in range(1, 41):
+        if k == 5:  # a press picked the apple: the hand goes just in front of it and grasps it
+            mouse.target = apple + np.array([0.075, 0.0, 0.0])
+            mouse.grab("greenapple")
+        if 10 <= k < 20:  # moves 7 ms apart on the window's clock, two a tick
+            for j in range(2):
+                window_side.target = mouse.target + np.array([0.0, 0.012 * (j + 1), 0.004 * (j + 1)])
+                window_side._note(3.0 + 0.007 * (2 * k + j))
+            mouse.target = window_side.target.copy()
+        if k == 20:
+            thrown = window_side.throw_velocity_at(3.0 + 0.007 * 40)
+            mouse.release(thrown)
+        live.tick()
+        inputs[k] = live.driver.last
+    recorded = next(args["velocity"] for r in inputs.values() for a, args in r.calls if a == "release")
+    assert thrown is not None and np.allclose(recorded, thrown) and np.linalg.norm(thrown) > 1.0
+    again = Runtime(config, None, ReplayDriver(inputs))
+    again.world.set_pointer_target(config.pointer.start)
+    for _ in range(40):
+        again.tick()
+    a, b = live.snapshot.state, again.snapshot.state
+    assert np.array_equal(a.obj_pos, b.obj_pos) and np.array_equal(a.obj_vel, b.obj_vel)
+    live.close()
+    again.close()
