@@ -142,18 +142,18 @@ def test_timed_throw_velocity_follows_the_visitor_not_the_ticks() -> None:
     wild flick is capped; a press's jump in depth is no motion."""
     mouse = MouseDriver([0.5, 0.0, -0.1])
     mouse.target = np.array([0.5, 0.0, -0.1])
-    mouse._note(1.0)
+    mouse.note_move(1.0)
     for k in range(1, 11):  # 1 cm every 10 ms
         mouse.target = np.array([0.5, 0.01 * k, -0.1])
-        mouse._note(1.0 + 0.01 * k)
+        mouse.note_move(1.0 + 0.01 * k)
     v = mouse.throw_velocity_at(1.1)
     assert v is not None and np.allclose(v, [0.0, 1.0, 0.0], atol=1e-9)
     assert np.allclose(mouse.throw_velocity_at(1.6), 0.0)  # held still 0.5 s, then let go: placed
     mouse.target = np.array([0.5, 0.15, -0.1])  # after 0.5 s still, 5 cm in the next 10 ms
-    mouse._note(1.61)
+    mouse.note_move(1.61)
     assert np.allclose(mouse.throw_velocity_at(1.61), [0.0, 0.5, 0.0], atol=1e-9)
     mouse.target = np.array([0.5, 0.55, -0.1])  # 40 cm in 10 ms more
-    mouse._note(1.62)
+    mouse.note_move(1.62)
     assert np.linalg.norm(mouse.throw_velocity_at(1.62)) == pytest.approx(THROW_MAX_SPEED)
     assert MouseDriver([0.5, 0.0, -0.1]).throw_velocity_at(1.0) is None  # untimed input: the ticks say
 
@@ -281,7 +281,7 @@ def test_a_timed_throw_replays_bit_for_bit() -> None:
         if 10 <= k < 20:  # moves 7 ms apart on the window's clock, two a tick
             for j in range(2):
                 window_side.target = mouse.target + np.array([0.0, 0.012 * (j + 1), 0.004 * (j + 1)])
-                window_side._note(3.0 + 0.007 * (2 * k + j))
+                window_side.note_move(3.0 + 0.007 * (2 * k + j))
             mouse.target = window_side.target.copy()
         if k == 20:
             thrown = window_side.throw_velocity_at(3.0 + 0.007 * 40)

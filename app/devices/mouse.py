@@ -121,7 +121,7 @@ class MouseDriver:
             return
         hit = origin + direction * (depth / denom)
         self.target = np.clip(hit, BOX_LOW, BOX_HIGH)
-        self._note(at)
+        self.note_move(at)
 
     def aim(self, pick: Pick, direction: Sequence[float], hand_radius: float, at: float | None = None) -> None:
         """Send the hand along the viewer's ray (unit `direction` (3,)) to just short of the point
@@ -136,17 +136,18 @@ class MouseDriver:
             target[2] = max(target[2], pick.bottom + hand_radius)
         self.target = np.clip(target, BOX_LOW, BOX_HIGH)
         self._moves.clear()
-        self._note(at)
+        self.note_move(at)
 
     def push(self, camera: Camera, notches: float, at: float | None = None) -> None:
         """Move the hand along the view direction: wheel up (positive) moves it away from the
         viewer; `at` is the wheel event's time."""
         forward = -camera.view[2, :3].astype(float)
         self.target = np.clip(self.target + forward * WHEEL_STEP * notches, BOX_LOW, BOX_HIGH)
-        self._note(at)
+        self.note_move(at)
 
-    def _note(self, at: float | None) -> None:
-        """Keep the target as a timed move at input time `at` (never before the last one kept)."""
+    def note_move(self, at: float | None) -> None:
+        """Keep the target as a timed move at input time `at` (never before the last one kept); None:
+        an untimed move, not kept."""
         if at is None:
             return
         at = max(float(at), self._moves[-1][0]) if self._moves else float(at)
