@@ -40,6 +40,7 @@ from app.render.shaders import (
     SCENE_VS,
     SKIN_DEPTH_VS,
     SKIN_VS,
+    with_defines,
 )
 from app.render.skin import CREAM, FUR, HEAD_OFFSET, HEAD_RADII, Skin, belly, group, load_skin, rest_origin
 from app.rotations import quat_to_matrix
@@ -76,6 +77,10 @@ BROW_COLOR = (0.58, 0.31, 0.16)
 #: texels are fine, so a bigger offset than other meshes' (4 mm) keeps the lit face free of the
 #: faceted self-shadowing ("shadow terminator") that would otherwise follow the triangles.
 SKIN_SHADOW_OFFSET = 0.012
+#: The skin shader's face reaches this far (m) from the head's rest centre, and its belly oval starts
+#: this far (m) in front of the belly's centre (app.render.shaders, SKIN_DETAIL); a triangle with a
+#: vertex within DETAIL_MARGIN (m, a few of the skin's edge lengths) of either is drawn with them.
+FACE_REACH, BELLY_FRONT, DETAIL_MARGIN = 0.13, -0.02, 0.02
 #: Samples per pixel asked for when the GL offers multisampling.
 MSAA_SAMPLES = 4
 
@@ -118,21 +123,38 @@ class _GpuMesh:
             obj.release()
 
 
+def detail_triangles(skin: Skin, head_rest: np.ndarray, belly_centre: np.ndarray,
+                     belly_radii: tuple[float, float]) -> np.ndarray:
+    """Which of the skin's triangles (M,) bool the face or the belly can touch: a vertex at rest
+    within FACE_REACH (+ DETAIL_MARGIN) of the head's rest centre, or in front of the belly's
+    plane and inside its (grown) oval; the skin shader's SKIN_DETAIL part is zero elsewhere."""
+    p = skin.positions.astype(np.float64)
+    near_face = np.linalg.norm(p - head_rest, axis=1) < FACE_REACH + DETAIL_MARGIN
+    b = p - belly_centre
+    oval = np.hypot(b[:, 1] / (belly_radii[0] + DETAIL_MARGIN), b[:, 2] / (belly_radii[1] + DETAIL_MARGIN))
+    on_belly = (b[:, 0] > BELLY_FRONT - DETAIL_MARGIN) & (oval < 1.0)
+    return (near_face | on_belly)[skin.indices].any(axis=1)
+
+
 class _GpuSkin:
     """The skin uploaded once (attributes position, normal, colour, 4 bones, 4 weights) and its
-    coarser shadow mesh."""
+    coarser shadow mesh.  The triangles the face or belly can touch (`detail`, (M,) bool) come
+    first in the index buffer and are drawn with the `detail` program, the rest with `scene`."""
 
-    def __init__(self, ctx: moderngl.Context, skin: Skin, scene: moderngl.Program,
-                 depth: moderngl.Program) -> None:
+    def __init__(self, ctx: moderngl.Context, skin: Skin, scene: moderngl.Program, detail_prog: moderngl.Program,
+                 depth: moderngl.Program, detail: np.ndarray) -> None:
         self.vbo = ctx.buffer(skin.interleaved().tobytes())
         # Triangles nearest the exhibit camera first (at rest): the arms and the face are drawn before
         # the chest and the back they hide, so depth testing rejects those fragments before shading.
         centroid = skin.positions[skin.indices].mean(axis=1)
-        order = np.argsort(np.linalg.norm(centroid - np.asarray(EXHIBIT_EYE), axis=1), kind="stable")
+        distance = np.linalg.norm(centroid - np.asarray(EXHIBIT_EYE), axis=1)
+        order = np.lexsort((distance, ~detail))  # the face and belly (near the camera) first
+        self.detail_count = 3 * int(detail.sum())  # indices
         self.ibo = ctx.buffer(skin.indices[order].astype("u4").tobytes())
-        self.vao = ctx.vertex_array(
-            scene, [(self.vbo, "3f 3f 3f 4f 4f", "in_pos", "in_normal", "in_color", "in_bones", "in_weights")],
-            index_buffer=self.ibo, index_element_size=4)
+        content = [(self.vbo, "3f 3f 3f 4f 4f", "in_pos", "in_normal", "in_color", "in_bones", "in_weights")]
+        self.vao = ctx.vertex_array(scene, content, index_buffer=self.ibo, index_element_size=4)
+        self.detail_vao = ctx.vertex_array(detail_prog, content, index_buffer=self.ibo, index_element_size=4)
+        self.index_count = 3 * int(skin.indices.shape[0])
         # The shadow pass draws the coarser shadow mesh: shadows need no fine detail.
         shadow = skin.shadow
         self.shadow_vbo = ctx.buffer(np.hstack([shadow.positions, shadow.bones, shadow.weights]).astype("f4").tobytes())
@@ -144,7 +166,8 @@ class _GpuSkin:
 
     def release(self) -> None:
         """Free the GL objects."""
-        for obj in (self.vao, self.shadow_vao, self.vbo, self.ibo, self.shadow_vbo, self.shadow_ibo):
+        for obj in (self.vao, self.detail_vao, self.shadow_vao, self.vbo, self.ibo, self.shadow_vbo,
+                    self.shadow_ibo):
             obj.release()
 
 
@@ -198,7 +221,9 @@ class Renderer:
         try:
             self.scene = ctx.program(vertex_shader=SCENE_VS, fragment_shader=SCENE_FS)
             self.depth = ctx.program(vertex_shader=DEPTH_VS, fragment_shader=DEPTH_FS)
-            self.skin_prog = ctx.program(vertex_shader=SKIN_VS.replace("NBONES", nbones), fragment_shader=SCENE_FS)
+            skin_vs = SKIN_VS.replace("NBONES", nbones)
+            self.skin_prog = ctx.program(vertex_shader=skin_vs, fragment_shader=SCENE_FS)
+            self.skin_detail = ctx.program(vertex_shader=skin_vs, fragment_shader=with_defines(SCENE_FS, "SKIN_DETAIL"))
             self.skin_depth = ctx.program(vertex_shader=SKIN_DEPTH_VS.replace("NBONES", nbones),
                                           fragment_shader=DEPTH_FS)
             self.fxaa = ctx.program(vertex_shader=FXAA_VS, fragment_shader=FXAA_FS)
@@ -215,11 +240,13 @@ class Renderer:
                 f"the OpenGL driver refused the renderer's shaders or shadow map ({exc}). "
                 "Headless commands (vcreature scenario) still work without rendering.") from exc
         self._meshes: dict[str, _GpuMesh] = {}
-        self._skin = _GpuSkin(ctx, skin, self.skin_prog, self.skin_depth)
-        self._rest_inv = np.stack([_pose(-rest_origin(part)) for part in creature.parts])  # (P, 4, 4)
-        self._part_rows = np.asarray([creature.part_link[part.name] + 1 for part in creature.parts])
         by_name = {part.name: part for part in creature.parts}
         self._head_rest = by_name["head"].com()
+        belly_centre, belly_radii = belly(creature.spec)
+        detail = detail_triangles(skin, np.asarray(self._head_rest), np.asarray(belly_centre), belly_radii)
+        self._skin = _GpuSkin(ctx, skin, self.skin_prog, self.skin_detail, self.skin_depth, detail)
+        self._rest_inv = np.stack([_pose(-rest_origin(part)) for part in creature.parts])  # (P, 4, 4)
+        self._part_rows = np.asarray([creature.part_link[part.name] + 1 for part in creature.parts])
         self._aa_target: tuple[tuple[int, int], list[Any]] | None = None
         self._cues: HandCues | None = None
         self._light_dir = np.asarray(LIGHT_DIR) / np.linalg.norm(LIGHT_DIR)
@@ -471,7 +498,7 @@ class Renderer:
         self.backdrop_vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.cull_face = "back"
-        for prog in (self.scene, self.skin_prog):
+        for prog in (self.scene, self.skin_prog, self.skin_detail):
             self._write(prog, "u_view_proj", camera.view_projection)
             self._write(prog, "u_light_vp", self._light_vp)
             self._set(prog, "u_cam_pos", tuple(float(v) for v in camera.eye))
@@ -530,25 +557,27 @@ class Renderer:
                    glow_color: Point = PALETTE.highlight) -> None:
         """The creature's skin, posed by `bones` (P column-major mat4), with the look's mouth and
         the body part `glow_bone` (index into the parts, -1 none) glowing in `glow_color`."""
-        prog = self.skin_prog
-        self._set(prog, "u_glow_bone", int(glow_bone))
-        self._set(prog, "u_glow_color", glow_color)
-        prog["u_bones"].write(bones)
-        self._set(prog, "u_head_rest", tuple(float(v) for v in self._head_rest))
-        self._set(prog, "u_mouth", (float(look.face.mouth_curve), float(look.face.mouth_open)))
         belly_centre, belly_radii = belly(self.creature.spec)
-        self._set(prog, "u_belly", tuple(float(v) for v in np.asarray(belly_centre) - self._head_rest))
-        self._set(prog, "u_belly_radii", belly_radii)
-        self._set(prog, "u_cream", CREAM)
-        self._set(prog, "u_color", FUR)
-        self._set(prog, "u_alpha", 1.0)
-        self._set(prog, "u_mode", MODE_SKIN)
-        self._set(prog, "u_receive", 1.0)
-        self._set(prog, "u_shadow_offset", SKIN_SHADOW_OFFSET)
-        self._set(prog, "u_spec", 0.12)
-        self._set(prog, "u_shininess", 14.0)
-        self._set(prog, "u_rim", 0.35)
-        self._skin.vao.render(moderngl.TRIANGLES)
+        for prog in (self.skin_detail, self.skin_prog):
+            self._set(prog, "u_glow_bone", int(glow_bone))
+            self._set(prog, "u_glow_color", glow_color)
+            prog["u_bones"].write(bones)
+            self._set(prog, "u_head_rest", tuple(float(v) for v in self._head_rest))
+            self._set(prog, "u_mouth", (float(look.face.mouth_curve), float(look.face.mouth_open)))
+            self._set(prog, "u_belly", tuple(float(v) for v in np.asarray(belly_centre) - self._head_rest))
+            self._set(prog, "u_belly_radii", belly_radii)
+            self._set(prog, "u_cream", CREAM)
+            self._set(prog, "u_color", FUR)
+            self._set(prog, "u_alpha", 1.0)
+            self._set(prog, "u_mode", MODE_SKIN)
+            self._set(prog, "u_receive", 1.0)
+            self._set(prog, "u_shadow_offset", SKIN_SHADOW_OFFSET)
+            self._set(prog, "u_spec", 0.12)
+            self._set(prog, "u_shininess", 14.0)
+            self._set(prog, "u_rim", 0.35)
+        skin = self._skin
+        skin.detail_vao.render(moderngl.TRIANGLES, vertices=skin.detail_count)
+        skin.vao.render(moderngl.TRIANGLES, vertices=skin.index_count - skin.detail_count, first=skin.detail_count)
 
     def _draw(self, item: _Item) -> None:
         """Draw one item with the scene program."""
@@ -682,7 +711,7 @@ class Renderer:
                 obj.release()
             self._aa_target = None
         for obj in (self.backdrop_vao, self.fxaa_vao, self.shadow_fbo, self.shadow_tex, self.scene, self.depth,
-                    self.backdrop, self.skin_prog, self.skin_depth, self.fxaa):
+                    self.backdrop, self.skin_prog, self.skin_detail, self.skin_depth, self.fxaa):
             obj.release()
 
 

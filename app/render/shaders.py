@@ -120,9 +120,12 @@ void main() {
         albedo = mix(albedo, vec3(0.98, 0.55, 0.48), cheek * 0.65);
         albedo = mix(albedo, vec3(0.38, 0.12, 0.10), mouth);
     } else if (u_mode == 5) {
-        // Skin: the face about the head's rest centre (v_local_n), in directions from it.  The face
-        // and belly are worked out only where they can be (most of the body skips them); their
-        // edges' widths come from derivatives taken here, outside those branches.
+#ifdef SKIN_DETAIL
+        // Skin: the face about the head's rest centre (v_local_n), in directions from it.  Only the
+        // skin's triangles near the face and the belly are drawn with SKIN_DETAIL defined (the
+        // renderer splits the mesh): a software rasteriser runs both sides of a branch that differs
+        // between pixels, so the rest of the body would pay for the face.  The edges' widths come
+        // from derivatives taken here, outside the branches.
         float r = length(v_local_n);
         vec3 d = v_local_n / max(r, 1e-6);
         float y = d.y / 0.30;
@@ -160,6 +163,7 @@ void main() {
             float oval = length(vec2(b.y / u_belly_radii.x, b.z / u_belly_radii.y));
             albedo = mix(albedo, u_cream, smoothstep(-0.02, 0.0, b.x) * (1.0 - smoothstep(0.85, 1.0, oval)));
         }
+#endif
     } else if (u_mode == 4) {
         // Floor: large soft tiles.
         vec2 cell = floor(v_world.xy / 0.5);
@@ -192,6 +196,12 @@ void main() {
     f_color = vec4(mix(c, u_fog_color, fog), u_alpha);
 }
 """
+
+def with_defines(source: str, *names: str) -> str:
+    """`source` with `#define NAME` lines after its #version line (shader variants)."""
+    version, _, rest = source.lstrip("\n").partition("\n")
+    return "\n".join([version, *(f"#define {name}" for name in names), rest])
+
 
 SKIN_VS = """
 #version 330
@@ -259,12 +269,16 @@ out vec4 f_color;
 float luma(vec3 c) { return dot(c, vec3(0.299, 0.587, 0.114)); }
 void main() {
     vec2 px = 1.0 / vec2(textureSize(u_tex, 0));
-    vec3 m = texture(u_tex, v_uv).rgb;
+    // The pixel and its four diagonal neighbours lie on texel centres (the output has the input's
+    // size): fetched without filtering, the same values for a quarter of a software sampler's work.
+    ivec2 at = ivec2(gl_FragCoord.xy);
+    ivec2 last = textureSize(u_tex, 0) - 1;
+    vec3 m = texelFetch(u_tex, at, 0).rgb;
     float lm = luma(m);
-    float nw = luma(texture(u_tex, v_uv + vec2(-1.0, -1.0) * px).rgb);
-    float ne = luma(texture(u_tex, v_uv + vec2(1.0, -1.0) * px).rgb);
-    float sw = luma(texture(u_tex, v_uv + vec2(-1.0, 1.0) * px).rgb);
-    float se = luma(texture(u_tex, v_uv + vec2(1.0, 1.0) * px).rgb);
+    float nw = luma(texelFetch(u_tex, clamp(at + ivec2(-1, -1), ivec2(0), last), 0).rgb);
+    float ne = luma(texelFetch(u_tex, clamp(at + ivec2(1, -1), ivec2(0), last), 0).rgb);
+    float sw = luma(texelFetch(u_tex, clamp(at + ivec2(-1, 1), ivec2(0), last), 0).rgb);
+    float se = luma(texelFetch(u_tex, clamp(at + ivec2(1, 1), ivec2(0), last), 0).rgb);
     float lo = min(lm, min(min(nw, ne), min(sw, se)));
     float hi = max(lm, max(max(nw, ne), max(sw, se)));
     if (hi - lo < max(0.0312, hi * 0.125)) { f_color = vec4(m, 1.0); return; }

@@ -55,6 +55,7 @@ class ImGuiRenderer:
         self.vao = ctx.vertex_array(self.prog, [(self.vbo, "2f 2f 4f1", "in_pos", "in_uv", "in_color")],
                                     index_buffer=self.ibo, index_element_size=4 if index == "u4" else 2)
         self.textures: dict[int, moderngl.Texture] = {}
+        self._filtering = moderngl.LINEAR  # how the textures are sampled now (see render)
         io = imgui.get_io()
         io.backend_flags |= imgui.BackendFlags_.renderer_has_textures
         pio = imgui.get_platform_io()
@@ -77,7 +78,7 @@ class ImGuiRenderer:
                     if old is not None:
                         old.release()
                     gl = self.ctx.texture((tex.width, tex.height), 4, pixels.tobytes())
-                    gl.filter = (moderngl.LINEAR, moderngl.LINEAR)
+                    gl.filter = (self._filtering, self._filtering)
                     gl.repeat_x = gl.repeat_y = False
                 self.textures[gl.glo] = gl
                 tex.set_tex_id(gl.glo)
@@ -98,6 +99,9 @@ class ImGuiRenderer:
             return
         ox, oy = draw_data.display_pos.x, draw_data.display_pos.y
         sx, sy = fb_size[0] / width, fb_size[1] / height
+        # Drawn 1:1, the atlas's texels fall on pixels: unfiltered sampling shows the same text for a
+        # fraction of a software rasteriser's work; scaled (a HiDPI screen), it is filtered.
+        self._filter(moderngl.NEAREST if (sx, sy) == (1.0, 1.0) else moderngl.LINEAR)
         proj = np.array([
             [2.0 / width, 0.0, 0.0, -(2 * ox + width) / width],
             [0.0, -2.0 / height, 0.0, (2 * oy + height) / height],
@@ -136,6 +140,13 @@ class ImGuiRenderer:
                 self.vao.render(moderngl.TRIANGLES, vertices=command.elem_count, first=command.idx_offset)
         ctx.scissor = None
         ctx.disable(moderngl.BLEND)
+
+    def _filter(self, mode: int) -> None:
+        """Sample ImGui's textures with `mode` (moderngl.NEAREST or LINEAR)."""
+        if mode != self._filtering:
+            for tex in self.textures.values():
+                tex.filter = (mode, mode)
+            self._filtering = mode
 
     def release(self) -> None:
         """Free the GL objects (call before the context goes)."""
