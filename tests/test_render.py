@@ -433,6 +433,35 @@ def test_antialiasing_smooths_edges_without_moving_anything(world: World, off: O
         assert steps[jump].mean() < 0.85 * np.abs(np.diff(plain.astype(int), axis=1)).max(axis=2)[jump].mean(), mode
 
 
+def test_lite_skin_draws_the_same_creature(world: World, off: Offscreen, state: WorldState) -> None:
+    """The skin's lighter level of detail (a software renderer's) has about half the triangles,
+    weights like the full one, and covers the same pixels of the creature, face included."""
+    from app.render.renderer import Renderer
+    from app.render.skin import LITE_BUDGET
+
+    skin = read_skin()
+    assert skin is not None and skin.lite is not None, "no lite skin: run python -m app.render.skin"
+    lite = skin.lite
+    assert lite.triangles <= LITE_BUDGET < skin.triangles
+    assert np.allclose(lite.weights.sum(axis=1), 1.0, atol=1e-3)
+    full = off.render(state)
+    with off.ctx:
+        renderer = Renderer(off.ctx, world.creature, world.config, antialias="none", lite_skin=True)
+        try:
+            assert renderer._skin.triangles == lite.triangles
+            off.fbo.use()
+            renderer.render(state, camera())
+            data = off.fbo.read(components=3, alignment=1)
+        finally:
+            renderer.release()
+    img = np.frombuffer(data, np.uint8).reshape(SIZE[1], SIZE[0], 3)[::-1]
+    a, b = creature_mask(full), creature_mask(img)
+    assert a.sum() > 2000
+    assert (a & b).sum() / (a | b).sum() > 0.95
+    for centre in eye_boxes(state, world):  # the eyes still show through the lite face
+        assert eye_share(img, centre) > 0.5 * eye_share(full, centre)
+
+
 def test_seat_is_furniture(off: Offscreen, state: WorldState) -> None:
     """Seen from the side the creature sits on a wooden chair with a back rest and a cushion."""
     cam = OrbitCamera(yaw=70.0, pitch=10.0, distance=1.8).camera(SIZE[0] / SIZE[1])

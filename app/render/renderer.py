@@ -198,9 +198,11 @@ class Renderer:
     """
 
     def __init__(self, ctx: moderngl.Context, creature: Creature, config: Config,
-                 palette: Palette = PALETTE, shadow_size: int = 1024, antialias: str = "auto") -> None:
+                 palette: Palette = PALETTE, shadow_size: int = 1024, antialias: str = "auto",
+                 lite_skin: bool = False) -> None:
         """`antialias`: "auto" (multisampling where offered, else FXAA), "msaa", "fxaa" or "none";
-        a target that is already multisampled is drawn into directly."""
+        a target that is already multisampled is drawn into directly.  `lite_skin`: draw the skin's
+        lighter level of detail (`Skin.lite`, for a software rasteriser)."""
         if ctx.version_code < 330:
             raise RenderUnavailable(
                 f"the OpenGL context is version {ctx.version_code / 100:.1f}; the renderer needs 3.3 core. "
@@ -217,6 +219,8 @@ class Renderer:
         else:
             self.antialias, self.samples = ("none" if antialias == "none" else "fxaa"), 0
         skin = load_skin(creature.spec)
+        if lite_skin and skin.lite is not None:
+            skin = skin.lite
         nbones = str(len(creature.parts))
         try:
             self.scene = ctx.program(vertex_shader=SCENE_VS, fragment_shader=SCENE_FS)

@@ -33,7 +33,7 @@ from app.world.body import ASSET, BodySpec, PartSpec, load_body_spec
 
 SKIN_ASSET = ASSET.parent / "creature_skin.npz"
 #: Bumped whenever the look primitives or the builder change, so shipped meshes go stale.
-BUILDER_VERSION = 10
+BUILDER_VERSION = 11
 #: Marching-cubes voxel (m): 4 mm resolves a 9 mm finger-less palm edge and the ears' rims.
 VOXEL = 0.004
 #: Triangles kept after decimation: a smooth silhouette at the exhibit's distance; llvmpipe's cost
@@ -41,6 +41,10 @@ VOXEL = 0.004
 TRIANGLE_BUDGET = 16000
 #: Triangles of the coarser copy drawn into the shadow map (a software rasteriser pays per triangle).
 SHADOW_BUDGET = 4000
+#: Triangles of the lighter level of detail a software renderer draws (`Skin.lite`): at the exhibit's
+#: distance and its half-resolution scene the silhouette still reads round (normals come from the
+#: field, not the facets), for about half the skin's vertex and triangle set-up work there.
+LITE_BUDGET = 8000
 #: Fur, face/belly cream and palm pink (sRGB).
 FUR = (0.93, 0.58, 0.32)
 CREAM = (0.99, 0.87, 0.68)
@@ -91,7 +95,7 @@ class Skin:
     indices: np.ndarray
     source: str
     shadow: SkinShadow
-
+    lite: Skin | None = None  # the same skin with LITE_BUDGET triangles (its own lite is None)
 
     @property
     def triangles(self) -> int:
@@ -231,7 +235,7 @@ def _field(spec: BodySpec, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def source_hash(spec: BodySpec) -> str:
     """Hash of the body's parts and this builder: a shipped skin is current when it matches."""
     text = repr([(p.name, p.parent, p.shape, p.at, p.radius, p.half_extents, p.center, p.end) for p in spec.parts])
-    key = f"{BUILDER_VERSION}:{VOXEL}:{TRIANGLE_BUDGET}:{SHADOW_BUDGET}:{text}"
+    key = f"{BUILDER_VERSION}:{VOXEL}:{TRIANGLE_BUDGET}:{SHADOW_BUDGET}:{LITE_BUDGET}:{text}"
     return hashlib.sha256(key.encode()).hexdigest()[:16]
 
 
@@ -327,14 +331,22 @@ def build_skin(spec: BodySpec) -> Skin:
         volume[ix] = _field(spec, pts)[0].reshape(yy.shape)
     verts, faces, _, _ = marching_cubes(volume, 0.0, spacing=(VOXEL, VOXEL, VOXEL))
     verts = verts + lo
-    fine = _decimated(spec, verts, faces, TRIANGLE_BUDGET)
     coarse = _decimated(spec, verts, faces, SHADOW_BUDGET)
-    bones, weights = _weights(spec, fine[2])
-    colors = _colors(spec, fine[0], np.argmin(fine[2], axis=1))
     shadow_bones, shadow_weights = _weights(spec, coarse[2])
     shadow = SkinShadow(coarse[0].astype(np.float32), shadow_bones, shadow_weights, coarse[1])
-    return Skin(fine[0].astype(np.float32), _gradient(spec, fine[0]).astype(np.float32),
-                colors.astype(np.float32), bones, weights, fine[1], source_hash(spec), shadow)
+    lite = _skin_of(spec, _decimated(spec, verts, faces, LITE_BUDGET), shadow, None)
+    return _skin_of(spec, _decimated(spec, verts, faces, TRIANGLE_BUDGET), shadow, lite)
+
+
+def _skin_of(spec: BodySpec, mesh: tuple[np.ndarray, np.ndarray, np.ndarray], shadow: SkinShadow,
+             lite: Skin | None) -> Skin:
+    """The skin of a decimated `mesh` (`_decimated`'s positions, triangles, distances): normals,
+    colours and weights from the field."""
+    positions, triangles, dist = mesh
+    bones, weights = _weights(spec, dist)
+    colors = _colors(spec, positions, np.argmin(dist, axis=1))
+    return Skin(positions.astype(np.float32), _gradient(spec, positions).astype(np.float32),
+                colors.astype(np.float32), bones, weights, triangles, source_hash(spec), shadow, lite)
 
 
 def _decimated(spec: BodySpec, verts: np.ndarray, faces: np.ndarray,
@@ -354,14 +366,17 @@ def _decimated(spec: BodySpec, verts: np.ndarray, faces: np.ndarray,
 
 
 def save_skin(skin: Skin, path: Path = SKIN_ASSET) -> Path:
-    """Write the skin as a compressed npz."""
+    """Write the skin (with its shadow copy and its lite level of detail, "lite_" keys) as a compressed npz."""
     sh = skin.shadow
-    np.savez_compressed(path, positions=skin.positions, normals=skin.normals.astype(np.float16),
-                        colors=skin.colors.astype(np.float16), bones=skin.bones.astype(np.uint8),
-                        weights=skin.weights.astype(np.float16), indices=skin.indices,
-                        source=np.array(skin.source), shadow_positions=sh.positions,
-                        shadow_bones=sh.bones.astype(np.uint8), shadow_weights=sh.weights.astype(np.float16),
-                        shadow_indices=sh.indices)
+    arrays = {"source": np.array(skin.source), "shadow_positions": sh.positions,
+              "shadow_bones": sh.bones.astype(np.uint8), "shadow_weights": sh.weights.astype(np.float16),
+              "shadow_indices": sh.indices}
+    for prefix, mesh in (("", skin), ("lite_", skin.lite)):
+        if mesh is not None:
+            arrays |= {f"{prefix}positions": mesh.positions, f"{prefix}normals": mesh.normals.astype(np.float16),
+                       f"{prefix}colors": mesh.colors.astype(np.float16), f"{prefix}bones": mesh.bones.astype(np.uint8),
+                       f"{prefix}weights": mesh.weights.astype(np.float16), f"{prefix}indices": mesh.indices}
+    np.savez_compressed(path, **arrays)
     return path
 
 
@@ -379,9 +394,14 @@ def read_skin(path: Path = SKIN_ASSET) -> Skin | None:
 
         shadow = SkinShadow(data["shadow_positions"].astype(np.float32), data["shadow_bones"].astype(np.float32),
                             weights("shadow_weights"), data["shadow_indices"].astype(np.uint32))
-        return Skin(data["positions"].astype(np.float32), data["normals"].astype(np.float32),
-                    data["colors"].astype(np.float32), data["bones"].astype(np.float32), weights("weights"),
-                    data["indices"].astype(np.uint32), str(data["source"]), shadow)
+
+        def mesh(prefix: str, lite: Skin | None) -> Skin:
+            return Skin(data[f"{prefix}positions"].astype(np.float32), data[f"{prefix}normals"].astype(np.float32),
+                        data[f"{prefix}colors"].astype(np.float32), data[f"{prefix}bones"].astype(np.float32),
+                        weights(f"{prefix}weights"), data[f"{prefix}indices"].astype(np.uint32), str(data["source"]),
+                        shadow, lite)
+
+        return mesh("", mesh("lite_", None) if "lite_indices" in data else None)
 
 
 _BUILT: dict[str, Skin] = {}
@@ -405,7 +425,8 @@ def main(argv: list[str] | None = None) -> int:
     spec = load_body_spec(Path(args[0])) if args else load_body_spec()
     skin = build_skin(spec)
     out = save_skin(skin)
-    print(f"{out}: {len(skin.positions)} vertices, {skin.triangles} triangles")
+    lite = skin.lite.triangles if skin.lite is not None else 0
+    print(f"{out}: {len(skin.positions)} vertices, {skin.triangles} triangles ({lite} in the lite level of detail)")
     return 0
 
 

@@ -144,10 +144,11 @@ class ExhibitApp:
         try:
             from app.render.renderer import Renderer
 
-            # A software rasteriser gets a smaller shadow map (the same soft shadows, a third less fill)
-            # and FXAA: llvmpipe offers 4x multisampling, but it doubles the scene's cost there.
+            # A software rasteriser gets a smaller shadow map (the same soft shadows, a third less fill),
+            # FXAA (llvmpipe offers 4x multisampling, but it doubles the scene's cost there) and the
+            # skin's lighter level of detail (its vertices are skinned on one thread there).
             self.renderer = Renderer(self.ctx, sim.creature, sim.config, shadow_size=512 if software else 1024,
-                                     antialias="fxaa" if software else "auto")
+                                     antialias="fxaa" if software else "auto", lite_skin=software)
             self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
         except RenderUnavailable as exc:
             raise WindowUnavailable(f"{exc} {HEADLESS_HINT}") from exc
