@@ -436,21 +436,24 @@ class ExhibitApp:
                 self.handle(self.window.poll())
                 now = time.perf_counter()
                 dt, last = now - last, now
-                snapshot = self.sim.snapshot
-                self.draw_scene(snapshot)
-                self.window.flush()  # a software rasteriser's threads draw the scene meanwhile
+                # The hand's target goes to the physics first, and the frame draws the newest snapshot
+                # that came back: a mouse move reaches the screen a frame sooner than drawing first.
                 self.sim.send_pointer()
                 if self.step_once:
                     self.sim.step()
                     self.step_once = False
+                before = self.sim.snapshot.state.t
                 ticks = self.sim.advance(dt)
                 self.after_advance()
+                snapshot = self.sim.snapshot
+                self.draw_scene(snapshot)
+                self.window.flush()  # a software rasteriser's threads draw the scene meanwhile
                 for snap in self.sim.drain():
                     self.overlay.history.record(snap)
                 self.draw_front(snapshot, dt)
                 self.window.end_frame()
                 # (a kiosk's rebuilt runtime starts its time again: no negative figures)
-                self.meter.add(time.perf_counter(), max(self.sim.snapshot.state.t - snapshot.state.t, 0.0), ticks)
+                self.meter.add(time.perf_counter(), max(snapshot.state.t - before, 0.0), ticks)
                 frames += 1
                 self.frame_times.append(dt)
                 if self.options.max_frames is not None and frames >= self.options.max_frames:
