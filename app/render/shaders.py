@@ -23,8 +23,12 @@ out vec3 v_local_n;
 out vec3 v_color;
 out float v_tint;
 out float v_glow;
+out float v_fog;
+uniform vec3 u_cam_pos;
+uniform vec2 u_fog_range;
 void main() {
     vec4 w = u_model * vec4(in_pos, 1.0);
+    v_fog = smoothstep(u_fog_range.x, u_fog_range.y, length(u_cam_pos - w.xyz));
     v_glow = 0.0;
     v_world = w.xyz;
     v_normal = mat3(u_model) * in_normal;
@@ -62,6 +66,7 @@ in vec3 v_local_n;
 in vec3 v_color;
 in float v_tint;
 in float v_glow;
+in float v_fog;
 uniform vec3 u_glow_color;
 out vec4 f_color;
 
@@ -192,7 +197,9 @@ void main() {
     // A highlighted body part: tinted, brightest at its silhouette.
     float edge = pow(1.0 - max(dot(n, V), 0.0), 2.0);
     c = mix(c, u_glow_color, v_glow * (0.30 + 0.55 * edge));
-    float fog = smoothstep(u_fog_range.x, u_fog_range.y, length(u_cam_pos - v_world));
+    // Fog per vertex (meshes are small beside its 3 m ramp), per pixel on the floor's big triangles.
+    float fog = v_fog;
+    if (u_mode == 4) fog = smoothstep(u_fog_range.x, u_fog_range.y, length(u_cam_pos - v_world));
     f_color = vec4(mix(c, u_fog_color, fog), u_alpha);
 }
 """
@@ -220,6 +227,9 @@ out vec3 v_local_n;
 out vec3 v_color;
 out float v_tint;
 out float v_glow;
+out float v_fog;
+uniform vec3 u_cam_pos;
+uniform vec2 u_fog_range;
 void main() {
     // How much this vertex belongs to the highlighted body part (-1: none).
     v_glow = dot(in_weights, vec4(equal(ivec4(in_bones + 0.5), ivec4(u_glow_bone))));
@@ -227,6 +237,7 @@ void main() {
     mat4 m = u_bones[int(in_bones.x)] * in_weights.x + u_bones[int(in_bones.y)] * in_weights.y
            + u_bones[int(in_bones.z)] * in_weights.z + u_bones[int(in_bones.w)] * in_weights.w;
     vec4 w = m * vec4(in_pos, 1.0);
+    v_fog = smoothstep(u_fog_range.x, u_fog_range.y, length(u_cam_pos - w.xyz));
     v_world = w.xyz;
     v_normal = mat3(m) * in_normal;
     v_local_n = in_pos - u_head_rest;
