@@ -496,10 +496,6 @@ class Renderer:
         target.use()
         ctx.viewport = viewport
         target.clear(depth=1.0)
-        ctx.enable_only(moderngl.NOTHING)
-        self.backdrop["u_top"].value = self.palette.sky
-        self.backdrop["u_bottom"].value = self.palette.horizon
-        self.backdrop_vao.render(moderngl.TRIANGLES, vertices=3)
         ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         ctx.cull_face = "back"
         for prog in (self.scene, self.skin_prog, self.skin_detail):
@@ -538,6 +534,15 @@ class Renderer:
                 self._draw(item)
         if not skin_drawn:
             self._draw_skin(bones, look or CreatureLook(), glow_bone, glow_color)
+        # The sky behind everything, after the opaque scene: depth testing shades only the pixels
+        # nothing covers (a quarter of the frame), and nothing translucent is drawn yet.
+        ctx.enable_only(moderngl.DEPTH_TEST)
+        target.depth_mask = False
+        self.backdrop["u_top"].value = self.palette.sky
+        self.backdrop["u_bottom"].value = self.palette.horizon
+        self.backdrop_vao.render(moderngl.TRIANGLES, vertices=3)
+        target.depth_mask = True
+        ctx.enable_only(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
         if self._cues is not None:
             draw_hand_cues(self, state, self._cues, items, _pose)
         if aids is not None:
