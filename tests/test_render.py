@@ -462,6 +462,31 @@ def test_lite_skin_draws_the_same_creature(world: World, off: Offscreen, state: 
         assert eye_share(img, centre) > 0.5 * eye_share(full, centre)
 
 
+def test_one_tap_shadows_fall_where_four_taps_do(world: World, off: Offscreen, state: WorldState) -> None:
+    """A software renderer's one-tap shadow lookups change the shadows' edges only: the frame stays
+    within a level or two of the four-tap one, and the apples' shadows are as dark."""
+    from app.render.renderer import Renderer
+
+    with pytest.raises(ValueError, match="shadow_taps"):
+        Renderer(off.ctx, world.creature, world.config, shadow_taps=2)
+    frames = []
+    for taps in (4, 1):
+        with off.ctx:
+            renderer = Renderer(off.ctx, world.creature, world.config, antialias="none", shadow_taps=taps)
+            try:
+                off.fbo.use()
+                renderer.render(state, camera())
+                data = off.fbo.read(components=3, alignment=1)
+            finally:
+                renderer.release()
+        frames.append(np.frombuffer(data, np.uint8).reshape(SIZE[1], SIZE[0], 3)[::-1].astype(int))
+    soft, one = frames
+    diff = np.abs(soft - one)
+    assert 0 < diff.max() and diff.mean() < 1.5
+    dark = soft.sum(axis=2) < 0.8 * np.median(soft.sum(axis=2))  # shadowed table and other dark pixels
+    assert abs(one.sum(axis=2)[dark].mean() - soft.sum(axis=2)[dark].mean()) < 12
+
+
 def test_seat_is_furniture(off: Offscreen, state: WorldState) -> None:
     """Seen from the side the creature sits on a wooden chair with a back rest and a cushion."""
     cam = OrbitCamera(yaw=70.0, pitch=10.0, distance=1.8).camera(SIZE[0] / SIZE[1])

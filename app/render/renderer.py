@@ -199,10 +199,11 @@ class Renderer:
 
     def __init__(self, ctx: moderngl.Context, creature: Creature, config: Config,
                  palette: Palette = PALETTE, shadow_size: int = 1024, antialias: str = "auto",
-                 lite_skin: bool = False) -> None:
+                 lite_skin: bool = False, shadow_taps: int = 4) -> None:
         """`antialias`: "auto" (multisampling where offered, else FXAA), "msaa", "fxaa" or "none";
         a target that is already multisampled is drawn into directly.  `lite_skin`: draw the skin's
-        lighter level of detail (`Skin.lite`, for a software rasteriser)."""
+        lighter level of detail (`Skin.lite`, for a software rasteriser).  `shadow_taps`: 4 (a soft
+        4x4 texel filter) or 1 (2x2, a quarter of the shadow lookups)."""
         if ctx.version_code < 330:
             raise RenderUnavailable(
                 f"the OpenGL context is version {ctx.version_code / 100:.1f}; the renderer needs 3.3 core. "
@@ -218,16 +219,20 @@ class Renderer:
             self.antialias, self.samples = "msaa", samples
         else:
             self.antialias, self.samples = ("none" if antialias == "none" else "fxaa"), 0
+        if shadow_taps not in (1, 4):
+            raise ValueError(f"shadow_taps must be 1 or 4, not {shadow_taps!r}")
+        shading = ("SHADOW_ONE_TAP",) if shadow_taps == 1 else ()
         skin = load_skin(creature.spec)
         if lite_skin and skin.lite is not None:
             skin = skin.lite
         nbones = str(len(creature.parts))
         try:
-            self.scene = ctx.program(vertex_shader=SCENE_VS, fragment_shader=SCENE_FS)
+            self.scene = ctx.program(vertex_shader=SCENE_VS, fragment_shader=with_defines(SCENE_FS, *shading))
             self.depth = ctx.program(vertex_shader=DEPTH_VS, fragment_shader=DEPTH_FS)
             skin_vs = SKIN_VS.replace("NBONES", nbones)
-            self.skin_prog = ctx.program(vertex_shader=skin_vs, fragment_shader=SCENE_FS)
-            self.skin_detail = ctx.program(vertex_shader=skin_vs, fragment_shader=with_defines(SCENE_FS, "SKIN_DETAIL"))
+            self.skin_prog = ctx.program(vertex_shader=skin_vs, fragment_shader=with_defines(SCENE_FS, *shading))
+            self.skin_detail = ctx.program(vertex_shader=skin_vs,
+                                           fragment_shader=with_defines(SCENE_FS, "SKIN_DETAIL", *shading))
             self.skin_depth = ctx.program(vertex_shader=SKIN_DEPTH_VS.replace("NBONES", nbones),
                                           fragment_shader=DEPTH_FS)
             self.fxaa = ctx.program(vertex_shader=FXAA_VS, fragment_shader=FXAA_FS)

@@ -84,6 +84,10 @@ float shadow_at(vec3 world, vec3 n) {
     vec2 texel = 1.0 / vec2(textureSize(u_shadow, 0));
     // Four bilinear comparison taps: a soft 4x4 texel filter for the price of four lookups.
     float z = p.z - 0.0015;
+#ifdef SHADOW_ONE_TAP
+    // One bilinear comparison tap (a 2x2 texel filter): a software rasteriser's shadows.
+    return texture(u_shadow, vec3(p.xy, z));
+#endif
     float s = texture(u_shadow, vec3(p.xy + vec2(-0.75, -0.75) * texel, z))
             + texture(u_shadow, vec3(p.xy + vec2(0.75, -0.75) * texel, z))
             + texture(u_shadow, vec3(p.xy + vec2(-0.75, 0.75) * texel, z))

@@ -49,6 +49,10 @@ from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
+#: Shadow-map lookups per shaded pixel on a software renderer (the renderer's `shadow_taps`): one
+#: bilinear tap, a 2x2 texel filter, where 4 taps (4x4) cost about a tenth of the frame
+#: there; at half resolution the edges of the contact shadows stay as soft on screen.
+SOFTWARE_SHADOW_TAPS = 1
 SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
 #: The PNG note (tEXt keyword) of an F12 screenshot giving the simulated time it shows, in seconds:
 #: screenshots can be matched with a session's log, and a test can wait on simulated time.
@@ -148,7 +152,8 @@ class ExhibitApp:
             # FXAA (llvmpipe offers 4x multisampling, but it doubles the scene's cost there) and the
             # skin's lighter level of detail (its vertices are skinned on one thread there).
             self.renderer = Renderer(self.ctx, sim.creature, sim.config, shadow_size=512 if software else 1024,
-                                     antialias="fxaa" if software else "auto", lite_skin=software)
+                                     antialias="fxaa" if software else "auto", lite_skin=software,
+                                     shadow_taps=SOFTWARE_SHADOW_TAPS if software else 4)
             self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
         except RenderUnavailable as exc:
             raise WindowUnavailable(f"{exc} {HEADLESS_HINT}") from exc
