@@ -4,9 +4,10 @@ Opens the real window (glfw; under Xvfb when there is no display: the bench star
 free display number itself) with the overlay shown (F1) and the physics in its own process,
 as `vcreature run` does (`--aids` adds the visual aids of the operator view), moves the hand
 in a slow circle so that the creature keeps looking and reaching, and prints the median
-frames per second, the 99th percentile frame time, and the runtime's real-time factor over the same
-wall time (the physics must keep real time while the frames are drawn).  The first two
-seconds (shader compilation, the first catch-up) are not counted.
+frames per second, the 99th percentile frame time, the runtime's real-time factor over the same
+wall time (the physics must keep real time while the frames are drawn) and the window process's
+CPU time per frame (comparable between runs on a shared, loaded machine, where wall time is not).
+The first two seconds (shader compilation, the first catch-up) are not counted.
 
 Motion-to-photon latency: every LATENCY_EVERY_S the hand's target jumps LATENCY_STEP_M sideways,
 as a mouse event handled by the window would move it; the latency is the wall time from that
@@ -139,9 +140,9 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
         app.frame_times.clear()
         app.latencies.clear()
         app.options.max_seconds = seconds
-        t0, wall0 = sim.snapshot.state.t, time.perf_counter()
+        t0, wall0, cpu0 = sim.snapshot.state.t, time.perf_counter(), time.process_time()
         app.run()
-        wall = time.perf_counter() - wall0
+        wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
         sim_seconds = sim.snapshot.state.t - t0
         frames = np.asarray(app.frame_times[1:])
         latency = np.asarray(app.latencies) if app.latencies else np.full(1, np.nan)
@@ -153,7 +154,8 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool,
     return {"fps_median": float(1.0 / np.median(frames)), "p99_ms": float(1000 * np.percentile(frames, 99)),
             "realtime_factor": sim_seconds / wall, "frames": float(len(frames)), "renderer": renderer,
             "render_scale": float(scale), "latency_median_ms": float(1000 * np.median(latency)),
-            "latency_p95_ms": float(1000 * np.percentile(latency, 95)), "latency_samples": float(len(app.latencies))}
+            "latency_p95_ms": float(1000 * np.percentile(latency, 95)), "latency_samples": float(len(app.latencies)),
+            "cpu_ms_per_frame": float(1000 * cpu / max(len(app.frame_times), 1))}
 
 
 def bench_window(sim: Any, backend: str, size: tuple[int, int]) -> Any:
@@ -204,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{r['latency_p95_ms']:.1f} ms over {int(r['latency_samples'])} jumps of the hand)")
     print(f"physics real-time factor:   {r['realtime_factor']:6.2f}   (target 1.00 while drawing; "
           f"{int(r['frames'])} frames)")
+    print(f"window CPU per frame:       {r['cpu_ms_per_frame']:6.1f} ms   (all its threads, the software "
+          "rasteriser's included: what a frame costs however loaded the machine)")
     return 0
 
 
