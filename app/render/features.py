@@ -52,6 +52,12 @@ def _bone(a: np.ndarray, b: np.ndarray, radius: float) -> meshes.Mesh:
     return meshes.transform(meshes.capsule(radius, length, 8, 4), _rot_z_to(d), tuple((a + b) / 2))
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b of two (3,) vectors, as np.cross computes it without its per-call overhead (a digit's
+    rings take dozens, and a hand's new grip level is built while a frame is drawn)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _chain(start: np.ndarray, direction: np.ndarray, lengths: list[float], curls: np.ndarray,
            axis: np.ndarray, radius: float, steps: int = 3, sides: int = 8) -> meshes.Mesh:
     """One smooth digit: a tube from `start` along `direction` through phalanges of `lengths`, each
@@ -67,7 +73,7 @@ def _chain(start: np.ndarray, direction: np.ndarray, lengths: list[float], curls
         for _ in range(steps):
             a = curl / steps
             # Rodrigues: turn the direction about the joint's axis.
-            d = d * np.cos(a) + np.cross(k, d) * np.sin(a) + k * (k @ d) * (1 - np.cos(a))
+            d = d * np.cos(a) + _cross(k, d) * np.sin(a) + k * (k @ d) * (1 - np.cos(a))
             p = p + d * length / steps
             points.append(p)
             tangents.append(d)
@@ -83,7 +89,7 @@ def _chain(start: np.ndarray, direction: np.ndarray, lengths: list[float], curls
     rings, normals = [], []
     for q, t, r in zip(points, tangents, radii, strict=True):
         side = k
-        up = np.cross(t, side)
+        up = _cross(t, side)
         ring_n = np.cos(phi)[:, None] * side + np.sin(phi)[:, None] * up
         rings.append(q + r * ring_n)
         normals.append(ring_n)

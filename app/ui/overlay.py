@@ -275,6 +275,9 @@ class Overlay:
         self.load_path = profile or "default"
         self.message = ""
         self._default = tuning_values(load_config())
+        # The tuning panel's values for the config they were read from: flattening the whole config
+        # every frame cost the window about as much as drawing the panel.
+        self._tuned: tuple[Config, dict[str, float]] | None = None
 
     @staticmethod
     def _style() -> None:
@@ -504,7 +507,10 @@ class Overlay:
         imgui.set_next_window_size(imgui.ImVec2(width, 0.0), imgui.Cond_.always)
         imgui.begin(TUNING, None, PANEL_FLAGS)
         self.dock.drawn(TUNING)
-        values = tuning_values(runtime.config)
+        config = runtime.config
+        if self._tuned is None or self._tuned[0] is not config:  # a frozen Config: new values, new object
+            self._tuned = (config, tuning_values(config))
+        values = self._tuned[1]
         labels = dict.fromkeys(runtime.config.attention.top_down)
         labels.update(dict.fromkeys(runtime.snapshot.thought.attention.labels))
         changes: dict[str, float] = {}
