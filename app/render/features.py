@@ -9,6 +9,8 @@ meshes from `app.render.meshes`, cached by the renderer.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from app.render import meshes
@@ -105,9 +107,11 @@ def _chain(start: np.ndarray, direction: np.ndarray, lengths: list[float], curls
     return meshes._mesh(pos, nrm, idx)
 
 
+@functools.cache
 def fingers(side: float, grip: float) -> meshes.Mesh:
     """Four fingers and a thumb of a hand (side +1 left, -1 right) closed by `grip` (0..1), or
-    stretched open by a negative one (-1: straight fingers, the thumb spread out)."""
+    stretched open by a negative one (-1: straight fingers, the thumb spread out).  Built once per
+    process (every renderer draws the same few dozen grip levels; treat the mesh as read-only)."""
     stretch = float(np.clip(-grip, 0.0, 1.0))
     g = float(np.clip(grip, 0.0, 1.0))
     curl = CURL_OPEN + (CURL_CLOSED - CURL_OPEN) * g + (CURL_STRETCHED - CURL_OPEN) * stretch

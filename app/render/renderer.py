@@ -362,12 +362,22 @@ class Renderer:
             if group(part.name) == "hand":
                 side = 1.0 if part.name.endswith("_left") else -1.0
                 level = features.grip_level(look.grip[0 if side > 0 else 1])
-                key = self._mesh(f"fingers:{side}:{level}",
-                                 lambda side=side, level=level: features.fingers(side, level / features.GRIP_LEVELS))
+                key = self._finger_mesh(side, level)
                 items.append(_Item(key, link, FUR, spec=0.12, shininess=16.0, rim=0.3, size=0.05,
                                    name=part.name))
         items += self._brow_items(head, face.brow_raise, face.brow_tilt, head_at)
         return items
+
+    def _finger_mesh(self, side: float, level: int) -> str:
+        """Cached mesh key of a hand's fingers (side +1 left, -1 right) at a grip level."""
+        return self._mesh(f"fingers:{side}:{level}", lambda: features.fingers(side, level / features.GRIP_LEVELS))
+
+    def prepare_fingers(self) -> None:
+        """Build every grip level's finger meshes now (about a second), so that a window's first grasps
+        do not build them while frames are drawn (a few ms each, on the frame that first needs one)."""
+        for side in (1.0, -1.0):
+            for level in range(-features.GRIP_LEVELS, features.GRIP_LEVELS + 1):
+                self._finger_mesh(side, level)
 
     def _index(self, name: str) -> int:
         """Index of a part in the body spec."""

@@ -154,6 +154,7 @@ class ExhibitApp:
             self.renderer = Renderer(self.ctx, sim.creature, sim.config, shadow_size=512 if software else 1024,
                                      antialias="fxaa" if software else "auto", lite_skin=software,
                                      shadow_taps=SOFTWARE_SHADOW_TAPS if software else 4)
+            self.renderer.prepare_fingers()
             self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
         except RenderUnavailable as exc:
             raise WindowUnavailable(f"{exc} {HEADLESS_HINT}") from exc
