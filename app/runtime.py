@@ -174,17 +174,13 @@ class Runtime:
         self.world.config = self.config
         self.agent.reconfigure(self.config)
 
-    def advance(self, wall_seconds: float, most: int | None = None) -> int:
+    def advance(self, wall_seconds: float) -> int:
         """Run as many control ticks as `wall_seconds` of real time owe, at most the cap;
-        returns how many ran.  Time beyond the cap is dropped, not run in slow motion later.
-        With `most`, at most that many run now and the rest stay owed (`owes`) for the next calls:
-        a host process answers its window between ticks and sends each tick's snapshot at once."""
+        returns how many ran.  Time beyond the cap is dropped, not run in slow motion later."""
         self._wall_debt += max(wall_seconds, 0.0)
         cap = max(1, self.config.physics.max_catch_up_steps // self.clock.control_steps)
-        owed = min(int(self._wall_debt / self.clock.control_dt), cap)
-        ticks = owed if most is None else min(owed, most)
-        self._wall_debt = min(self._wall_debt - ticks * self.clock.control_dt,
-                              (owed - ticks + 1) * self.clock.control_dt)
+        ticks = min(int(self._wall_debt / self.clock.control_dt), cap)
+        self._wall_debt = min(self._wall_debt - ticks * self.clock.control_dt, self.clock.control_dt)
         done = 0
         for _ in range(ticks):
             if self.halted is not None:
@@ -208,14 +204,6 @@ class Runtime:
                 break
             ticks += self.step()
         return ticks
-
-    def owes(self) -> bool:
-        """Whether real time already owes a control tick (`advance` with `most` left some)."""
-        return self._wall_debt >= self.clock.control_dt
-
-    def next_tick_in(self) -> float:
-        """Wall seconds until `advance` owes the next control tick."""
-        return max(self.clock.control_dt - self._wall_debt, 0.0)
 
     def next_step_in(self, steps: int = 1) -> float:
         """Wall seconds until `advance_steps` owes `steps` physics steps (the next chunk to run)."""

@@ -75,26 +75,3 @@ def test_a_child_that_cannot_build_says_why() -> None:
         child.first()
     assert not child.proc.is_alive() and child.conn.closed
 
-
-def test_exhibit_child_publishes_every_tick_while_it_catches_up() -> None:
-    """The exhibit's host process runs one control tick a round and sends that tick's snapshot at
-    once, so a window's hand target is taken between ticks, even when 0.1 s are owed in one go
-    (a slow round); the ticks run are the same as running the whole debt at once."""
-    mode = ExhibitMode(None)
-    try:
-        control_dt = mode.runtime.clock.control_dt
-        out = mode.run(5 * control_dt + 1e-6)
-        sent = [m for m in out if isinstance(m, messages.Snap)]
-        assert [m.ticks for m in sent] == [1]
-        assert mode.pause() == 0.0  # more ticks are owed: the next round starts at once
-        target = (0.5, 0.1, -0.1)
-        assert mode.handle(messages.HandTarget(target)) == []
-        assert tuple(mode.mouse.target) == pytest.approx(target)
-        ticks = 1
-        while mode.pause() == 0.0:
-            ticks += sum(m.ticks for m in mode.run(0.0) if isinstance(m, messages.Snap))
-        assert ticks == 5
-        assert 0.0 < mode.pause() <= control_dt  # then it sleeps until the next tick is due
-        assert mode.runtime.snapshot.state.t == pytest.approx(5 * control_dt)
-    finally:
-        mode.close()

@@ -155,11 +155,8 @@ class ExhibitMode:
         stopped = self.paused or self.study.finished
         driver = self.driver
         if driver is None:
-            # One tick a round: the window's hand target is taken between ticks and each tick's
-            # snapshot goes out as soon as it is done, even while the physics catches up; then a
-            # sleep until the next tick is due (the messages that came meanwhile are read first).
-            ticks = 0 if stopped else self.runtime.advance(dt, most=1)
-            self._wait = IDLE_SLEEP_S if stopped else (0.0 if self.runtime.owes() else self.runtime.next_tick_in())
+            ticks = 0 if stopped else self.runtime.advance(dt)
+            self._wait = 0.0 if ticks else IDLE_SLEEP_S
         else:
             if stopped:
                 driver.publish_paused()
