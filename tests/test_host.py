@@ -74,4 +74,3 @@ def test_a_child_that_cannot_build_says_why() -> None:
     with pytest.raises(StartError, match="no-such-profile"):
         child.first()
     assert not child.proc.is_alive() and child.conn.closed
-
