@@ -49,6 +49,10 @@ from app.world.scene import Pick
 
 #: Software rasterisers whose fill rate cannot draw the lit scene at full size and 30 fps.
 SOFTWARE_RENDERERS = ("llvmpipe", "softpipe", "swrast", "software")
+#: Shadow-map lookups per shaded pixel on a software renderer (the renderer's `shadow_taps`): one
+#: bilinear tap, a 2x2 texel filter, where 4 taps (4x4) cost about a tenth of the frame
+#: there; at half resolution the edges of the contact shadows stay as soft on screen.
+SOFTWARE_SHADOW_TAPS = 1
 SCREENSHOT_DIR_ENV = "VCREATURE_SCREENSHOT_DIR"
 #: The PNG note (tEXt keyword) of an F12 screenshot giving the simulated time it shows, in seconds:
 #: screenshots can be matched with a session's log, and a test can wait on simulated time.
@@ -144,10 +148,13 @@ class ExhibitApp:
         try:
             from app.render.renderer import Renderer
 
-            # A software rasteriser gets a smaller shadow map (the same soft shadows, a third less fill)
-            # and FXAA: llvmpipe offers 4x multisampling, but it doubles the scene's cost there.
+            # A software rasteriser gets a smaller shadow map (the same soft shadows, a third less fill),
+            # FXAA (llvmpipe offers 4x multisampling, but it doubles the scene's cost there) and the
+            # skin's lighter level of detail (its vertices are skinned on one thread there).
             self.renderer = Renderer(self.ctx, sim.creature, sim.config, shadow_size=512 if software else 1024,
-                                     antialias="fxaa" if software else "auto")
+                                     antialias="fxaa" if software else "auto", lite_skin=software,
+                                     shadow_taps=SOFTWARE_SHADOW_TAPS if software else 4)
+            self.renderer.prepare_fingers()
             self.blit = self.ctx.program(vertex_shader=BLIT_VS, fragment_shader=BLIT_FS)
         except RenderUnavailable as exc:
             raise WindowUnavailable(f"{exc} {HEADLESS_HINT}") from exc
@@ -437,21 +444,24 @@ class ExhibitApp:
                 self.handle(self.window.poll())
                 now = time.perf_counter()
                 dt, last = now - last, now
-                snapshot = self.sim.snapshot
-                self.draw_scene(snapshot)
-                self.window.flush()  # a software rasteriser's threads draw the scene meanwhile
+                # The hand's target goes to the physics first, and the frame draws the newest snapshot
+                # that came back: a mouse move reaches the screen a frame sooner than drawing first.
                 self.sim.send_pointer()
                 if self.step_once:
                     self.sim.step()
                     self.step_once = False
+                before = self.sim.snapshot.state.t
                 ticks = self.sim.advance(dt)
                 self.after_advance()
+                snapshot = self.sim.snapshot
+                self.draw_scene(snapshot)
+                self.window.flush()  # a software rasteriser's threads draw the scene meanwhile
                 for snap in self.sim.drain():
                     self.overlay.history.record(snap)
                 self.draw_front(snapshot, dt)
                 self.window.end_frame()
                 # (a kiosk's rebuilt runtime starts its time again: no negative figures)
-                self.meter.add(time.perf_counter(), max(self.sim.snapshot.state.t - snapshot.state.t, 0.0), ticks)
+                self.meter.add(time.perf_counter(), max(snapshot.state.t - before, 0.0), ticks)
                 frames += 1
                 self.frame_times.append(dt)
                 if self.options.max_frames is not None and frames >= self.options.max_frames:
