@@ -21,14 +21,14 @@ SCENARIOS = ROOT / "config" / "scenarios"
 
 
 @cache
-def trace_of(name: str) -> tuple[dict, ...]:
-    """Run a shipped scenario in-process and return its trace lines."""
+def trace_of(name: str, seed: int | None = None) -> tuple[dict, ...]:
+    """Run a shipped scenario in-process (with its own seed, or `seed`) and return its trace lines."""
     from app.headless import configure, play
     from app.scenario import load_scenario
     from app.trace import trace_line
 
     scenario = load_scenario(SCENARIOS / f"{name}.toml")
-    config = configure(scenario)
+    config = configure(scenario, seed=seed)
     return tuple(json.loads(json.dumps(trace_line(s, r.world.creature))) for r, s in play(scenario, config))
 
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from conftest import SCENARIOS, trace_of, vcreature
 
 
@@ -65,8 +66,9 @@ def test_a_shake_that_goes_on_loses_the_gaze_and_a_change_wins_it_back() -> None
     assert share(trace, "pointer", back, 24.0) >= 0.9
 
 
-def test_a_wave_steals_the_gaze_once_it_has_stared_at_the_red_apple_for_20_s() -> None:
-    trace = trace_of("wave_after_staring")  # the same wave at 3 s and at 20 s
+@pytest.mark.parametrize("seed", [None, 3])  # its own seed, and one where the wave once lost
+def test_a_wave_steals_the_gaze_once_it_has_stared_at_the_red_apple_for_20_s(seed: int | None) -> None:
+    trace = trace_of("wave_after_staring", seed)  # the same wave at 3 s and at 20 s
     assert share(trace, "redapple", 3.0, 6.0) > 0.9             # section 5.4: early, the apple keeps it
     assert share(trace, "redapple", 0.0, 20.0) > 0.5            # it has mostly looked at the apple
     assert share(trace, "pointer", 20.0, 23.0) > 0.55           # and now the wave takes most of the gaze
