@@ -13,6 +13,7 @@ import time
 from collections.abc import Callable, Iterator
 from functools import cache
 from pathlib import Path
+from typing import Any
 
 import pytest
 
@@ -30,6 +31,22 @@ def trace_of(name: str, seed: int | None = None) -> tuple[dict, ...]:
     scenario = load_scenario(SCENARIOS / f"{name}.toml")
     config = configure(scenario, seed=seed)
     return tuple(json.loads(json.dumps(trace_line(s, r.world.creature))) for r, s in play(scenario, config))
+
+
+def replayed(live: Any, inputs: dict, ticks: int) -> tuple[Any, Any]:
+    """Replay a live run's recorded tick inputs in a fresh Runtime of the same config from the
+    pointer's start; both runs' last world states (the live run's and the replay's), both closed."""
+    from app.runtime import Runtime
+    from app.study.recording import ReplayDriver
+
+    again = Runtime(live.config, None, ReplayDriver(inputs))
+    again.world.set_pointer_target(live.config.pointer.start)
+    for _ in range(ticks):
+        again.tick()
+    states = live.snapshot.state, again.snapshot.state
+    live.close()
+    again.close()
+    return states
 
 
 def vcreature(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:

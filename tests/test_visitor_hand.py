@@ -10,6 +10,7 @@ from collections.abc import Callable
 import glfw
 import numpy as np
 import pytest
+from conftest import replayed
 
 from app.devices.mouse import THROW_MAX_SPEED, MouseDriver
 from app.window.backends import Event
@@ -264,7 +265,7 @@ def test_a_timed_throw_replays_bit_for_bit() -> None:
     a study's recording holds it, and the replay (no window, no times) runs into the same state."""
     from app.config import load_config
     from app.runtime import Runtime
-    from app.study.recording import RecordingDriver, ReplayDriver, TickInput
+    from app.study.recording import RecordingDriver, TickInput
 
     config = load_config()
     window_side = MouseDriver(config.pointer.start)  # the window's driver: events and their times
@@ -290,11 +291,5 @@ def test_a_timed_throw_replays_bit_for_bit() -> None:
         inputs[k] = live.driver.last
     recorded = next(args["velocity"] for r in inputs.values() for a, args in r.calls if a == "release")
     assert thrown is not None and np.allclose(recorded, thrown) and np.linalg.norm(thrown) > 1.0
-    again = Runtime(config, None, ReplayDriver(inputs))
-    again.world.set_pointer_target(config.pointer.start)
-    for _ in range(40):
-        again.tick()
-    a, b = live.snapshot.state, again.snapshot.state
+    a, b = replayed(live, inputs, 40)
     assert np.array_equal(a.obj_pos, b.obj_pos) and np.array_equal(a.obj_vel, b.obj_vel)
-    live.close()
-    again.close()

@@ -7,6 +7,7 @@ from __future__ import annotations
 import glfw
 import numpy as np
 import pytest
+from conftest import replayed
 
 from app.config import load_config
 from app.window.backends import Event
@@ -245,7 +246,7 @@ def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
     through apples, the grasp and the throw's velocity replay into the same run, bit for bit."""
     from app.devices.mouse import MouseDriver
     from app.runtime import Runtime
-    from app.study.recording import RecordingDriver, ReplayDriver, TickInput
+    from app.study.recording import RecordingDriver, TickInput
 
     config = load_config()
     mouse = MouseDriver(config.pointer.start)
@@ -266,14 +267,8 @@ def test_a_picked_grab_and_throw_replay_bit_for_bit() -> None:
     assert {action for record in inputs.values() for action, _ in record.calls} >= {"place", "solid", "grab", "release"}
     thrown = next(args["velocity"] for r in inputs.values() for a, args in r.calls if a == "release")
     assert np.linalg.norm(thrown) > 1.0  # 3 cm a 20 ms tick: a throw, not a drop
-    again = Runtime(config, None, ReplayDriver(inputs))
-    again.world.set_pointer_target(config.pointer.start)
-    for _ in range(40):
-        again.tick()
-    a, b = live.snapshot.state, again.snapshot.state
+    a, b = replayed(live, inputs, 40)
     assert np.array_equal(a.obj_pos, b.obj_pos) and np.array_equal(a.link_com, b.link_com)
-    live.close()
-    again.close()
 
 
 ARM_LEFT = ("hand_left", "lower_arm_left", "upper_arm_left")
