@@ -117,7 +117,9 @@ def _session_end(sessions: Path) -> dict:
 def _ticks(sessions: Path) -> int:
     try:
         (folder,) = list(sessions.iterdir())
-        conn = sqlite3.connect(folder / "session.sqlite")
+        # read-only: a plain connect made an empty session.sqlite before the session did, which
+        # then refused to start ("already exists")
+        conn = sqlite3.connect(f"file:{folder / 'session.sqlite'}?mode=ro", uri=True)
         try:
             return int(conn.execute("SELECT COUNT(*) FROM ticks").fetchone()[0])
         finally:

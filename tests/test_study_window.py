@@ -346,11 +346,14 @@ def test_real_study_window_under_xvfb_marks_with_a_typed_note_and_pauses(xvfb, t
                                  str(tmp_path / "sessions")], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                                 text=True, env=env, cwd=ROOT)
         wid = wait_for_window(display, "vcreature study P13", proc)
-        time.sleep(1.0)
-        xdo(display, "key", "--window", wid, "F12")
-        frame = read_png(wait_for_file(shots, 1)[0])
-        panel = button_mask(frame[:, 600:])
-        ys, xs = np.nonzero(panel)
+        deadline = time.monotonic() + 60.0  # a loaded machine draws its first frames slowly:
+        for n in range(1, 1000):            # screenshots until the panel is drawn
+            xdo(display, "key", "--window", wid, "F12")
+            frame = read_png(wait_for_file(shots, n)[-1])
+            ys, xs = np.nonzero(button_mask(frame[:, 600:]))
+            if len(xs) > 100 or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
         assert len(xs) > 100, "no experimenter panel buttons on the screen"
         right = xs > xs.max() - 20   # the Mark button: the rightmost one
         mark_y = int(ys[right].mean())
