@@ -7,6 +7,7 @@ are spawned, never forked: the window's process holds a GL context and threads.
 from __future__ import annotations
 
 import multiprocessing
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -86,7 +87,17 @@ class Child:
             self.conn.send(Quit())
         except (BrokenPipeError, ConnectionResetError, OSError):
             pass
-        self.proc.join(timeout=timeout)
+        # What the child still sends is read and dropped meanwhile: a child that sent a snapshot a
+        # tick into a pipe nobody read (a window ended before its first frame) stays stuck in that
+        # send, never reads Quit (or the session's end before it) and is killed without its end row.
+        deadline = time.monotonic() + timeout
+        try:
+            while self.proc.is_alive() and time.monotonic() < deadline:
+                if self.conn.poll(0.02):
+                    self.conn.recv()
+        except (EOFError, OSError):
+            pass
+        self.proc.join(timeout=max(deadline - time.monotonic(), 0.0))
         if self.proc.is_alive():
             self.proc.terminate()
             self.proc.join(timeout=timeout)
