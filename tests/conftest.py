@@ -97,33 +97,56 @@ def null_exhibit() -> Iterator[Callable[..., object]]:
         sim.close()
 
 
-@pytest.fixture()
-def xvfb() -> Iterator[str]:
-    """An Xvfb server on a display it picks itself (`-displayfd`, so tests running side by side
-    never race for a number), started and stopped by the test."""
-    if shutil.which("Xvfb") is None:
-        pytest.skip("Xvfb is not installed (apt-get install xvfb xdotool)")
-    if shutil.which("xdotool") is None:
-        pytest.skip("xdotool is not installed (apt-get install xdotool)")
+XVFB_DISPLAYS_PER_WORKER = 50  # display numbers each pytest-xdist worker draws from, so no two share one
+
+
+def _start_xvfb(number: int) -> subprocess.Popen | None:
+    """Xvfb on display `number`, once it answers a client; None if it did not come up."""
     read_end, write_end = os.pipe()
-    proc = subprocess.Popen(["Xvfb", "-displayfd", str(write_end), "-screen", "0", "1024x640x24",
+    proc = subprocess.Popen(["Xvfb", f":{number}", "-displayfd", str(write_end), "-screen", "0", "1024x640x24",
                              "-nolisten", "tcp"], pass_fds=(write_end,),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(write_end)
-    number = b""
+    said = b""
     deadline = time.monotonic() + 60.0
-    while not number.endswith(b"\n") and time.monotonic() < deadline:
+    while not said.endswith(b"\n") and time.monotonic() < deadline:
         ready, _, _ = select.select([read_end], [], [], 1.0)
         if ready:
             chunk = os.read(read_end, 16)
             if not chunk:
                 break
-            number += chunk
+            said += chunk
     os.close(read_end)
-    if not number.strip().isdigit():
-        proc.kill()
-        proc.wait(timeout=10)
-        raise RuntimeError("Xvfb did not start (no display number within 60 s)")
-    yield f":{int(number)}"
+    answered = said.strip() == str(number).encode() and proc.poll() is None and subprocess.run(
+        ["xdotool", "getdisplaygeometry"], capture_output=True, timeout=30,
+        env={**os.environ, "DISPLAY": f":{number}"}).returncode == 0
+    if answered:
+        return proc
+    proc.kill()
+    proc.wait(timeout=10)
+    return None
+
+
+@pytest.fixture()
+def xvfb() -> Iterator[str]:
+    """An Xvfb server started and stopped by the test, on a display number from this worker's own
+    range (`-displayfd` alone let a worker take the number another worker's server was still giving
+    up, and the display then failed to open), checked to answer before the test gets it."""
+    if shutil.which("Xvfb") is None:
+        pytest.skip("Xvfb is not installed (apt-get install xvfb xdotool)")
+    if shutil.which("xdotool") is None:
+        pytest.skip("xdotool is not installed (apt-get install xdotool)")
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw")
+    first = 100 + XVFB_DISPLAYS_PER_WORKER * (int(worker) if worker.isdigit() else 0)
+    proc, number = None, first
+    for number in range(first, first + XVFB_DISPLAYS_PER_WORKER):
+        if Path(f"/tmp/.X{number}-lock").exists():
+            continue
+        proc = _start_xvfb(number)
+        if proc is not None:
+            break
+    if proc is None:
+        raise RuntimeError(f"Xvfb did not start on any display :{first}..:{number}")
+    yield f":{number}"
     proc.terminate()
     proc.wait(timeout=10)
