@@ -21,6 +21,7 @@ from __future__ import annotations
 import os
 import struct
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -35,6 +36,11 @@ SAMPLE_EVERY_S = 2.0
 #: The scripted hand: a slow circle of 4 cm (device frame) so the hand sweeps in front of the creature.
 SCRIPT = HandScript(circle_radius=0.04, circle_hz=0.15)
 TARGETS = {"rate_hz": 950.0, "period_p99_ms": 2.0, "age_p99_ms": 3.0, "unplug_ms": 100.0}
+#: Where Linux keeps the share of each second that real-time tasks may take (microseconds of
+#: 1000000; -1: no limit).  With the default 950000 the kernel stops a real-time physics process
+#: that starves normal tasks (the window, its rasteriser, the X server) for up to 50 ms a second,
+#: and the coupling state's age p99 shows it (README, Benchmarks).
+RT_RUNTIME = Path("/proc/sys/kernel/sched_rt_runtime_us")
 #: Reports the replayed haptic device sends before it is unplugged (two reads each: a report, then none).
 UNPLUG_AFTER = 300
 
@@ -167,6 +173,18 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
     }
 
 
+def rt_runtime() -> str:
+    """The kernel's real-time limit, said in words (or why it is not known)."""
+    try:
+        value = int(RT_RUNTIME.read_text().split()[0])
+    except (OSError, ValueError, IndexError):
+        return f"not known ({RT_RUNTIME} unreadable)"
+    if value < 0:
+        return "none (kernel.sched_rt_runtime_us = -1)"
+    return (f"{value / 1e4:.0f} % of each second (kernel.sched_rt_runtime_us = {value}): a real-time physics "
+            f"process that starves other tasks is stopped for up to {(1e6 - value) / 1e3:.0f} ms a second")
+
+
 def main(argv: list[str] | None = None) -> int:
     """Parse the options, start Xvfb when needed, run the bench and print the figures."""
     from app.entry.window_bench import bench_display, window_bench_parser
@@ -194,6 +212,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"coupling state age p50 / p99: {r['age_p50_ms']:6.3f} / {r['age_p99_ms']:.3f} ms   (p99 target < "
           f"{TARGETS['age_p99_ms']:.0f} ms: {ok[r['age_p99_ms'] < TARGETS['age_p99_ms']]}; worst 2 s window "
           f"{r['age_p99_worst_ms']:.3f} ms)")
+    if r["realtime"]:
+        print(f"kernel real-time limit:      {rt_runtime()}")
     print(f"force ramp at full level in {100 * r['full_force_share']:.0f} % of frames, 'stale' in "
           f"{100 * r['stale_share']:.1f} %; the ramp restarted {r['ramp_restarts']} times (stale state restarts it)")
     print(f"window: {r['fps_median']:.1f} fps median; physics real-time factor {r['realtime_factor']:.2f}; "
