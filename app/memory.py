@@ -125,6 +125,8 @@ class WorkingMemory:
         mode's rows alone, so the same values, in a few passes instead of one per mode)."""
         config, scene = self.config, self.scene
         p, v, mode, radius = self.pos[rows], self.vel[rows], self.mode[rows], self.radius[rows]
+        if not len(rows):  # nothing remembered out of sight: the usual case, at no cost
+            return p, v.copy()
         tau = tau[:, None]
         coast = np.minimum(tau, config.hand_coast)
         coasting = tau < config.hand_coast  # (R, 1): still going on, or stopped by now
@@ -133,6 +135,8 @@ class WorkingMemory:
         # the hand coasts on; what it carries moves with it; the rest stays (still) unless below
         pos = np.where(hand, p + v * coast, np.where(carried, p + self._hand_vel * coast, p))
         vel = np.where(hand, v * coasting, np.where(carried, self._hand_vel * coasting, 0.0))
+        if not (table.any() or flight.any()):  # the formulas below would change no row
+            return pos, vel
         # on the table: it rolls or slides straight on and stops, decelerating
         speed = np.linalg.norm(v[:, :2], axis=1, keepdims=True)
         a = config.table_deceleration
