@@ -10,6 +10,7 @@ gain * stiffness * scale; the gain is capped so that stays within the device's m
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -31,14 +32,22 @@ class Workspace:
     offset: tuple[float, ...] = field(default=(0.0, 0.0, 0.0), metadata=rule(length=3))
     basis: tuple[float, ...] = field(default=IDENTITY_BASIS, metadata=rule(length=9))
 
-    @property
+    @cached_property
     def matrix(self) -> np.ndarray:
-        """The basis as a (3, 3) rotation matrix."""
-        return np.array(self.basis, dtype=float).reshape(3, 3)
+        """The basis as a (3, 3) rotation matrix (made once: the device loop uses it every tick)."""
+        matrix = np.array(self.basis, dtype=float).reshape(3, 3)
+        matrix.flags.writeable = False
+        return matrix
+
+    @cached_property
+    def _offset(self) -> np.ndarray:
+        offset = np.asarray(self.offset, dtype=float)
+        offset.flags.writeable = False
+        return offset
 
     def to_world(self, position: np.ndarray) -> np.ndarray:
         """A device position (m) as a world position (m)."""
-        return self.scale * self.matrix @ np.asarray(position, dtype=float) + np.asarray(self.offset)
+        return self.scale * self.matrix @ np.asarray(position, dtype=float) + self._offset
 
     def velocity_to_world(self, velocity: np.ndarray) -> np.ndarray:
         """A device velocity as a world velocity."""
@@ -105,10 +114,19 @@ class Coupling:
     def __init__(self, settings: CouplingSettings, workspace: Workspace, spec: DeviceSpec) -> None:
         self.settings, self.workspace, self.spec = settings, workspace, spec
         self.gain = device_gain(settings, workspace, spec)
+        self._last: tuple[DeviceReading, tuple[np.ndarray, np.ndarray]] | None = None
 
     def target(self, reading: DeviceReading) -> tuple[np.ndarray, np.ndarray]:
-        """Where the device wants the pointer in the world, and how fast that point moves."""
-        return self.workspace.to_world(reading.position), self.workspace.velocity_to_world(reading.velocity)
+        """Where the device wants the pointer in the world, and how fast that point moves (worked
+        out once per reading: the loop asks for the force and then publishes the target)."""
+        last = self._last
+        if last is not None and last[0] is reading:
+            return last[1]
+        target = self.workspace.to_world(reading.position), self.workspace.velocity_to_world(reading.velocity)
+        for array in target:
+            array.flags.writeable = False  # shared by both askers
+        self._last = (reading, target)
+        return target
 
     def device_force(self, reading: DeviceReading, state: CouplingState) -> np.ndarray:
         """Force (N, device frame) for the device: minus the coupling force on the pointer, times gain.

@@ -54,16 +54,25 @@ class Layout:
 
     def __init__(self, fields: Sequence[tuple[str, int]]) -> None:
         self.slices: dict[str, slice] = {}
+        self._scalars: dict[str, int] = {}  # one-number fields: their index (set without a slice)
         at = 0
         for name, size in fields:
             self.slices[name] = slice(at, at + size)
+            if size == 1:
+                self._scalars[name] = at
             at += size
         self.size = at
 
     def pack(self, values: dict[str, Any], into: np.ndarray) -> None:
-        """Write the given fields into `into` (others are left as they are)."""
+        """Write the given fields into `into` (others are left as they are).  The device loop
+        does it every tick, so a plain number goes in by index, the cheapest numpy write."""
+        scalars, slices = self._scalars, self.slices
         for name, value in values.items():
-            into[self.slices[name]] = value
+            at = scalars.get(name)
+            if at is not None and isinstance(value, (int, float)):
+                into[at] = value
+            else:
+                into[slices[name]] = value
 
     def get(self, data: np.ndarray, name: str) -> np.ndarray:
         """One field's values."""

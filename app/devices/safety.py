@@ -43,7 +43,7 @@ REASONS = ("ok", "ramping", "waiting to engage", "stale", "paused", "disconnecte
 
 def finite(vector: np.ndarray) -> bool:
     """Whether every component is a finite number."""
-    return all(math.isfinite(float(v)) for v in np.ravel(vector))
+    return bool(np.isfinite(vector).all())
 
 
 def clamp(vector: np.ndarray, limit: float) -> np.ndarray:
