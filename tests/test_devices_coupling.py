@@ -69,7 +69,7 @@ def test_settings_tables_build_from_toml_shapes() -> None:
     from app.settings import SettingsError, build
 
     safety = build(SafetySettings, {"ramp_time": 1.0}, "x.toml")
-    assert safety.ramp_time == 1.0 and safety.stale_after == 0.005
+    assert safety.ramp_time == 1.0 and safety.stale_after == 0.025
     assert build(Workspace, {"scale": 4.0}, "x.toml").scale == 4.0
     assert build(LoopSettings, {}, "x.toml").rate_hz == 1000.0
     with pytest.raises(SettingsError, match="safety.stale_afte"):

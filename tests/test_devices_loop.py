@@ -77,7 +77,7 @@ def test_stale_or_missing_state_sends_zero() -> None:
     core.step(clock.t, None)
     assert not device.force.any() and core.safety.reason == "stale"
     old = held_back(clock)
-    clock.t += 0.006
+    clock.t += 0.026  # a state older than a control period and a bit
     core.step(clock.t, old)
     assert not device.force.any() and core.safety.reason == "stale"
     core.step(clock.t, held_back(clock))

@@ -50,15 +50,38 @@ def test_engages_only_after_force_stays_small() -> None:
     assert safety.apply(np.array([0.1, 0, 0]), ZERO, 1.21, state_age=0.0)[0][0] == pytest.approx(0.1)
 
 
-def test_stale_state_zeroes_and_restarts_the_ramp() -> None:
-    safety = engaged(SafetySettings(ramp_time=1.0, engage_hold=0.1, stale_after=0.005))
+def test_a_long_stale_spell_zeroes_and_restarts_the_ramp() -> None:
+    safety = engaged(SafetySettings(ramp_time=1.0, engage_hold=0.1, stale_after=0.005, resume_within=0.25))
     force = np.array([1.0, 0.0, 0.0])
     assert safety.apply(force, ZERO, 1.2, state_age=0.001)[0][0] == pytest.approx(1.0)
     assert not safety.apply(force, ZERO, 1.3, state_age=0.006)[0].any()
     assert safety.reason == "stale" and safety.engaged
     assert not safety.apply(force, ZERO, 1.4, state_age=None)[0].any()  # no state at all
-    assert safety.apply(force, ZERO, 1.5, state_age=0.001)[0][0] == 0.0   # fresh again: ramp from 0
-    assert safety.apply(force, ZERO, 2.0, state_age=0.001)[0][0] == pytest.approx(0.5)
+    assert not safety.apply(force, ZERO, 1.56, state_age=0.3)[0].any()
+    assert safety.apply(force, ZERO, 1.6, state_age=0.001)[0][0] == 0.0   # fresh after 0.3 s: ramp from 0
+    assert safety.apply(force, ZERO, 2.1, state_age=0.001)[0][0] == pytest.approx(0.5)
+
+
+def test_a_short_stale_spell_ramps_back_to_where_it_was_without_a_step() -> None:
+    """A hiccup of the simulation (a slow tick, a 50 ms pause) zeroes the force while it lasts,
+    then the force comes back over `resume_ramp`, not over the whole `ramp_time`."""
+    settings = SafetySettings(ramp_time=2.0, engage_hold=0.1, stale_after=0.005, resume_within=0.25,
+                              resume_ramp=0.02)
+    safety = engaged(settings)
+    force = np.array([1.0, 0.0, 0.0])
+    assert safety.apply(force, ZERO, 4.0, state_age=0.001)[0][0] == pytest.approx(1.0)  # fully ramped in
+    for t in np.arange(4.001, 4.05, 0.001):  # 50 ms stale
+        assert not safety.apply(force, ZERO, t, state_age=0.006 + (t - 4.001))[0].any()
+    levels = [safety.apply(force, ZERO, 4.05 + k * 0.001, state_age=0.001)[0][0] for k in range(30)]
+    assert levels[0] == 0.0 and max(np.diff(levels)) <= 0.051   # back without a step: 1/20 a ms
+    assert levels[25] == pytest.approx(1.0) and safety.reason == "ok"
+    # in the middle of the first ramp in (begun at 0.1), it comes back to where that ramp is by then
+    safety = engaged(settings)
+    assert safety.apply(force, ZERO, 1.0, state_age=0.001)[0][0] == pytest.approx(0.45)
+    assert not safety.apply(force, ZERO, 1.01, state_age=0.01)[0].any()
+    assert safety.apply(force, ZERO, 1.02, state_age=0.001)[0][0] == 0.0
+    assert safety.apply(force, ZERO, 1.05, state_age=0.001)[0][0] == pytest.approx(0.475)
+    assert safety.reason == "ramping"
 
 
 @pytest.mark.parametrize("rule", ["paused", "disconnected", "exit", "fault"])

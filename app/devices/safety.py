@@ -5,7 +5,9 @@ Rules, in the order they are checked:
   also disengages, so force comes back only through the engage and ramp rules below;
 - zero force while the simulation's coupling state is stale (older than `stale_after`, or
   none yet): a simulation that stopped must not leave the device pushing; when it is fresh
-  again the ramp starts over, so the force never steps up;
+  again the force ramps back in, so it never steps up: after a short spell (at most
+  `resume_within`: a slow control tick, the kernel pausing the physics process) to where the
+  ramp is by then, over `resume_ramp`; after a longer one from zero over `ramp_time`;
 - engage only once the commanded force has stayed under `engage_below` for `engage_hold`,
   so a device that starts inside the creature is not thrown out of it;
 - ramp in linearly over `ramp_time` after engaging (start and reconnect);
@@ -33,7 +35,18 @@ class SafetySettings:
     ramp_time: float = field(default=2.0, metadata=rule(0.0, 60.0))
     engage_below: float = field(default=0.2, metadata=rule(0.0, 100.0, low_open=True))
     engage_hold: float = field(default=0.1, metadata=rule(0.0, 10.0))
-    stale_after: float = field(default=0.005, metadata=rule(0.0, 1.0, low_open=True))
+    # s: a state older than this is stale.  Just over one control period (20 ms): the paper's own
+    # set-up ran its physics every 20 ms under a 1 ms haptic loop, and the coupling's spring to
+    # the pointer where the simulation last put it is passive however old that is; a simulation
+    # that misses a whole tick has stopped.  (5 ms zeroed the force in every tick that took
+    # longer to think than that, about twice a second on a busy 2-core machine.)
+    stale_after: float = field(default=0.025, metadata=rule(0.0, 1.0, low_open=True))
+    # A stale spell this short (s) resumes at the ramp's level, not from zero: a hiccup of the
+    # simulation (a control tick's 5-9 ms on a busy 2-core machine, the kernel's 50 ms pause of
+    # a real-time process) must not cost the visitor `ramp_time` of faded force.
+    resume_within: float = field(default=0.25, metadata=rule(0.0, 10.0))
+    # s to ramp back to that level: fast, but not a step (one control period of the simulation).
+    resume_ramp: float = field(default=0.02, metadata=rule(0.0, 1.0))
 
 
 REASONS = ("ok", "ramping", "waiting to engage", "stale", "paused", "disconnected", "exit", "fault",
@@ -64,6 +77,8 @@ class SafetyFilter:
         self.engaged = False
         self._below_since: float | None = None
         self._ramp_start: float | None = None
+        self._stale_since: float | None = None  # when the present stale spell began
+        self._resume: float | None = None       # when force came back after a short spell
         self.level = 0.0
         self.reason = reason
 
@@ -99,7 +114,16 @@ class SafetyFilter:
         if not (finite(force) and finite(torque)):
             return self.fault()
         if state_age is None or not math.isfinite(state_age) or state_age > self.settings.stale_after:
-            return self._zero("stale", False)
+            if self._stale_since is None:
+                self._stale_since = now
+            self.level, self.reason = 0.0, "stale"
+            return ZERO, ZERO
+        if self._stale_since is not None:  # fresh again: ramp back in after a short spell, else start over
+            if now - self._stale_since <= self.settings.resume_within and self._ramp_start is not None:
+                self._resume = now
+            else:
+                self._ramp_start, self._resume = None, None
+            self._stale_since = None
         if not self.engaged:
             if float(np.linalg.norm(force)) >= self.settings.engage_below:
                 self._below_since = None
@@ -114,6 +138,13 @@ class SafetyFilter:
             self._ramp_start = now
         ramp = self.settings.ramp_time
         self.level = 1.0 if ramp <= 0.0 else min(max((now - self._ramp_start) / ramp, 0.0), 1.0)
+        if self._resume is not None:  # back to where the ramp would be, over resume_ramp
+            back = self.settings.resume_ramp
+            share = 1.0 if back <= 0.0 else min(max((now - self._resume) / back, 0.0), 1.0)
+            if share >= 1.0:
+                self._resume = None
+            else:
+                self.level *= share
         self.reason = "ok" if self.level >= 1.0 else "ramping"
         return (clamp(force * self.level, self.spec.max_force),
                 clamp(torque * self.level, self.spec.max_torque))

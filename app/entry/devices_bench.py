@@ -7,10 +7,11 @@ process), with the simulated handle moved in a slow circle by its scripted hand 
 creature keeps looking and reaching.  Every 2 s (the loop's statistics window) it takes the
 loop's figures; it prints the achieved rate over the whole run, the period's p50 and p99
 (median of the windows, and the worst window), and the age of the coupling state the loop
-used, how often the safety filter's force ramp was at full level or restarted (a state older
-than its stale limit restarts it), with the frame rate and the physics' real-time factor.  The
-first 2 s are not counted.  `--no-realtime`: no real-time scheduling asked for, as for a user
-without an rtprio limit.  Then the unplug figure: a replayed haptic device (the example
+used, how often the safety filter's force was at full level and how often it fell (a state
+older than its stale limit zeroes it until the state is fresh), with the frame rate and the
+physics' real-time factor.  The first 2 s are not counted.  `--no-realtime`: no real-time
+scheduling asked for, as for a user without an rtprio limit.  Then the unplug figure: a
+replayed haptic device (the example
 profile's reports) drives the hand of a runtime stepped against the wall clock, is unplugged,
 and the wall time from the last poll that still saw it connected to the first poll that finds
 the mouse driving is taken (an upper bound of the switch's delay; target < 100 ms).
@@ -168,7 +169,7 @@ def bench(size: tuple[int, int], seconds: float, backend: str, overlay: bool, ph
         "fps_median": float(1.0 / np.median(frames)) if frames.size else 0.0, "realtime": s1.realtime,
         "realtime_factor": sim_seconds / wall, "renderer": renderer, "windows": len(windows),
         "full_force_share": float(np.mean([level >= 1.0 for level, _ in levels])) if levels else 0.0,
-        "ramp_restarts": int(sum(b < a for (a, _), (b, _) in zip(levels, levels[1:], strict=False))),
+        "force_drops": int(sum(b < a for (a, _), (b, _) in zip(levels, levels[1:], strict=False))),
         "stale_share": float(np.mean([reason == "stale" for _, reason in levels])) if levels else 0.0,
     }
 
@@ -214,8 +215,9 @@ def main(argv: list[str] | None = None) -> int:
           f"{r['age_p99_worst_ms']:.3f} ms)")
     if r["realtime"]:
         print(f"kernel real-time limit:      {rt_runtime()}")
-    print(f"force ramp at full level in {100 * r['full_force_share']:.0f} % of frames, 'stale' in "
-          f"{100 * r['stale_share']:.1f} %; the ramp restarted {r['ramp_restarts']} times (stale state restarts it)")
+    print(f"force at full level in {100 * r['full_force_share']:.0f} % of frames, 'stale' in "
+          f"{100 * r['stale_share']:.1f} %; it fell {r['force_drops']} times between frames (a stale state "
+          f"zeroes it; a short spell ramps back in 20 ms, a long one over the whole ramp)")
     print(f"window: {r['fps_median']:.1f} fps median; physics real-time factor {r['realtime_factor']:.2f}; "
           f"input: {', '.join(r['inputs'])}; {r['windows']} windows of {SAMPLE_EVERY_S:.0f} s")
     delays = unplug_to_mouse()
