@@ -7,9 +7,11 @@ are spawned, never forked: the window's process holds a GL context and threads.
 from __future__ import annotations
 
 import multiprocessing
+import signal
+import threading
 import time
-from collections.abc import Iterator
-from typing import Any
+from collections.abc import Callable, Iterator
+from typing import Any, TypeVar
 
 from app.host.messages import Failed, FromChild, Quit, ToChild
 
@@ -18,6 +20,38 @@ START_TIMEOUT_S = 60.0
 #: Longest wait for a child to exit after Quit (it closes its runtime, session or counters), and
 #: again after terminating it.
 STOP_TIMEOUT_S = 5.0
+
+
+#: Signals held back while a message is read from the pipe: Ctrl-C or SIGTERM raising in the
+#: middle of one (a snapshot is several reads) would leave the rest of it in the pipe, to be
+#: read as the start of the next, and every later message unreadable.  (What this side sends is
+#: small, one write each, and a send that blocks must stay interruptible.)
+WHOLE_MESSAGE_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+T = TypeVar("T")
+
+
+def whole(transfer: Callable[[], T]) -> T:
+    """Run one receive with SIGINT and SIGTERM held back: their handlers run, and raise, once the
+    message is read whole.  (Masking the signal would not do: the process's other threads, a
+    software rasteriser's, take it, and Python runs the handler in the main thread all the same.)
+    Only the main thread sets handlers; elsewhere it just runs `transfer`."""
+    if threading.current_thread() is not threading.main_thread():
+        return transfer()
+    caught: list[tuple[int, Any]] = []
+    previous = {number: signal.signal(number, lambda n, frame: caught.append((n, frame)))
+                for number in WHOLE_MESSAGE_SIGNALS}
+    try:
+        return transfer()
+    finally:
+        for number, handler in previous.items():  # (None: set outside Python; the default then)
+            signal.signal(number, handler if handler is not None else signal.SIG_DFL)
+        for number, frame in caught:
+            handler = previous[number]
+            if callable(handler):
+                handler(number, frame)
+            elif handler == signal.SIG_DFL:
+                signal.raise_signal(number)
 
 
 class StartError(RuntimeError):
@@ -46,7 +80,7 @@ class Child:
         comes within `timeout` seconds."""
         try:
             ready = self.conn.poll(timeout)
-            message = self.conn.recv() if ready else None
+            message = whole(self.conn.recv) if ready else None
         except (EOFError, ConnectionResetError, OSError):
             message = None
         if message is None:
@@ -75,7 +109,7 @@ class Child:
         """Every message waiting now; ChildGone if the child is gone."""
         try:
             while self.conn.poll():
-                yield self.conn.recv()
+                yield whole(self.conn.recv)
         except (EOFError, ConnectionResetError, OSError) as exc:
             raise ChildGone(f"the {self.name} process ended unexpectedly") from exc
 
@@ -94,7 +128,7 @@ class Child:
         try:
             while self.proc.is_alive() and time.monotonic() < deadline:
                 if self.conn.poll(0.02):
-                    self.conn.recv()
+                    whole(self.conn.recv)
         except (EOFError, OSError):
             pass
         self.proc.join(timeout=max(deadline - time.monotonic(), 0.0))

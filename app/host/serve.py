@@ -3,7 +3,8 @@
 `serve` builds the mode (a `Failed` message if that fails), sends its opening messages, then
 in each round answers the window's requests, lets the mode run for the wall time since the
 last round and sends what it reports, and sleeps as long as the mode says.  It ends on `Quit`
-or when the window's end of the pipe goes away, and always closes the mode (which closes its
+or when the window's end of the pipe goes away (then it first answers the requests still in the
+pipe, `last_words`), and always closes the mode (which closes its
 session, runtime and counters).  The modes (`app.host.modes`): the exhibit (optionally with a
 study session, optionally paced step by step for a device), the kiosk controller, and a
 recorded session's replay.
@@ -74,6 +75,20 @@ def serve(conn: Any, mode_type: Any, *args: Any) -> None:
             if wait > 0:
                 time.sleep(wait)
     except (EOFError, BrokenPipeError, ConnectionResetError):
-        return  # the window went away
+        last_words(conn, mode)  # the window went away
     finally:
         mode.close()
+
+
+def last_words(conn: Any, mode: Mode) -> None:
+    """Answer what the window sent before its end of the pipe went away (up to a Quit): a window
+    that ends while this process is stuck sending to it has told it why first (a session's end
+    reason), and the session must end with that reason, not as a closed window."""
+    try:
+        while conn.poll():
+            request = conn.recv()
+            if isinstance(request, Quit):
+                return
+            mode.handle(request)  # nobody is left to hear the answers
+    except (EOFError, OSError):
+        return

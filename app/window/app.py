@@ -41,6 +41,7 @@ from app.render.common import Aids, RenderUnavailable, as_point
 from app.render.face import look_of
 from app.render.hand_cues import HandCues
 from app.runtime import Snapshot
+from app.signals import hold_signals, release_signals
 from app.study.live import StudySpec
 from app.study.session import END_SIGINT, END_SIGTERM, END_WINDOW_CLOSED, terminate_on_sigterm
 from app.ui.overlay import Panel
@@ -537,13 +538,23 @@ def run_in_window(sim: Sim, open_it: Callable[[], Window], make_app: Callable[[W
     why it ended (the window closed, SIGTERM, SIGINT) before the sim closes."""
     reason = END_WINDOW_CLOSED
     try:
-        window = open_it()
+        # Ctrl-C and SIGTERM wait while the window opens and its shaders compile: one arriving in
+        # Mesa's shader compiler crashed the process (SIGSEGV) and lost the session's end reason.
+        # The software rasteriser's threads, started meanwhile, keep them blocked for good, so
+        # later signals reach the main thread only.
+        held = hold_signals()
         try:
-            app = make_app(window)
+            window = open_it()
+            try:
+                app = make_app(window)
+            except BaseException:
+                window.close()
+                raise
         except BaseException:
-            window.close()
+            release_signals(held)
             raise
         try:
+            release_signals(held)  # one that came meanwhile is handled now
             return app.run()
         finally:
             reason = app.end_reason
