@@ -26,6 +26,7 @@ from app.kiosk.inputs import InputSwitch
 from app.kiosk.kiosk_config import KioskConfig
 from app.kiosk.operator import MenuView, key_from_glfw
 from app.runtime import Snapshot
+from app.signals import hold_signals, release_signals
 from app.window.app import ExhibitApp, Options
 from app.window.backends import Event, Window
 
@@ -190,14 +191,22 @@ def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: b
     profiles = _first(profile, kiosk.input.profiles)
     devices = _first(device, kiosk.input.devices)
     fullscreen = kiosk.display.fullscreen and not windowed
-    # The window first: where none can open, nothing (logs, counters) is touched.
-    if backend == "glfw":
-        window: Window = GlfwWindow(size, fullscreen, "vcreature", monitor_index=kiosk.display.monitor,
-                                    decorated=windowed, auto_iconify=False)
-    else:
-        window = open_window(backend, size, fullscreen, "vcreature")
+    # The window first: where none can open, nothing (logs, counters) is touched.  Signals wait
+    # while it opens and while its shaders compile (app/signals.py), not while the controller's
+    # process starts: that process and the device loop it starts must hear SIGTERM.
+    held = hold_signals()
+    try:
+        if backend == "glfw":
+            window: Window = GlfwWindow(size, fullscreen, "vcreature", monitor_index=kiosk.display.monitor,
+                                        decorated=windowed, auto_iconify=False)
+        else:
+            window = open_window(backend, size, fullscreen, "vcreature")
+    except BaseException:
+        release_signals(held)
+        raise
     controller: KioskController | None = None
     try:
+        release_signals(held)
         if physics == "process":
             sim: KioskSim = RemoteKiosk(kiosk, profiles[0], profiles, devices, devices[0],
                                                         notifier_from_env(), verbose)
@@ -211,13 +220,16 @@ def run_kiosk_window(kiosk: KioskConfig, profile: str | None = None, windowed: b
         window.close()
         raise
     try:
+        held = hold_signals()
         try:
             app = KioskApp(sim, window, Options(render_scale=render_scale, profile=profiles[0],
                                                 max_seconds=max_seconds, layout="kiosk"))
         except BaseException:
+            release_signals(held)
             window.close()
             raise
         try:
+            release_signals(held)  # one that came meanwhile is handled now
             return app.run()
         finally:
             app.close()
