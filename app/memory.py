@@ -126,7 +126,7 @@ class WorkingMemory:
         config, scene = self.config, self.scene
         p, v, mode, radius = self.pos[rows], self.vel[rows], self.mode[rows], self.radius[rows]
         if not len(rows):  # nothing remembered out of sight: the usual case, at no cost
-            return p, v.copy()
+            return p, v  # (fancy indexing made both copies already)
         tau = tau[:, None]
         coast = np.minimum(tau, config.hand_coast)
         coasting = tau < config.hand_coast  # (R, 1): still going on, or stopped by now

@@ -13,8 +13,8 @@ import time
 import pytest
 
 from app.host import serve as serve_module
-from app.host.child import whole
 from app.host.messages import EndStudy, HandTarget, Quit
+from app.signals import whole
 
 #: More than a pipe holds: the child's send of it blocks until the window reads or goes away.
 BIG = b"x" * (4 << 20)

@@ -7,51 +7,18 @@ are spawned, never forked: the window's process holds a GL context and threads.
 from __future__ import annotations
 
 import multiprocessing
-import signal
-import threading
 import time
-from collections.abc import Callable, Iterator
-from typing import Any, TypeVar
+from collections.abc import Iterator
+from typing import Any
 
 from app.host.messages import Failed, FromChild, Quit, ToChild
+from app.signals import whole
 
 #: Longest wait for a child's first message (imports, building the world).
 START_TIMEOUT_S = 60.0
 #: Longest wait for a child to exit after Quit (it closes its runtime, session or counters), and
 #: again after terminating it.
 STOP_TIMEOUT_S = 5.0
-
-
-#: Signals held back while a message is read from the pipe: Ctrl-C or SIGTERM raising in the
-#: middle of one (a snapshot is several reads) would leave the rest of it in the pipe, to be
-#: read as the start of the next, and every later message unreadable.  (What this side sends is
-#: small, one write each, and a send that blocks must stay interruptible.)
-WHOLE_MESSAGE_SIGNALS = (signal.SIGINT, signal.SIGTERM)
-
-T = TypeVar("T")
-
-
-def whole(transfer: Callable[[], T]) -> T:
-    """Run one receive with SIGINT and SIGTERM held back: their handlers run, and raise, once the
-    message is read whole.  (Masking the signal would not do: the process's other threads, a
-    software rasteriser's, take it, and Python runs the handler in the main thread all the same.)
-    Only the main thread sets handlers; elsewhere it just runs `transfer`."""
-    if threading.current_thread() is not threading.main_thread():
-        return transfer()
-    caught: list[tuple[int, Any]] = []
-    previous = {number: signal.signal(number, lambda n, frame: caught.append((n, frame)))
-                for number in WHOLE_MESSAGE_SIGNALS}
-    try:
-        return transfer()
-    finally:
-        for number, handler in previous.items():  # (None: set outside Python; the default then)
-            signal.signal(number, handler if handler is not None else signal.SIG_DFL)
-        for number, frame in caught:
-            handler = previous[number]
-            if callable(handler):
-                handler(number, frame)
-            elif handler == signal.SIG_DFL:
-                signal.raise_signal(number)
 
 
 class StartError(RuntimeError):
