@@ -3,7 +3,9 @@
 After it eats something of a label, its top-down interest in that label drops by
 `hands.sated_drop` (a share) and comes back with the time constant `hands.sated_recovery`.
 Food (an edible label) seen within `hands.offer_distance` of the mouth is reached for and
-looked at whatever its interest, unless the creature is still more than half sated.
+looked at whatever its interest, unless the creature is still more than half sated; food it has
+begun to take stays taken while within `offer_distance` + `offer_hold` (no flicker between it
+and the focus as the head bobs about the threshold).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ class Appetite:
     def __init__(self, config: Config) -> None:
         self.config = config
         self.eaten: dict[str, float] = {}  # label -> time it was last eaten
+        self.taking: str | None = None     # the food it is taking (reaching for before its mouth)
 
     def notice(self, state: WorldState) -> None:
         """Take note of what was eaten since the last state."""
@@ -57,14 +60,16 @@ class Appetite:
 
     def offered(self, decision: Decision, visual: VisualPercept, mouth: np.ndarray, t: float) -> Decision:
         """Reach for and look at the nearest food seen within `offer_distance` of the mouth."""
-        kinds = self.config.scene.kinds
-        best, nearest = -1, self.config.hands.offer_distance
+        kinds, hc = self.config.scene.kinds, self.config.hands
+        best, nearest = -1, np.inf
         for k, label in enumerate(visual.labels):
             if label not in kinds or not kinds[label].edible or self.share(label, t) < REFUSE_BELOW:
                 continue
             distance = float(np.linalg.norm(visual.pos[k] - mouth)) - float(visual.radius[k])
-            if distance < nearest:
+            within = hc.offer_distance + (hc.offer_hold if visual.names[k] == self.taking else 0.0)
+            if distance < within and distance < nearest:
                 best, nearest = k, distance
+        self.taking = visual.names[best] if best >= 0 else None
         if best < 0 or (decision.reach and decision.focus == visual.names[best]):
             return decision
         rules = tuple(r for r in decision.rules if r != TAKE_RULE) + (TAKE_RULE,)

@@ -186,6 +186,9 @@ class ReachConfig:
     gesture_open_time: float = field(default=0.6, metadata=rule(0.01, 10.0))
     gesture_lean_deg: float = field(default=0.0, metadata=rule(0.0, 30.0))
     arc_height: float = field(default=0.0, metadata=rule(0.0, 0.5))
+    clear_over: float = field(default=0.0, metadata=rule(0.0, 0.5))
+    pass_width: float = field(default=0.06, metadata=rule(0.0, 0.5))
+    max_arc: float = field(default=0.15, metadata=rule(0.0, 0.5))
 
 
 @dataclass(frozen=True)
@@ -282,6 +285,7 @@ class HandsConfig:
     led_relax: float = field(metadata=rule(0.0, 1.0))
     both_hands_radius: float = field(metadata=rule(0.0, 10.0))
     both_hands_mass: float = field(metadata=rule(0.0, 1e4))
+    offer_hold: float = field(default=0.0, metadata=rule(0.0, 2.0))
 
 
 @dataclass(frozen=True)

@@ -16,11 +16,13 @@ def changes(trace: tuple[dict, ...], t0: float, t1: float) -> list[float]:
 def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() -> None:
     trace = trace_of("shake_hard_beside_red")
     shifts = changes(trace, 1.0, 5.0)
-    # both are looked at (and what the shake knocks: the hand it whacks may strike the green apple)
-    assert {line["focus"] for line in trace if line["t"] >= 1.0} >= {"redapple", "pointer"}
+    # the shake takes the eyes from the red apple (and whatever else it turns to, the eyes stay a while:
+    # a paw that once struck the green apple there brought the eyes to it, and to the red apple after)
+    assert shifts and shifts[0] <= 1.5
+    assert np.mean([line["focus"] == "pointer" for line in trace if 1.0 <= line["t"] <= 5.0]) > 0.5
     for t in shifts:  # at most 3 focus changes in any second
         assert sum(1 for u in shifts if t <= u < t + 1.0) <= 3
-    assert min(b - a for a, b in zip(shifts, shifts[1:], strict=False)) >= 0.3  # each fixation lasts
+    assert all(b - a >= 0.3 for a, b in zip(shifts, shifts[1:], strict=False))  # each fixation lasts
 
 
 def test_alone_for_a_minute_it_looks_round() -> None:

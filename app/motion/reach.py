@@ -7,6 +7,13 @@ the arm's length; a target farther than the arm's length plus `lean_distance` is
 for at all; it is re-planned from the current state when the target moves by more
 than `replan_distance`, and not while the target moves faster than `wait_speed`.
 
+A palm passes over what it is not reaching for (`reach.clear_over`; 0 = off): an apple whose
+footprint lies within `pass_width` of the straight path raises the path's arc (up to `max_arc`)
+so the palm goes `clear_over` above its top, and an aim above such an apple (a visitor's hand
+held over one) is lifted as high.  Without it a palm on its way to a hand hovering over an apple
+swept the apple off the table (0.8 m/s), the palm lagging and sagging below its path.  What
+lies at the target (within `pass_width` of its surface) is what the palm goes to, not in its way.
+
 A target out of reach in front that it wants much (`reach.gesture`: top-down interest at least
 `gesture_interest`, beyond arm + lean by `gesture_beyond`, within `gesture_range` and
 `gesture_cone_deg` of straight ahead) gets a gesture instead: the nearer
@@ -22,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import ReachConfig
+from app.motion.clearance import in_the_way
 from app.motion.trajectory import min_jerk
 from app.world.body import Creature
 from app.world.state import WorldState
@@ -31,6 +39,9 @@ HANDS = ("left", "right")
 BOTH_HANDS_WITHIN = 0.07
 #: After a path has ended, a palm this far (m) from the aim starts a fresh path from where it is.
 REPLAN_FROM_PALM = 0.05
+#: Fractions of a path (F,) at which it is checked for what lies under it: its ends left out, where
+#: no arc lifts it (the start is where the palm is, and the aim is lifted on its own).
+ARC_SAMPLES = np.linspace(0.1, 0.9, 17)
 
 
 @dataclass
@@ -63,8 +74,9 @@ class Plan:
 class Reach:
     """Keeps each hand's plan between control ticks."""
 
-    def __init__(self, creature: Creature, config: ReachConfig) -> None:
+    def __init__(self, creature: Creature, config: ReachConfig, kinds: tuple[str, ...] = ()) -> None:
         self.config = config
+        self.kinds = frozenset(kinds)  # the labels of the things a palm passes over (apples)
         self.palm_rows = {h: creature.part_link[f"hand_{h}"] + 1 for h in HANDS}
         self.shoulder_rows = {h: creature.part_link[f"upper_arm_{h}"] + 1 for h in HANDS}
         by_name = {p.name: p for p in creature.parts}
@@ -114,15 +126,19 @@ class Reach:
         for hand in [h for h in self.plans if h not in hands]:
             del self.plans[hand]
         palms = self.palms(state)
+        obstacles = self._obstacles(state, target, size)
         out = {}
         for hand in hands:
             aim = gesture[1] if gesture is not None else self._aim(shoulders[hand], target, size)
+            aim = self._over(aim, obstacles)
             plan = self.plans.get(hand)
             if plan is None or (plan.done(t) and np.linalg.norm(aim - palms[hand]) > REPLAN_FROM_PALM):
-                plan = self.plans[hand] = self._plan(palms[hand], aim, t)
+                plan = self.plans[hand] = self._plan(palms[hand], aim, t, obstacles)
             elif np.linalg.norm(aim - plan.aim) > self.config.replan_distance and speed <= self.config.wait_speed:
-                # Re-plan towards the moved target, keeping the progress already made.
+                # Re-plan towards the moved target, keeping the progress already made (and an arc
+                # over what lies in the new path's way: raised, never lowered mid-path).
                 plan.aim, plan.delta = aim, aim - plan.start
+                plan.arc = max(plan.arc, self._arc_over(plan.start, aim, obstacles))
                 plan.duration = max(self._duration(plan.delta), t - plan.t0)
             out[hand] = (*plan.at(t), plan.aim)
         return out
@@ -156,8 +172,41 @@ class Reach:
     def _duration(self, delta: np.ndarray) -> float:
         return (self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))) / self.speed
 
-    def _plan(self, start: np.ndarray, aim: np.ndarray, t: float) -> Plan:
-        return Plan(start.copy(), aim - start, t, self._duration(aim - start), aim, self.config.arc_height)
+    def _plan(self, start: np.ndarray, aim: np.ndarray, t: float,
+              obstacles: tuple[np.ndarray, np.ndarray]) -> Plan:
+        arc = max(self.config.arc_height, self._arc_over(start, aim, obstacles))
+        return Plan(start.copy(), aim - start, t, self._duration(aim - start), aim, arc)
+
+    def _obstacles(self, state: WorldState, target: np.ndarray, size: float) -> tuple[np.ndarray, np.ndarray]:
+        """What the palm passes over this tick (`clearance.in_the_way`); none with `clear_over` 0."""
+        if self.config.clear_over <= 0.0 or not self.kinds:
+            return np.zeros((0, 3)), np.zeros(0)
+        return in_the_way(state, self.kinds, target, size, self.config.pass_width)
+
+    def _over(self, aim: np.ndarray, obstacles: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """`aim` (3,), raised to `clear_over` above the top of any obstacle under it."""
+        centres, radii = obstacles
+        if not len(radii):
+            return aim
+        under = np.linalg.norm(centres[:, :2] - aim[:2], axis=1) < radii + self.config.pass_width
+        if not under.any():
+            return aim
+        top = float(np.max(centres[under, 2] + radii[under])) + self.config.clear_over
+        return np.array([aim[0], aim[1], max(float(aim[2]), top)])
+
+    def _arc_over(self, start: np.ndarray, aim: np.ndarray, obstacles: tuple[np.ndarray, np.ndarray]) -> float:
+        """The arc (m) that takes a straight path from `start` to `aim` `clear_over` above every
+        obstacle it passes within `pass_width` of, at most `max_arc` (0: none in the way)."""
+        centres, radii = obstacles
+        if not len(radii):
+            return 0.0
+        f = ARC_SAMPLES
+        path = start + f[:, None] * (aim - start)                                       # (F, 3)
+        flat = np.linalg.norm(path[:, None, :2] - centres[None, :, :2], axis=2)         # (F, K)
+        lift = (centres[:, 2] + radii + self.config.clear_over)[None, :] - path[:, 2:3]  # (F, K)
+        need = np.where((flat < radii + self.config.pass_width) & (lift > 0.0), lift, 0.0)
+        arc = float(np.max(need / (4.0 * f * (1.0 - f))[:, None]))
+        return min(arc, self.config.max_arc)
 
     def _aim(self, shoulder: np.ndarray, target: np.ndarray, size: float) -> np.ndarray:
         """The point the palm goes to: short of the target's surface, within the arm's length."""
