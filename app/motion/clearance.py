@@ -1,5 +1,4 @@
-"""Arms that pass over the table's edge: IK rows lifting an arm segment that nears the near edge;
-and what a reaching palm passes over (`in_the_way`, for the reach's paths).
+"""Arms that pass over the table's edge: IK rows lifting an arm segment that nears the near edge.
 
 The creature sits with its elbows below the table top and its hands above it, so a forearm
 swung forward over the table meets the table's near edge (x = `scene.table_x[0]`, z =
@@ -104,16 +103,3 @@ class EdgeClearance:
         return EdgeRows(tuple(hands), np.asarray(rows, dtype=int), np.asarray(points, float).reshape(-1, 3),
                         np.asarray(away, float).reshape(-1, 3), np.asarray(weight, float),
                         np.asarray(speed, float))
-
-
-def in_the_way(state: WorldState, kinds: frozenset[str], target: np.ndarray, size: float,
-               pass_width: float) -> tuple[np.ndarray, np.ndarray]:
-    """Centres (K, 3) and radii (K,) of the things a reaching palm passes over: every object of
-    `kinds` (apples) but the ones held (by the visitor or by its own hands) and the ones at the
-    target, within `pass_width` of its surface (what the palm goes to, not what is in its way)."""
-    held = {state.held, *state.holding.values()}
-    rows = [k for k, (name, label) in enumerate(zip(state.names, state.labels, strict=True))
-            if label in kinds and name not in held]
-    centres, radii = state.obj_pos[rows], state.obj_radius[rows]
-    away = np.linalg.norm(centres - target, axis=1) - radii - size > pass_width
-    return centres[away], radii[away]

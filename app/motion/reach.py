@@ -29,7 +29,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import ReachConfig
-from app.motion.clearance import in_the_way
 from app.motion.trajectory import min_jerk
 from app.world.body import Creature
 from app.world.state import WorldState
@@ -74,7 +73,7 @@ class Plan:
 class Reach:
     """Keeps each hand's plan between control ticks."""
 
-    def __init__(self, creature: Creature, config: ReachConfig, kinds: tuple[str, ...] = ()) -> None:
+    def __init__(self, creature: Creature, config: ReachConfig, kinds: tuple[str, ...]) -> None:
         self.config = config
         self.kinds = frozenset(kinds)  # the labels of the things a palm passes over (apples)
         self.palm_rows = {h: creature.part_link[f"hand_{h}"] + 1 for h in HANDS}
@@ -178,10 +177,18 @@ class Reach:
         return Plan(start.copy(), aim - start, t, self._duration(aim - start), aim, arc)
 
     def _obstacles(self, state: WorldState, target: np.ndarray, size: float) -> tuple[np.ndarray, np.ndarray]:
-        """What the palm passes over this tick (`clearance.in_the_way`); none with `clear_over` 0."""
-        if self.config.clear_over <= 0.0 or not self.kinds:
+        """Centres (K, 3) and radii (K,) of what the palm passes over this tick (none with
+        `clear_over` 0): every object of `kinds` (apples) but the ones held (by the visitor or by
+        its own hands) and the ones at the target, within `pass_width` of its surface (what the
+        palm goes to, not what is in its way)."""
+        if self.config.clear_over <= 0.0:
             return np.zeros((0, 3)), np.zeros(0)
-        return in_the_way(state, self.kinds, target, size, self.config.pass_width)
+        held = {state.held, *state.holding.values()}
+        rows = [k for k, (name, label) in enumerate(zip(state.names, state.labels, strict=True))
+                if label in self.kinds and name not in held]
+        centres, radii = state.obj_pos[rows], state.obj_radius[rows]
+        away = np.linalg.norm(centres - target, axis=1) - radii - size > self.config.pass_width
+        return centres[away], radii[away]
 
     def _over(self, aim: np.ndarray, obstacles: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
         """`aim` (3,), raised to `clear_over` above the top of any obstacle under it."""
