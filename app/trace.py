@@ -6,27 +6,26 @@ its items may be partly sensed) and its percept adds the fields it logs (touch: 
 from __future__ import annotations
 
 import json
+from collections.abc import Sequence
 from typing import IO, Any
 
 import numpy as np
 
 from app.attention import AttentionState
-from app.rotations import quat_to_rotvec
+from app.rotations import norm
 from app.rounding import rounded, rounded_all
 from app.runtime import Snapshot
 from app.senses.registry import sense_of
 from app.world.body import Creature
+from app.world.state import WorldState
 
 
 def bend_degrees(snapshot: Snapshot, creature: Creature) -> dict[str, float | None]:
     """Each body joint's rotation away from rest, in degrees."""
     state = snapshot.state
-    ball = np.degrees(np.linalg.norm(quat_to_rotvec(state.ball_q), axis=1))
-    hinge = np.degrees(np.abs(state.hinge_q))
-    names = [j.name for j in creature.joints if j.kind == "ball"] + [j.name for j in creature.joints
-                                                                     if j.kind == "hinge"]
-    angles = dict(zip(names, np.concatenate([ball, hinge]).tolist(), strict=True))
-    return {j.name: rounded(angles[j.name], 3) for j in creature.joints if j.kind != "eye"}
+    q = state.ball_q
+    angles = np.concatenate([2.0 * np.arctan2(norm(q[:, :3]), np.abs(q[:, 3])), np.abs(state.hinge_q)])
+    return dict(zip(creature.body_joint_names, rounded_all(np.degrees(angles[creature.bend_order]), 3), strict=True))
 
 
 def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] = ()) -> dict[str, Any]:
@@ -39,49 +38,77 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
     logged: dict[str, Any] = {}
     for percept in thought.percepts.values():
         logged.update(percept.logged())
+    motion, mood = thought.motion, thought.mood
+    palms, reaches = motion.palms, motion.reach_targets
+    gaze, pointer, head_pos, grip, scalars, positions, columns, *hands = _rounded_parts(
+        thought.visual.eyes.gaze, state.position("pointer"), state.link_com[creature.part_link["head"] + 1],
+        motion.grip, (state.t, motion.eyelid, mood.arousal, mood.valence), state.obj_pos.ravel(),
+        np.stack([att.a_bot, att.a_top, familiarity, surprise, visible]).ravel(), *palms.values(), *reaches.values())
+    t, eyelid, arousal, valence = scalars
     return {
-        "t": rounded(state.t),
+        "t": t,
         "focus": decision.focus if focus >= 0 else None,
         "focus_kind": att.kinds[focus] if focus >= 0 else None,
         "focus_part": decision.focus_part,
         "a_bot": rounded(att.a_bot[focus]) if focus >= 0 else None,
         "a_top": rounded(att.a_top[focus]) if focus >= 0 else None,
         "rules": list(decision.rules),
-        "gaze": rounded_all(thought.visual.eyes.gaze),
+        "gaze": gaze,
         "gaze_error_deg": None if thought.gaze_error_deg is None else rounded(thought.gaze_error_deg, 3),
         "gaze_mode": thought.gaze.mode,
-        "eyelid": rounded(thought.motion.eyelid),
-        "hands": {h: rounded_all(p) for h, p in thought.motion.palms.items()},
-        "reach_targets": {h: rounded_all(p) for h, p in thought.motion.reach_targets.items()},
-        "pointer": rounded_all(state.position("pointer")),
+        "eyelid": eyelid,
+        "hands": dict(zip(palms, hands[:len(palms)], strict=True)),
+        "reach_targets": dict(zip(reaches, hands[len(palms):], strict=True)),
+        "pointer": pointer,
         "held": state.held,
         "holding": dict(state.holding),
-        "grip": [rounded(g) for g in thought.motion.grip],
+        "grip": grip,
         "events": [{"kind": k, "subject": s, **dict(d)} for k, s, d in state.events],
-        "objects": {n: rounded_all(p) for n, p, label in zip(state.names, state.obj_pos, state.labels, strict=True)
-                    if label not in ("pointer", "table")},
-        "items": [_item(att, i, visible, familiarity, surprise, partial) for i in range(len(att.names))],
+        "objects": _objects(state, positions),
+        "items": _items(att, columns, partial),
         **logged,
         "bend": bend_degrees(snapshot, creature),
-        "head_pos": rounded_all(state.link_com[creature.part_link["head"] + 1]),
-        "mood": {"name": thought.mood.name, "arousal": rounded(thought.mood.arousal),
-                 "valence": rounded(thought.mood.valence), "blink": thought.mood.defensive_blink},
+        "head_pos": head_pos,
+        "mood": {"name": mood.name, "arousal": arousal, "valence": valence, "blink": mood.defensive_blink},
         "markers": list(markers),
     }
 
 
-def _item(att: AttentionState, i: int, visible: np.ndarray, familiarity: np.ndarray,
-          surprise: np.ndarray, partial: set[str]) -> dict[str, Any]:
-    """One attention item: a_bot includes `surprise`; `visible` only for the kinds in `partial`
-    (what is seen)."""
-    item = {"name": att.names[i], "kind": att.kinds[i], "part": att.parts[i] or None,
-            "a_bot": rounded(att.a_bot[i]), "a_top": rounded(att.a_top[i]),
-            "familiarity": rounded(familiarity[i]), "surprise": rounded(surprise[i])}
-    if att.kinds[i] in partial:
-        item["visible"] = rounded(visible[i])
-    return item
+def _rounded_parts(*parts: np.ndarray | Sequence[float]) -> list[list[float | None]]:
+    """Each of `parts` (vectors, or a few numbers) `rounded_all`, rounded together in one pass."""
+    sizes = [len(part) for part in parts]
+    flat = rounded_all(np.concatenate([np.asarray(part, dtype=np.float64).ravel() for part in parts]))
+    ends = np.cumsum(sizes).tolist()
+    return [flat[end - size:end] for size, end in zip(sizes, ends, strict=True)]
+
+
+def _items(att: AttentionState, columns: list[float | None], partial: set[str]) -> list[dict[str, Any]]:
+    """The attention items from their rounded columns (a_bot, a_top, familiarity, surprise, visible,
+    one after the other): a_bot includes `surprise`; `visible` only for the kinds in `partial` (what is seen)."""
+    n = len(att.names)
+    items = []
+    for name, kind, part, a_bot, a_top, fam, sur, vis in zip(
+            att.names, att.kinds, att.parts, columns[:n], columns[n:2 * n], columns[2 * n:3 * n],
+            columns[3 * n:4 * n], columns[4 * n:], strict=True):
+        item = {"name": name, "kind": kind, "part": part or None, "a_bot": a_bot, "a_top": a_top,
+                "familiarity": fam, "surprise": sur}
+        if kind in partial:
+            item["visible"] = vis
+        items.append(item)
+    return items
+
+
+def _objects(state: WorldState, positions: list[float | None]) -> dict[str, list[float | None]]:
+    """Where each object is (not the hand or the table), from the rounded (n, 3) positions, flat."""
+    return {name: positions[3 * i:3 * i + 3]
+            for i, (name, label) in enumerate(zip(state.names, state.labels, strict=True))
+            if label not in ("pointer", "table")}
+
+
+#: The encoder of trace lines, made once (`json.dumps` makes a new one per call when given separators).
+_LINE_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
 
 
 def write_line(handle: IO[str], line: dict[str, Any]) -> None:
     """One compact JSON line."""
-    handle.write(json.dumps(line, separators=(",", ":"), allow_nan=False) + "\n")
+    handle.write(_LINE_ENCODER.encode(line) + "\n")

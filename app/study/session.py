@@ -55,11 +55,19 @@ from app.world.body import Creature
 from app.world.scene import SpawnError
 
 #: Rows go to the writer thread in batches: every FLUSH_TICKS ticks or FLUSH_EVERY seconds, whichever
-#: comes first, so the thread wakes a few times a second and a crash loses at most ~0.5 s.
-FLUSH_TICKS = 10
-FLUSH_EVERY = 0.1
+#: comes first, so a crash loses at most ~0.5 s (a batch not yet handed over, one not yet committed).
+#: Every batch costs the simulation's thread the same whatever its size (each time the writer takes
+#: the GIL back after SQLite, the simulation is made to stop for it): 10 ticks a batch cost a
+#: session 2 % of a tick on the 2-core development machine, 25 ticks (or 0.25 s) a batch under 1 %.
+FLUSH_TICKS = 25
+FLUSH_EVERY = 0.25
 #: Ticks a sensed thing (a touch) must be gone before it counts as ended (contacts flicker for a tick or two).
 HOLD_TICKS = 5
+
+
+#: The tick rows' JSON, compact, made once (`json.dumps` makes a new encoder per call when given
+#: separators); a number that is not finite is written as JSON's NaN rather than lose the row.
+LINE_ENCODER = json.JSONEncoder(separators=(",", ":"))
 
 #: How a session ended, as its end row and `vcreature sessions` say; all but completion are incomplete.
 END_COMPLETED = "completed"
@@ -140,7 +148,7 @@ class SessionLogger:
         tick_row = (tick, snapshot.state.t, snapshot.state.step, mono, line["focus"], line["focus_kind"],
                     line["focus_part"], line["a_bot"], line["a_top"], json.dumps(line["rules"]), line["gaze_mode"],
                     line["gaze_error_deg"], gaze[0], gaze[1], gaze[2], pointer[0], pointer[1], pointer[2],
-                    line["held"], state_digest(snapshot), json.dumps(line, separators=(",", ":")))
+                    line["held"], state_digest(snapshot), LINE_ENCODER.encode(line))
         events = []
         t_in = inputs.t if inputs is not None else t
         for step in fired:

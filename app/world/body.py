@@ -14,6 +14,7 @@ along its local +x.
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -176,6 +177,18 @@ class Creature:
     link_mass: np.ndarray        # (nlinks,) kg
     link_inertia: np.ndarray     # (nlinks, 3) principal moments in the link's inertial frame, kg m^2
     motor_links: tuple[int, ...]  # pybullet joint indices taking torques, in DOF order
+
+    @functools.cached_property
+    def bend_order(self) -> np.ndarray:
+        """(n body joints,) where each body joint (not the eyes, in the body's order) sits among the
+        world state's joint angles: the ball joints' first, then the hinges'."""
+        held = [j.name for j in self.joints if j.kind == "ball"] + [j.name for j in self.joints if j.kind == "hinge"]
+        return np.array([held.index(name) for name in self.body_joint_names], dtype=np.intp)
+
+    @functools.cached_property
+    def body_joint_names(self) -> tuple[str, ...]:
+        """The body joints (not the eyes) in the body's own order."""
+        return tuple(j.name for j in self.joints if j.kind != "eye")
 
     def joint(self, name: str) -> Joint:
         """The joint whose child part is `name`."""
