@@ -286,6 +286,7 @@ class HandsConfig:
     both_hands_radius: float = field(metadata=rule(0.0, 10.0))
     both_hands_mass: float = field(metadata=rule(0.0, 1e4))
     offer_hold: float = field(default=0.0, metadata=rule(0.0, 2.0))
+    touch_gap: float = field(default=0.0, metadata=rule(0.0, 0.5))
 
 
 @dataclass(frozen=True)

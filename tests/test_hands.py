@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
-from conftest import trace_of
+from conftest import SCENARIOS, trace_of
 
 
 def _events(trace: tuple[dict, ...], kind: str) -> list[tuple[float, dict]]:
@@ -33,6 +33,34 @@ def test_alone_with_the_red_apple_it_takes_it_looks_at_it_and_eats_it() -> None:
     after = [line for line in trace if line["t"] > eaten[0][0]]
     assert all("redapple" not in line["objects"] for line in after), "then it is gone"
     assert all(line["holding"] == {"left": None, "right": None} for line in after)
+
+
+def _pushed_before_grasp(trace: tuple[dict, ...], name: str) -> tuple[float | None, float]:
+    """(when the creature first closed a hand on `name`, how far (m, on the table) it had moved by then)."""
+    start = np.array(trace[0]["objects"][name][:2])
+    for line in trace:
+        if any(e["kind"] == "grasp" and e["subject"] == name for e in line["events"]):
+            return line["t"], float(np.linalg.norm(np.array(line["objects"][name][:2]) - start))
+    return None, float(np.linalg.norm(np.array(trace[-1]["objects"][name][:2]) - start))
+
+
+def test_a_paw_that_touches_the_apple_it_reaches_for_takes_it_instead_of_pushing_it_away(tmp_path) -> None:  # noqa: ANN001
+    """An apple before its middle, and one a little nearer and to its left: the paw's fingers
+    touch it first; it closes on it within 3.5 s, the apple moved at most 3 cm (it used to push
+    them 40 and 25 cm across the table in 5 s, and never took them)."""
+    from app.headless import configure, play
+    from app.scenario import load_scenario
+    from app.trace import trace_line
+
+    text = (SCENARIOS / "take_apple_before_it.toml").read_text()
+    other = tmp_path / "nearer_left.toml"
+    other.write_text(text.replace("[0.50, -0.05, -0.26]", "[0.45, 0.05, -0.26]"))
+    for path in (SCENARIOS / "take_apple_before_it.toml", other):
+        scenario = load_scenario(path)
+        trace = tuple(trace_line(s, r.world.creature) for r, s in play(scenario, configure(scenario)))
+        grasped_at, moved = _pushed_before_grasp(trace, "redapple")
+        assert grasped_at is not None and grasped_at <= 3.5, (path.name, grasped_at, moved)
+        assert moved <= 0.03, (path.name, moved)
 
 
 def test_after_eating_it_is_sated() -> None:

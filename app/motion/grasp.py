@@ -2,9 +2,10 @@
 lifts it before the eyes, looks at it, and then eats it (edible labels) or puts it down.
 
 The reach rule brings a palm to the focus; when the palm is within `hands.arrive_gap` of an
-object's surface, the hand closes (the world's grasp constraint, its force limit ramped up
-over `hands.close_time`: the `grip` of 0 open .. 1 closed).  The handling then runs in stages,
-each a minimum-jerk path of every holding palm that carries the object to a point:
+object's surface, or the paw touches it with its palm within `hands.touch_gap`, the hand closes
+(the world's grasp constraint, its force limit ramped up over `hands.close_time`: the `grip` of
+0 open .. 1 closed).  The handling then runs in stages, each a minimum-jerk path of every
+holding palm that carries the object to a point:
 
     close -> lift (to `look_point`) -> look (`look_time`) -> mouth -> eat (bites) | put_down
 
@@ -133,11 +134,15 @@ class Hands:
         if self.stage in ("put_down",):
             return []
         out = []
+        hc = self.config.hands
+        # A paw touching a free object it reaches for pushes it ahead (its fingers come first), so it
+        # closes on it there; one the visitor holds is not pushed away, and is taken at arrive_gap.
+        touching = {c.part for c in state.contacts if c.other == name} if state.held != name else set()
         for hand in HANDS:
             if state.holding.get(hand) is not None or hand in self.closing:
                 continue
             gap = float(np.linalg.norm(palms[hand] - state.obj_pos[i]) - state.obj_radius[i])
-            if gap < self.config.hands.arrive_gap:
+            if gap < hc.arrive_gap or (gap < hc.touch_gap and f"hand_{hand}" in touching):
                 out.append(HandAction("grasp", hand, name, 1e-3))
                 self.closing[hand] = t
                 if self.item is None:
