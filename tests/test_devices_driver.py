@@ -24,6 +24,8 @@ from app.entry.devices_bench import haptic_report
 from app.runtime import Runtime
 
 HAPTIC = load_profile(PROFILE_DIR / "example-haptic.toml")
+#: m/s: below this the visitor's hand rests on what it pushes (it bounces at 0.1-0.3 m/s first).
+RESTING_SPEED = 0.05
 
 
 class Sweep:
@@ -105,14 +107,17 @@ def test_push_on_the_creature_pushes_the_device_back() -> None:
     seen: dict[str, object] = {}
 
     def pushed_back() -> bool:
-        """The hand on the chest, the device's target gone on into it and a force pushing back."""
+        """The hand resting on the chest, the device's target gone on into it and a force pushing back."""
         sample, state = loop.latest(), runtime.snapshot.state
         seen.update(sample=sample, state=state)
         if sample is None or not driver.using_device:
             return False
         hand = state.obj_pos[state.names.index("pointer")]
+        # Resting on it: while the hand still bounces off the chest the coupling's damping can
+        # outweigh its spring for a tick, and the force on the hand points back out.
+        resting = float(np.linalg.norm(state.obj_vel[state.names.index("pointer")])) < RESTING_SPEED
         touching = ("chest", "pointer") in [(c.part, c.other) for c in state.contacts]
-        return touching and sample.target[0] < hand[0] - 0.002 and sample.force[1] < -0.3
+        return touching and resting and sample.target[0] < hand[0] - 0.002 and sample.force[1] < -0.3
 
     loop.start()
     try:
