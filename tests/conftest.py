@@ -17,6 +17,8 @@ from typing import Any
 
 import pytest
 
+import app  # noqa: F401  (first, before any test module imports numpy: the package's arithmetic, app/arithmetic.py)
+
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = ROOT / "config" / "scenarios"
 

@@ -145,6 +145,31 @@ def test_replay_check_exits_1_on_a_difference(session, tmp_path):
     result = study("replay", str(copy), "--check")
     assert result.returncode == 1
     assert "tick 77" in result.stderr and "gaze[0]" in result.stderr
+    assert "numpy computed" not in result.stderr  # recorded with this machine's arithmetic
+
+
+def test_a_session_records_numpys_kernels_and_a_replay_that_parts_elsewhere_says_why(session, tmp_path):
+    """The manifest names the kernels numpy computed with (the baseline ones: app/arithmetic.py);
+    a session recorded where they differed, replayed here, fails its check with the reason."""
+    conn = sqlite3.connect(session / "session.sqlite")
+    kernels = json.loads(conn.execute("SELECT value FROM manifest WHERE key = 'numpy_kernels'").fetchone()[0])
+    conn.close()
+    assert kernels["dispatched"] == [] and kernels["baseline"]
+    copy = tmp_path / "elsewhere"
+    copy.mkdir()
+    src, dst = sqlite3.connect(session / "session.sqlite"), sqlite3.connect(copy / "session.sqlite")
+    src.backup(dst)
+    src.close()
+    elsewhere = {**kernels, "dispatched": ["X86_V3", "X86_V4", "AVX512_ICL"]}
+    trace = json.loads(dst.execute("SELECT trace FROM ticks WHERE tick = 40").fetchone()[0])
+    trace["gaze"][1] += 1e-5  # where the other machine's last bits took the run
+    with dst:
+        dst.execute("UPDATE manifest SET value = ? WHERE key = 'numpy_kernels'", (json.dumps(elsewhere),))
+        dst.execute("UPDATE ticks SET trace = ? WHERE tick = 40", (json.dumps(trace, separators=(",", ":")),))
+    dst.close()
+    result = study("replay", str(copy), "--check")
+    assert result.returncode == 1 and "tick 40" in result.stderr
+    assert "X86_V3 X86_V4 AVX512_ICL" in result.stderr and "NPY_DISABLE_CPU_FEATURES" in result.stderr
 
 
 def test_export_csv_round_trip_equals_the_database(session, tmp_path):

@@ -162,7 +162,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     import time
 
     from app.entry.terminal import Progress
-    from app.study.replay import Replay, check
+    from app.study.replay import Replay, check, other_arithmetic
 
     if args.window:
         if args.check:
@@ -186,6 +186,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
             t = mismatch.tick * replay.setup.config.physics.control_dt
             print(f"replay differs from the log at tick {mismatch.tick} (t={t:.2f} s): {mismatch.what}",
                   file=sys.stderr)
+            why = other_arithmetic(replay.manifest)
+            if why is not None:
+                print(f"  {why}", file=sys.stderr)
             return 1
         print(f"replay matches the log: {ticks} ticks, {ticks * replay.setup.config.physics.control_dt:.2f} s "
               f"simulated in {wall:.2f} s")

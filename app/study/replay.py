@@ -15,6 +15,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from app.arithmetic import ENV, numpy_kernels
 from app.config import ObjectSpec, config_from_dict
 from app.runtime import Runtime, Snapshot
 from app.settings import build
@@ -137,6 +138,25 @@ def check(session: str | Path, progress: Callable[[int, int], None] | None = Non
         return n, None
     finally:
         conn.close()
+
+
+def other_arithmetic(manifest: dict[str, Any]) -> str | None:
+    """Why a replay may part from its log on this machine: the session was recorded where numpy
+    computed with other kernels (app/arithmetic.py), or None when they are the same or unknown."""
+    recorded = manifest.get("numpy_kernels")
+    here = numpy_kernels()
+    if not isinstance(recorded, dict) or recorded == here:
+        return None
+    return (f"the session was recorded where numpy computed with {_kernels(recorded)}, and here it computes "
+            f"with {_kernels(here)}: their last bits differ, so the runs part (replay it where numpy "
+            f"computes as it did there; {ENV} picks numpy's kernels)")
+
+
+def _kernels(entry: dict[str, Any]) -> str:
+    """numpy's kernels as a manifest entry names them, in words."""
+    dispatched = entry.get("dispatched") or []
+    return (f"{entry.get('machine', '?')} baseline {'+'.join(entry.get('baseline') or []) or '?'}"
+            + (f" and {' '.join(dispatched)}" if dispatched else " only"))
 
 
 def first_difference(a: Any, b: Any, where: str = "") -> str:

@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 import app
+from app.arithmetic import numpy_kernels
 from app.config import Config, ObjectSpec
 from app.headless import for_ticks, resolve_config, run_headless
 from app.runtime import Driver, NoInput, Runtime, Snapshot
@@ -314,6 +315,7 @@ class StudySession:
             "python": sys.version.split()[0],
             "pybullet": _version("pybullet"),
             "numpy": np.__version__,
+            "numpy_kernels": numpy_kernels(),
             "platform": platform.platform(),
             "start_wall": wall_now(),
             "start_mono": time.monotonic(),
