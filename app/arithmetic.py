@@ -15,8 +15,8 @@ from __future__ import annotations
 import os
 
 #: numpy 2's run-time dispatched targets on x86-64 (numpy's `__cpu_dispatch__`), all switched off:
-#: the baseline (X86_V2) kernels every x86-64-v2 machine runs alike.  Costs about 3 % of a
-#: headless tick (its arrays are small: numpy's per-call cost, not its kernels, dominates).
+#: the baseline (X86_V2) kernels every x86-64-v2 machine runs alike.  No cost shows in the benches
+#: (the arrays are small: numpy's per-call cost, not its kernels, is what a tick pays).
 PORTABLE_DISABLE = "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"
 ENV = "NPY_DISABLE_CPU_FEATURES"
 
