@@ -151,7 +151,10 @@ class Writer:
             self._ready.set()
             return
         self._ready.set()
-        last, dirty = time.monotonic(), False
+        # Rows wait here until the commit that saves them, each table's in one statement then:
+        # every SQLite call lets go of the GIL, and taking it back stops the simulation's thread.
+        pending: dict[str, list[tuple[Any, ...]]] = {}
+        last = time.monotonic()
         try:
             while True:
                 try:
@@ -162,17 +165,23 @@ class Writer:
                     break
                 for sql, rows in item:
                     if rows:
-                        insert_rows(conn, sql, rows)
-                        dirty = True
-                if dirty and time.monotonic() - last >= self.commit_every:
-                    conn.commit()
-                    self.commits += 1
-                    last, dirty = time.monotonic(), False
-            conn.commit()
+                        pending.setdefault(sql, []).extend(rows)
+                if pending and time.monotonic() - last >= self.commit_every:
+                    self._save(conn, pending)
+                    last = time.monotonic()
+            self._save(conn, pending)
         except BaseException as error:  # noqa: BLE001 - reported to the simulation thread
             self.error = error
         finally:
             conn.close()
+
+    def _save(self, conn: sqlite3.Connection, pending: dict[str, list[tuple[Any, ...]]]) -> None:
+        """Insert the waiting rows, in the order their tables first came, and commit them."""
+        for sql, rows in pending.items():
+            insert_rows(conn, sql, rows)
+        pending.clear()
+        conn.commit()
+        self.commits += 1
 
 
 # -- reading sessions back -------------------------------------------------------------------
