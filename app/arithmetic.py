@@ -2,9 +2,10 @@
 
 numpy picks SIMD kernels at run time by what the CPU offers, and some of them (AVX2, AVX-512)
 round transcendental functions differently from its baseline kernels.  A last bit that differs
-grows, over seconds of simulation, into another gaze or another grasp: measured, a hovering hand
-shifted an apple 7.6 cm on an AVX2 machine and 2.6 cm on an AVX-512 one with the same code and
-inputs, and a session recorded on one would not replay bit for bit on the other.  So the
+grows, over seconds of simulation, into another gaze or another grasp: measured on one machine
+with the same code and inputs, a hovering hand shifted an apple 7.6 cm with numpy's baseline
+kernels and 2.6 cm with its AVX-512 ones, and a session recorded where one set runs would not
+replay bit for bit where the other does.  So the
 package switches those kernels off before numpy loads (unless NPY_DISABLE_CPU_FEATURES is set
 already, which leaves the choice to whoever set it; set it empty for every kernel), and the
 session manifest records what numpy runs with, so that a replay that parts can say why.
