@@ -47,7 +47,7 @@ def _pushed_before_grasp(trace: tuple[dict, ...], name: str) -> tuple[float | No
 def test_a_paw_that_touches_the_apple_it_reaches_for_takes_it_instead_of_pushing_it_away(tmp_path) -> None:  # noqa: ANN001
     """An apple before its middle, and one a little nearer and to its left: the paw's fingers
     touch it first; it closes on it within 3.5 s, the apple moved at most 3 cm (it used to push
-    them 40 and 25 cm across the table in 5 s, and never took them)."""
+    them 40 and 25 cm across the table in 5 s, and never took them), and draws it against its palm."""
     from app.headless import configure, play
     from app.scenario import load_scenario
     from app.trace import trace_line
@@ -61,6 +61,11 @@ def test_a_paw_that_touches_the_apple_it_reaches_for_takes_it_instead_of_pushing
         grasped_at, moved = _pushed_before_grasp(trace, "redapple")
         assert grasped_at is not None and grasped_at <= 3.5, (path.name, grasped_at, moved)
         assert moved <= 0.03, (path.name, moved)
+        # Held against the palm, not in the air beside the fist where the fingers touched it.
+        later = next(line for line in trace if line["t"] >= grasped_at + 0.5)
+        hand = next(h for h, held in later["holding"].items() if held == "redapple")
+        gap = np.linalg.norm(np.subtract(later["hands"][hand], later["objects"]["redapple"])) - 0.04
+        assert gap < 0.02, (path.name, gap)
 
 
 def test_after_eating_it_is_sated() -> None:

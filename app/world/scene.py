@@ -573,7 +573,11 @@ class World:
 
     def hand_grasp(self, hand: str, name: str, max_force: float) -> None:
         """Close the creature's `hand` on an object where it is: a fixed constraint from the palm
-        with a force limit (the grip), and no collisions between the palm and what it holds."""
+        with a force limit (the grip), and no collisions between the palm and what it holds.  One
+        farther from the palm's centre than a hand that arrives takes it (`hands.arrive_gap`: a
+        paw that closed where its fingers touched it) is held where a reach puts the palm,
+        `reach.grasp_offset` from its surface: the grip draws it against the palm as the fingers
+        close, rather than holding it in the air beside the fist."""
         thing = self._by_name.get(name)
         if thing is None or thing.label in (POINTER, "table") or hand in self._hand_holds or name in self.held_still:
             return
@@ -583,6 +587,9 @@ class World:
         obj_pos, obj_orn = ph.getBasePositionAndOrientation(thing.body_id)
         inv_pos, inv_orn = ph.invertTransform(ls[0], ls[1])
         rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
+        distance = float(np.linalg.norm(rel_pos))
+        if distance > thing.radius + self.config.hands.arrive_gap:
+            rel_pos = tuple(float(x) * (thing.radius + self.config.reach.grasp_offset) / distance for x in rel_pos)
         cid = ph.createConstraint(cr.body_id, link, thing.body_id, -1, ph.JOINT_FIXED, [0, 0, 0],
                                   rel_pos, [0, 0, 0], parentFrameOrientation=rel_orn)
         ph.changeConstraint(cid, maxForce=max(max_force, 1e-3))
