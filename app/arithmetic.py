@@ -32,8 +32,12 @@ def numpy_kernels() -> dict[str, object]:
     entry: two machines with the same entry compute the same run)."""
     import platform
 
-    from numpy._core import _multiarray_umath as umath
+    try:  # numpy's own tables (what np.show_runtime prints); private, so a numpy that moves them
+        from numpy._core import _multiarray_umath as umath  # is recorded as unknown, never fails a session
 
-    features = umath.__cpu_features__
-    return {"machine": platform.machine(), "baseline": list(umath.__cpu_baseline__),
-            "dispatched": [name for name in umath.__cpu_dispatch__ if features.get(name)]}
+        features = umath.__cpu_features__
+        baseline = list(umath.__cpu_baseline__)
+        dispatched = [name for name in umath.__cpu_dispatch__ if features.get(name)]
+    except (ImportError, AttributeError):
+        baseline = dispatched = None
+    return {"machine": platform.machine(), "baseline": baseline, "dispatched": dispatched}

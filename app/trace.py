@@ -50,8 +50,8 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
         "focus": decision.focus if focus >= 0 else None,
         "focus_kind": att.kinds[focus] if focus >= 0 else None,
         "focus_part": decision.focus_part,
-        "a_bot": rounded(att.a_bot[focus]) if focus >= 0 else None,
-        "a_top": rounded(att.a_top[focus]) if focus >= 0 else None,
+        "a_bot": columns[focus] if focus >= 0 else None,
+        "a_top": columns[len(att.names) + focus] if focus >= 0 else None,
         "rules": list(decision.rules),
         "gaze": gaze,
         "gaze_error_deg": None if thought.gaze_error_deg is None else rounded(thought.gaze_error_deg, 3),
@@ -76,10 +76,13 @@ def trace_line(snapshot: Snapshot, creature: Creature, markers: tuple[str, ...] 
 
 def _rounded_parts(*parts: np.ndarray | Sequence[float]) -> list[list[float | None]]:
     """Each of `parts` (vectors, or a few numbers) `rounded_all`, rounded together in one pass."""
-    sizes = [len(part) for part in parts]
-    flat = rounded_all(np.concatenate([np.asarray(part, dtype=np.float64).ravel() for part in parts]))
-    ends = np.cumsum(sizes).tolist()
-    return [flat[end - size:end] for size, end in zip(sizes, ends, strict=True)]
+    arrays = [np.asarray(part, dtype=np.float64).ravel() for part in parts]
+    flat = rounded_all(np.concatenate(arrays))
+    out, start = [], 0
+    for array in arrays:
+        out.append(flat[start:start + array.size])
+        start += array.size
+    return out
 
 
 def _items(att: AttentionState, columns: list[float | None], partial: set[str]) -> list[dict[str, Any]]:

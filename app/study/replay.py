@@ -20,7 +20,7 @@ from app.config import ObjectSpec, config_from_dict
 from app.runtime import Runtime, Snapshot
 from app.settings import build
 from app.study.recording import ReplayDriver, TickInput
-from app.study.session import Setup, build_runtime, config_hash, state_digest
+from app.study.session import LINE_ENCODER, Setup, build_runtime, config_hash, state_digest
 from app.study.store import SessionError, database_path, open_session, read_manifest
 from app.trace import trace_line
 
@@ -123,7 +123,7 @@ def check(session: str | Path, progress: Callable[[int, int], None] | None = Non
             n = k
             if row[0] != k:
                 return n, Mismatch(k, "tick number", row[0], k)
-            line = json.dumps(trace_line(snapshot, runtime.world.creature), separators=(",", ":"))
+            line = LINE_ENCODER.encode(trace_line(snapshot, runtime.world.creature))
             if line != row[1]:
                 try:
                     logged_line = json.loads(row[1])

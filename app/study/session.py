@@ -57,9 +57,8 @@ from app.world.scene import SpawnError
 
 #: Rows go to the writer thread in batches: every FLUSH_TICKS ticks or FLUSH_EVERY seconds, whichever
 #: comes first, so a crash loses at most ~0.5 s (a batch not yet handed over, one not yet committed).
-#: Every batch costs the simulation's thread the same whatever its size (each time the writer takes
-#: the GIL back after SQLite, the simulation is made to stop for it): 10 ticks a batch cost a
-#: session 2 % of a tick on the 2-core development machine, 25 ticks (or 0.25 s) a batch under 1 %.
+#: Each batch wakes the writer, which must take the GIL and so stops the simulation's thread for a
+#: moment whatever the batch's size: fewer, larger batches disturb a session's ticks less.
 FLUSH_TICKS = 25
 FLUSH_EVERY = 0.25
 #: Ticks a sensed thing (a touch) must be gone before it counts as ended (contacts flicker for a tick or two).
