@@ -20,12 +20,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import MemoryConfig, SceneConfig
+from app.forward_model import CARRIED, FLIGHT, HAND, STILL, TABLE, predict_rows
 from app.physics import GRAVITY
 from app.senses.touch import TouchPercept
 from app.senses.vision import VisualPercept
 
-#: Modes of the forward model.
-STILL, TABLE, FLIGHT, CARRIED, HAND = 0, 1, 2, 3, 4
 #: m: an object whose bottom is this close to the table top (or the floor) rests or rolls on it
 ON_TABLE_GAP = 0.01
 _G = np.array([0.0, 0.0, GRAVITY])
@@ -70,6 +69,8 @@ class WorkingMemory:
         self.is_hand = np.zeros(0, dtype=bool)   # the player's hand (label "pointer")
         self.is_table = np.zeros(0, dtype=bool)  # the creature knows its table
         self._hand_vel = np.zeros(3)
+        #: The table's top for the forward model: x0, x1, y0, y1 (m) and its height.
+        self._table = np.array([*scene.table_x, *scene.table_y, scene.table_top], dtype=float)
 
     def _rows(self, names: tuple[str, ...], labels: tuple[str, ...], t: float) -> np.ndarray:
         """Rows of the named objects, adding the ones never sensed before."""
@@ -119,41 +120,15 @@ class WorkingMemory:
         return np.where(self.is_table[rows], STILL, mode)  # the creature knows its table
 
     def predict(self, rows: np.ndarray, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The forward model: (positions (R, 3), velocities (R, 3)) of rows `tau` (R,) seconds
-        after each was last sensed.  Each mode's formula runs over all R rows at once and
-        `np.where` keeps each row's own (element by element the same arithmetic as on the
-        mode's rows alone, so the same values, in a few passes instead of one per mode)."""
-        config, scene = self.config, self.scene
-        p, v, mode, radius = self.pos[rows], self.vel[rows], self.mode[rows], self.radius[rows]
+        """The forward model (`app.forward_model`): (positions (R, 3), velocities (R, 3)) of
+        rows `tau` (R,) seconds after each was last sensed."""
+        p, v = self.pos[rows], self.vel[rows]
         if not len(rows):  # nothing remembered out of sight: the usual case, at no cost
             return p, v  # (fancy indexing made both copies already)
-        tau = tau[:, None]
-        coast = np.minimum(tau, config.hand_coast)
-        coasting = tau < config.hand_coast  # (R, 1): still going on, or stopped by now
-        hand, carried = (mode == HAND)[:, None], (mode == CARRIED)[:, None]
-        table, flight = (mode == TABLE)[:, None], (mode == FLIGHT)[:, None]
-        # the hand coasts on; what it carries moves with it; the rest stays (still) unless below
-        pos = np.where(hand, p + v * coast, np.where(carried, p + self._hand_vel * coast, p))
-        vel = np.where(hand, v * coasting, np.where(carried, self._hand_vel * coasting, 0.0))
-        if not (table.any() or flight.any()):  # the formulas below would change no row
-            return pos, vel
-        # on the table: it rolls or slides straight on and stops, decelerating
-        speed = np.linalg.norm(v[:, :2], axis=1, keepdims=True)
-        a = config.table_deceleration
-        run = np.minimum(tau, speed / a) if a > 0 else tau
-        direction = v[:, :2] / np.maximum(speed, 1e-9)
-        pos[:, :2] = np.where(table, p[:, :2] + direction * (speed * run - 0.5 * a * run * run), pos[:, :2])
-        vel[:, :2] = np.where(table, direction * np.maximum(speed - a * tau, 0.0), vel[:, :2])
-        # in flight: it falls, and lands and stays on the table (if it was above it) or the floor
-        fp, fv = p + v * tau + _HALF_G * tau * tau, v + _G * tau
-        over = ((scene.table_x[0] <= fp[:, 0]) & (fp[:, 0] <= scene.table_x[1])
-                & (scene.table_y[0] <= fp[:, 1]) & (fp[:, 1] <= scene.table_y[1])
-                & (p[:, 2] - radius >= scene.table_top - ON_TABLE_GAP))
-        ground = np.where(over, scene.table_top, scene.floor) + radius
-        landed = fp[:, 2] < ground
-        fp[:, 2] = np.where(landed, ground, fp[:, 2])
-        fv = np.where(landed[:, None], 0.0, fv)
-        return np.where(flight, fp, pos), np.where(flight, fv, vel)
+        config = self.config
+        return predict_rows(p, v, self.mode[rows], self.radius[rows], np.asarray(tau, dtype=float),
+                            self._hand_vel, _G, _HALF_G, config.hand_coast, config.table_deceleration,
+                            self._table, self.scene.floor, ON_TABLE_GAP)
 
     def observe(self, t: float, visual: VisualPercept, touch: TouchPercept) -> tuple[np.ndarray, np.ndarray]:
         """Take this tick's percepts; returns (surprise (K,), novelty (K,)) for the visual rows:

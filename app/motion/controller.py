@@ -16,6 +16,7 @@ import numpy as np
 
 from app.config import Config
 from app.mind import Decision
+from app.motion.ball_kernels import advance_reference, reference_error, rotvecs
 from app.motion.clearance import EdgeClearance
 from app.motion.gaze import Gaze, GazeCommand
 from app.motion.grasp import Handling
@@ -23,7 +24,6 @@ from app.motion.idle import Idle
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, linear_jacobian, rotational_jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
-from app.rotations import clamp_swing_twist, norm, quat_conjugate, quat_multiply, quat_to_rotvec, rotvec_to_quat
 from app.world.body import Creature
 from app.world.limits import LimitSpec
 from app.world.state import WorldState
@@ -321,19 +321,15 @@ class BodyController:
     def _rest_error(self) -> np.ndarray:
         """Per-DOF displacement of the reference from rest (rotation vectors, angles)."""
         err = np.zeros(self.creature.ndof)
-        err[self.ball_dofs] = quat_to_rotvec(self.ball_ref)
+        err[self.ball_dofs] = rotvecs(self.ball_ref)
         err[self.hinge_dofs] = self.hinge_ref
         return err
 
     def _integrate(self, step: np.ndarray, state: WorldState) -> None:
         """Advance the reference by the IK step, within joint limits and near the measured pose."""
-        ref = quat_multiply(self.ball_ref, rotvec_to_quat(step[self.ball_dofs]))
-        vec = quat_to_rotvec(clamp_swing_twist(ref, self.twist_axes, self.ball_swing, self.ball_twist))
-        lead = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), rotvec_to_quat(vec)))
-        lead_norm = norm(lead)
         max_lead = np.radians(self.config.ik.max_lead_deg)
-        lead *= (np.minimum(lead_norm, max_lead) / np.maximum(lead_norm, 1e-12))[:, None]
-        self.ball_ref = quat_multiply(state.ball_q, rotvec_to_quat(lead))
+        self.ball_ref = advance_reference(self.ball_ref, step[self.ball_dofs], state.ball_q, self.twist_axes,
+                                          self.ball_swing, self.ball_twist, float(max_lead))
         hinge = np.clip(self.hinge_ref + step[self.hinge_dofs], self.hinge_range[:, 0], self.hinge_range[:, 1])
         self.hinge_ref = np.clip(hinge, state.hinge_q - max_lead, state.hinge_q + max_lead)
 
@@ -347,8 +343,7 @@ class BodyController:
                                                            axes, origins)
         b, h = self.ball_dofs, self.hinge_dofs
         lean = self.lean + self.toward
-        ref = quat_multiply(self.ball_ref, rotvec_to_quat(lean)) if lean.any() else self.ball_ref
-        ball_error = quat_to_rotvec(quat_multiply(quat_conjugate(state.ball_q), ref))
+        ball_error = reference_error(state.ball_q, self.ball_ref, lean, bool(lean.any()))
         breath, sway = self._posture  # idle life: the chest lifts with a breath, the weight shifts
         ball_error[self.chest_index, 1] -= breath
         ball_error[self.abdomen_index, 1] += 0.5 * breath

@@ -20,8 +20,9 @@ from typing import Any, Protocol
 import numpy as np
 
 from app.config import AttentionConfig, Config, VisionConfig
-from app.rotations import cross, norm, unit
+from app.rotations import norm, unit
 from app.senses.items import Sense, SensedItems
+from app.senses.vision_kernels import aim_points, flow
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -91,12 +92,7 @@ def optical_flow(pos: np.ndarray, vel: np.ndarray, angvel: np.ndarray, eyes: np.
     """Eq. 5 for bodies at pos (K, 3) moving with vel, angvel (K, 3), seen from eyes (3,): (K,),
     translational k_T |v - d(d.v)|, scaling k_S |d.v| and rotational k_R |d.omega|, with d the unit
     direction from the eyes."""
-    d = pos - eyes
-    d /= np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-9)
-    along = np.sum(d * vel, axis=1)
-    across = np.linalg.norm(vel - d * along[:, None], axis=1)
-    spin = np.abs(np.sum(d * angvel, axis=1))
-    return config.k_T * across + config.k_S * np.abs(along) + config.k_R * spin
+    return flow(pos, vel, angvel, eyes, config.k_T, config.k_S, config.k_R)
 
 
 def eyes_of(state: WorldState, creature: Creature) -> Eyes:
@@ -149,26 +145,11 @@ def _rim(count: int) -> tuple[np.ndarray, np.ndarray]:
 def sample_points(centre: np.ndarray, radius: np.ndarray, eyes: np.ndarray, count: int) -> np.ndarray:
     """`count` points per body and eye, (K, E * count, 3), eye after eye: for each eye (E, 3) the
     centre, then count - 1 points evenly around it at POINT_SPREAD of its radius, on the disc
-    facing that eye (first to its side).  All eyes in one pass (broadcast over a leading eye
-    axis: element by element the arithmetic of one eye at a time)."""
-    k, e = len(centre), len(eyes)
+    facing that eye (first to its side); `vision_kernels.aim_points` works them out."""
     if count <= 1:
-        return np.repeat(centre[:, None, :], e, axis=1)
-    d = centre[None, :, :] - eyes[:, None, :]                     # (E, K, 3)
-    d /= np.maximum(norm(d, keepdims=True), 1e-9)
-    side = cross(d, _UP)
-    small = norm(side) < 1e-6
-    if small.any():
-        side[small] = cross(d[small], _FORWARD)
-    side /= norm(side, keepdims=True)
-    up = cross(side, d)
-    r = (POINT_SPREAD * radius)[:, None, None]
+        return np.repeat(centre[:, None, :], len(eyes), axis=1)
     cos, sin = _rim(count)
-    around = centre[:, None, :] + r * (cos[:, None] * side[..., None, :] + sin[:, None] * up[..., None, :])
-    points = np.empty((e, k, count, 3))
-    points[:, :, 0] = centre
-    points[:, :, 1:] = around
-    return points.transpose(1, 0, 2, 3).reshape(k, e * count, 3)
+    return aim_points(centre, radius, eyes, cos, sin, POINT_SPREAD, _UP, _FORWARD)
 
 
 class Vision:
