@@ -21,16 +21,18 @@ import math
 import numpy as np
 
 from app.compiled import compiled
+from app.physics import GRAVITY
 
 #: Modes of the forward model.
 STILL, TABLE, FLIGHT, CARRIED, HAND = 0, 1, 2, 3, 4
+_G = np.array([0.0, 0.0, GRAVITY])
+_HALF_G = 0.5 * _G  # (0.5 g) t t, as the formula reads
 
 
 @compiled
 def predict_rows(p: np.ndarray, v: np.ndarray, mode: np.ndarray, radius: np.ndarray, tau: np.ndarray,
-                 hand_vel: np.ndarray, gravity: np.ndarray, half_gravity: np.ndarray, hand_coast: float,
-                 deceleration: float, table: np.ndarray, floor: float, on_table_gap: float
-                 ) -> tuple[np.ndarray, np.ndarray]:
+                 hand_vel: np.ndarray, hand_coast: float, deceleration: float, table: np.ndarray,
+                 floor: float, on_table_gap: float) -> tuple[np.ndarray, np.ndarray]:
     """(positions (R, 3), velocities (R, 3)) of R objects `tau` (R,) s after each was last
     sensed at p, v (R, 3) in `mode` (R,) with `radius` (R,); `table` is (x0, x1, y0, y1, top)."""
     n = p.shape[0]
@@ -55,14 +57,14 @@ def predict_rows(p: np.ndarray, v: np.ndarray, mode: np.ndarray, radius: np.ndar
                 pos[i, k] = p[i, k] + direction * (speed * run - 0.5 * deceleration * run * run)
                 vel[i, k] = direction * max(speed - deceleration * t, 0.0)
         elif m == FLIGHT:
-            fx = p[i, 0] + v[i, 0] * t + half_gravity[0] * t * t
-            fy = p[i, 1] + v[i, 1] * t + half_gravity[1] * t * t
-            fz = p[i, 2] + v[i, 2] * t + half_gravity[2] * t * t
+            fx = p[i, 0] + v[i, 0] * t + _HALF_G[0] * t * t
+            fy = p[i, 1] + v[i, 1] * t + _HALF_G[1] * t * t
+            fz = p[i, 2] + v[i, 2] * t + _HALF_G[2] * t * t
             over = (table[0] <= fx and fx <= table[1] and table[2] <= fy and fy <= table[3]
                     and p[i, 2] - radius[i] >= table[4] - on_table_gap)
             ground = (table[4] if over else floor) + radius[i]
             landed = fz < ground
             pos[i, 0], pos[i, 1], pos[i, 2] = fx, fy, ground if landed else fz
             for k in range(3):
-                vel[i, k] = 0.0 if landed else v[i, k] + gravity[k] * t
+                vel[i, k] = 0.0 if landed else v[i, k] + _G[k] * t
     return pos, vel

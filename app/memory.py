@@ -21,14 +21,11 @@ import numpy as np
 
 from app.config import MemoryConfig, SceneConfig
 from app.forward_model import CARRIED, FLIGHT, HAND, STILL, TABLE, predict_rows
-from app.physics import GRAVITY
 from app.senses.touch import TouchPercept
 from app.senses.vision import VisualPercept
 
 #: m: an object whose bottom is this close to the table top (or the floor) rests or rolls on it
 ON_TABLE_GAP = 0.01
-_G = np.array([0.0, 0.0, GRAVITY])
-_HALF_G = 0.5 * _G  # (0.5 g) t t, as the formula reads
 
 
 @dataclass(frozen=True)
@@ -127,7 +124,7 @@ class WorkingMemory:
             return p, v  # (fancy indexing made both copies already)
         config = self.config
         return predict_rows(p, v, self.mode[rows], self.radius[rows], np.asarray(tau, dtype=float),
-                            self._hand_vel, _G, _HALF_G, config.hand_coast, config.table_deceleration,
+                            self._hand_vel, config.hand_coast, config.table_deceleration,
                             self._table, self.scene.floor, ON_TABLE_GAP)
 
     def observe(self, t: float, visual: VisualPercept, touch: TouchPercept) -> tuple[np.ndarray, np.ndarray]:

@@ -15,6 +15,7 @@ import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numba
 import numpy as np
 import pytest
 
@@ -153,8 +154,10 @@ def test_a_session_records_numpys_kernels_and_a_replay_that_parts_elsewhere_says
     a session recorded where they differed, replayed here, fails its check with the reason."""
     conn = sqlite3.connect(session / "session.sqlite")
     kernels = json.loads(conn.execute("SELECT value FROM manifest WHERE key = 'numpy_kernels'").fetchone()[0])
+    numba_version = json.loads(conn.execute("SELECT value FROM manifest WHERE key = 'numba'").fetchone()[0])
     conn.close()
     assert kernels["dispatched"] == [] and kernels["baseline"]
+    assert numba_version == numba.__version__  # the compiled part of the tick's arithmetic (app/compiled.py)
     copy = tmp_path / "elsewhere"
     copy.mkdir()
     src, dst = sqlite3.connect(session / "session.sqlite"), sqlite3.connect(copy / "session.sqlite")

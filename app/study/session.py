@@ -315,6 +315,7 @@ class StudySession:
             "pybullet": _version("pybullet"),
             "numpy": np.__version__,
             "numpy_kernels": numpy_kernels(),
+            "numba": _version("numba"),  # it compiles part of the tick (app/compiled.py): a replay needs the same
             "platform": platform.platform(),
             "start_wall": wall_now(),
             "start_mono": time.monotonic(),
