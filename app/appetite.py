@@ -18,6 +18,7 @@ import numpy as np
 
 from app.config import Config
 from app.mind import Decision
+from app.rotations import norm
 from app.senses.vision import VisualPercept
 from app.world.state import WorldState
 
@@ -65,7 +66,7 @@ class Appetite:
         for k, label in enumerate(visual.labels):
             if label not in kinds or not kinds[label].edible or self.share(label, t) < REFUSE_BELOW:
                 continue
-            distance = float(np.linalg.norm(visual.pos[k] - mouth)) - float(visual.radius[k])
+            distance = float(norm(visual.pos[k] - mouth)) - float(visual.radius[k])
             within = hc.offer_distance + (hc.offer_hold if visual.names[k] == self.taking else 0.0)
             if distance < within and distance < nearest:
                 best, nearest = k, distance

@@ -37,6 +37,25 @@ def norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
     return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=keepdims))
 
 
+def dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Dot products over the last axis of vectors (..., n), broadcast (a matrix (r, n) with a
+    vector (n,) is the matrix times the vector).  numpy's elementwise arithmetic, not BLAS's:
+    OpenBLAS picks its kernels by the CPU (and OPENBLAS_CORETYPE), and they round small products
+    differently, so a run that used `@` would part on another machine."""
+    return np.add.reduce(np.asarray(a, dtype=float) * np.asarray(b, dtype=float), axis=-1)
+
+
+def transposed_times(m: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """m.T @ v for a matrix (r, c) and a vector (r,): (c,), the sum over rows of v_i m_i (as
+    `dot`, without BLAS).  With a rotation matrix: a world vector in that frame."""
+    return np.add.reduce(np.asarray(m, dtype=float) * np.asarray(v, dtype=float)[:, None], axis=0)
+
+
+def matrix_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a @ b of matrices (r, k) and (k, c): (r, c) (as `dot`, without BLAS)."""
+    return np.add.reduce(np.asarray(a, dtype=float)[:, :, None] * np.asarray(b, dtype=float)[None, :, :], axis=1)
+
+
 #: Component orders for `cross`: (a x b)_i = a[_NEXT]_i b[_LAST]_i - a[_LAST]_i b[_NEXT]_i.
 _NEXT, _LAST = np.array([1, 2, 0]), np.array([2, 0, 1])
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from app.bounds import MAX_DURATION, MAX_SEED, WORLD_RADIUS
 from app.config import ObjectSpec
+from app.rotations import norm
 from app.settings import SettingsError, build, flatten_dotted, read_toml, rule
 from app.world.scene import GrabError, SpawnError, World
 
@@ -159,7 +160,7 @@ class ScenarioDriver:
         for t0, shake in self.shakes:
             if t0 <= t < t0 + shake.duration:
                 axis = np.asarray(shake.axis, dtype=float)
-                axis /= max(float(np.linalg.norm(axis)), 1e-9)
+                axis /= max(float(norm(axis)), 1e-9)
                 p += axis * shake.amplitude * math.sin(2 * math.pi * shake.frequency * (t - t0))
         return p
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import IKConfig, SceneConfig
+from app.rotations import dot, norm
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -78,12 +79,12 @@ class EdgeClearance:
                 span = p1 - p0
                 lever = np.array([self.edge_x - p0[0], self.top - p0[2]])
                 along = np.array([span[0], span[2]])
-                t = float(np.clip(lever @ along / max(float(along @ along), 1e-12), 0.0, 1.0))
+                t = float(np.clip(dot(lever, along) / max(float(dot(along, along)), 1e-12), 0.0, 1.0))
                 point = p0 + t * span
                 if not self.y_range[0] <= point[1] <= self.y_range[1]:
                     continue
                 off = np.array([point[0] - self.edge_x, 0.0, point[2] - self.top])
-                distance = float(np.linalg.norm(off))
+                distance = float(norm(off))
                 depth = self.clearance + self.band - (distance - seg.radius)  # into the band, m
                 if depth <= 0.0 or distance < 1e-9:
                     continue
@@ -93,7 +94,7 @@ class EdgeClearance:
                 out = off / distance
                 if point[2] > self.top:
                     out = out + UP
-                    out /= np.linalg.norm(out)
+                    out /= norm(out)
                 hands.append(seg.hand)
                 rows.append(seg.start)
                 points.append(point)

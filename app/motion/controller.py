@@ -18,12 +18,14 @@ from app.config import Config
 from app.mind import Decision
 from app.motion.ball_kernels import advance_reference, reference_error, rotvecs
 from app.motion.clearance import EdgeClearance
+from app.motion.damped_least_squares import dls_velocities
 from app.motion.gaze import Gaze, GazeCommand
 from app.motion.grasp import Handling
 from app.motion.idle import Idle
 from app.motion.kinematics import dof_axes, dof_table, gravity_torques, linear_jacobian, rotational_jacobian
 from app.motion.reach import Reach
 from app.physics import GRAVITY
+from app.rotations import dot, norm
 from app.world.body import Creature
 from app.world.limits import LimitSpec
 from app.world.state import WorldState
@@ -135,7 +137,6 @@ class BodyController:
         self.head_mask = self._mask(lambda name: _group(name) in HEAD_PARTS)
         self.head_row = creature.part_link["head"] + 1
         self._head_rows = np.asarray([self.head_row])
-        self._identity = np.eye(creature.ndof)  # (D, D), for the IK's null-space projector; never written
         #: Per body part, the link rows of its limb (`limb_rows`): the weight a held limb relaxes.
         self.limbs = {p.name: limb_rows(creature, p.name) for p in creature.parts}
 
@@ -154,9 +155,9 @@ class BodyController:
         twist_axis = {p.name: np.asarray(p.twist_axis, dtype=float) for p in self.creature.parts}
         for j in self.body_joints:
             if _group(j.name) in TRUNK_PARTS:
-                along = twist_axis[j.name] / np.linalg.norm(twist_axis[j.name])
+                along = twist_axis[j.name] / norm(twist_axis[j.name])
                 for k, axis in enumerate(j.axes):
-                    share = float(np.dot(axis, along)) ** 2  # 1 for the DOF about the long axis, 0 across
+                    share = float(dot(axis, along)) ** 2  # 1 for the DOF about the long axis, 0 across
                     weights[j.dof.start + k] = ik.trunk_weight + share * (ik.trunk_twist_weight - ik.trunk_weight)
         return weights
 
@@ -178,11 +179,11 @@ class BodyController:
                 d = j.dof.start + k
                 moved = self.table.moves[:, d]
                 lever = com[moved] - at[j.name]
-                off_axis = np.sum(lever**2, axis=1) - (lever @ axis) ** 2
-                about = float(np.sum(self.masses[moved] * off_axis + inertia[moved] @ (axis**2)))
+                off_axis = np.sum(lever**2, axis=1) - dot(lever, axis) ** 2
+                about = float(np.sum(self.masses[moved] * off_axis + dot(inertia[moved], axis**2)))
                 own = self.table.row[d]  # the child link alone: what a limit spring may meet when
                 self.inertia[d] = float(  # the joints beyond it are free (articulated inertia)
-                    self.masses[own] * off_axis[np.flatnonzero(moved) == own][0] + inertia[own] @ (axis**2))
+                    self.masses[own] * off_axis[np.flatnonzero(moved) == own][0] + dot(inertia[own], axis**2))
                 kp[d] = about * omega**2
                 kd[d] = 2.0 * act.damping_ratio * about * omega
         return kp, kd
@@ -245,10 +246,7 @@ class BodyController:
         if rows:
             jac = np.concatenate(rows, axis=0)
             err = np.concatenate(errors)
-            lam2 = self.config.ik.damping**2
-            eye = np.eye(len(err))
-            solve = jac.T @ np.linalg.solve(jac @ jac.T + lam2 * eye, eye)
-            qdot = solve @ err + (self._identity - solve @ jac) @ rest_pull
+            qdot = dls_velocities(jac, err, rest_pull, self.config.ik.damping**2)
         else:
             qdot = rest_pull
         qdot[self.eye_dofs] = 0.0

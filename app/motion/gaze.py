@@ -16,7 +16,7 @@ import numpy as np
 
 from app.config import GazeConfig
 from app.motion.trajectory import min_jerk
-from app.rotations import angle_between, cross, quat_to_matrix, rotvec_to_quat, unit
+from app.rotations import angle_between, cross, matrix_product, quat_to_matrix, rotvec_to_quat, transposed_times, unit
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -68,11 +68,11 @@ class Gaze:
         head's pose half a tick ahead (a feed-forward like the vestibulo-ocular reflex)."""
         if state is not self._ahead_for:  # the same head pose for every target of this tick
             turn = quat_to_matrix(rotvec_to_quat(state.ang_vel[self.head_row] * self.dt / 2.0))
-            self._ahead_for, self._ahead = state, turn @ state.frame_rot[self.head_row]
+            self._ahead_for, self._ahead = state, matrix_product(turn, state.frame_rot[self.head_row])
         rot = self._ahead
         d = np.empty((3, len(self.eye_rows)))  # each eye's target direction in the head frame, a column each
         for k, row in enumerate(self.eye_rows):
-            d[:, k] = rot.T @ (target - state.frame_pos[row])
+            d[:, k] = transposed_times(rot, target - state.frame_pos[row])
         out = np.empty((len(self.eye_rows), 2))  # (yaw, pitch) per eye
         out[:, 0] = np.arctan2(d[1], d[0])
         out[:, 1] = np.arctan2(-d[2], np.hypot(d[0], d[1]))

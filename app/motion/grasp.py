@@ -26,6 +26,7 @@ import numpy as np
 from app.config import Config
 from app.mind import Decision
 from app.motion.reach import HANDS, Plan
+from app.rotations import dot, norm
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -141,7 +142,7 @@ class Hands:
         for hand in HANDS:
             if state.holding.get(hand) is not None or hand in self.closing:
                 continue
-            gap = float(np.linalg.norm(palms[hand] - state.obj_pos[i]) - state.obj_radius[i])
+            gap = float(norm(palms[hand] - state.obj_pos[i]) - state.obj_radius[i])
             if gap < hc.arrive_gap or (gap < hc.touch_gap and f"hand_{hand}" in touching):
                 out.append(HandAction("grasp", hand, name, 1e-3))
                 self.closing[hand] = t
@@ -194,7 +195,7 @@ class Hands:
         at_mouth = self.rest_mouth + np.asarray([radius + MOUTH_CLEARANCE, 0.0, 0.0])
         if self.stage == "mouth":
             goal = at_mouth
-            near = float(np.linalg.norm(obj - mouth)) - radius
+            near = float(norm(obj - mouth)) - radius
             if near < hc.bite_gap:
                 self._enter("eat", t)
             elif t - self.stage_t0 > hc.give_up_after:
@@ -248,7 +249,7 @@ class Hands:
             if state.holding.get(hand) is not None or hand in self.closing:
                 continue
             beside = np.array([0.0, SIDE[hand] * (radius + JOIN_CLEARANCE), 0.0])
-            if float(np.linalg.norm(palms[hand] - (obj + beside))) < ARRIVED_WITHIN:  # at its side, not under it
+            if float(norm(palms[hand] - (obj + beside))) < ARRIVED_WITHIN:  # at its side, not under it
                 out.append(HandAction("grasp", hand, self.item, 1e-3))
                 self.closing[hand] = t
                 self.joining.pop(hand, None)
@@ -257,7 +258,7 @@ class Hands:
             plan = self.joining.get(hand)
             if plan is None:
                 rc = self.config.reach
-                duration = (rc.duration_min + rc.duration_per_m * float(np.linalg.norm(aim - palms[hand]))) / self.speed
+                duration = (rc.duration_min + rc.duration_per_m * float(norm(aim - palms[hand]))) / self.speed
                 plan = self.joining[hand] = Plan(palms[hand].copy(), aim - palms[hand], t, duration, aim)
             goals[hand] = (*plan.at(t), plan.aim)
         return out
@@ -267,7 +268,7 @@ class Hands:
         if not self.plans or not all(p.done(t) for p in self.plans.values()):
             return False
         ended = max(p.t0 + p.duration for p in self.plans.values())
-        return float(np.linalg.norm(obj - goal)) < ARRIVED_WITHIN or t > ended + SETTLE_AFTER
+        return float(norm(obj - goal)) < ARRIVED_WITHIN or t > ended + SETTLE_AFTER
 
     def _follow(self, hand: str, t: float, palm: np.ndarray, obj: np.ndarray,
                 goal: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -278,7 +279,7 @@ class Hands:
         if plan is None:
             aim = palm.copy() if goal is None else goal + (palm - obj)
             delta = aim - palm
-            duration = (rc.duration_min + rc.duration_per_m * float(np.linalg.norm(delta))) / self.speed
+            duration = (rc.duration_min + rc.duration_per_m * float(norm(delta))) / self.speed
             plan = self.plans[hand] = Plan(palm.copy(), delta, t, duration, aim)
         position, velocity = plan.at(t)
         return position, velocity, plan.aim
@@ -287,4 +288,4 @@ class Hands:
         """The mouth (3,) on the head's front and the head's forward axis (3,), world frame."""
         rot = state.frame_rot[self.head_row]
         centre = state.link_com[self.head_row]
-        return centre + rot @ np.asarray(self.config.hands.mouth_offset, dtype=float), rot[:, 0]
+        return centre + dot(rot, self.config.hands.mouth_offset), rot[:, 0]

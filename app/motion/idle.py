@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.config import IdleConfig
+from app.rotations import norm
 
 #: Share of a blink spent closing; the rest is the slower opening.
 CLOSING_SHARE = 0.3
@@ -109,7 +110,7 @@ class Idle:
         if fixating:
             self.drift += self.rng.normal(0.0, cfg.drift_deg_per_s * math.sqrt(self.dt), 2)
             self.next_micro -= self.dt
-            if self.next_micro <= 0.0 or np.linalg.norm(self.drift) > cfg.micro_saccade_deg:
+            if self.next_micro <= 0.0 or norm(self.drift) > cfg.micro_saccade_deg:
                 # A micro-saccade brings the drifting eyes back near the target.
                 self.drift = self.rng.normal(0.0, cfg.micro_saccade_deg / 3.0, 2)
                 self.next_micro = self._micro_interval()

@@ -30,6 +30,7 @@ import numpy as np
 
 from app.config import ReachConfig
 from app.motion.trajectory import min_jerk
+from app.rotations import norm
 from app.world.body import Creature
 from app.world.state import WorldState
 
@@ -104,7 +105,7 @@ class Reach:
             return {}
         speed = 0.0
         if self.last_target is not None and t > self.last_t:
-            speed = float(np.linalg.norm(target - self.last_target) / (t - self.last_t))
+            speed = float(norm(target - self.last_target) / (t - self.last_t))
         self.last_target, self.last_t = target.copy(), t
         shoulders = {h: state.frame_pos[r] for h, r in self.shoulder_rows.items()}
         if abs(target[1]) < BOTH_HANDS_WITHIN:
@@ -120,7 +121,7 @@ class Reach:
             hands = (gesture[0],)
         else:
             hands = tuple(h for h in hands
-                          if np.linalg.norm(target - shoulders[h]) - size - self.config.grasp_offset <= limit)
+                          if norm(target - shoulders[h]) - size - self.config.grasp_offset <= limit)
         self.gesturing = {gesture[0]} if gesture is not None else set()
         for hand in [h for h in self.plans if h not in hands]:
             del self.plans[hand]
@@ -131,9 +132,9 @@ class Reach:
             aim = gesture[1] if gesture is not None else self._aim(shoulders[hand], target, size)
             aim = self._over(aim, obstacles)
             plan = self.plans.get(hand)
-            if plan is None or (plan.done(t) and np.linalg.norm(aim - palms[hand]) > REPLAN_FROM_PALM):
+            if plan is None or (plan.done(t) and norm(aim - palms[hand]) > REPLAN_FROM_PALM):
                 plan = self.plans[hand] = self._plan(palms[hand], aim, t, obstacles)
-            elif np.linalg.norm(aim - plan.aim) > self.config.replan_distance and speed <= self.config.wait_speed:
+            elif norm(aim - plan.aim) > self.config.replan_distance and speed <= self.config.wait_speed:
                 # Re-plan towards the moved target, keeping the progress already made (and an arc
                 # over what lies in the new path's way: raised, never lowered mid-path).
                 plan.aim, plan.delta = aim, aim - plan.start
@@ -150,7 +151,7 @@ class Reach:
             return None
         hand = "left" if target[1] > 0.0 else "right"
         offset = target - self.rest_shoulders[hand]
-        distance = float(np.linalg.norm(offset))
+        distance = float(norm(offset))
         ahead = np.degrees(np.arccos(np.clip(offset[0] / max(distance, 1e-9), -1.0, 1.0)))
         beyond = distance - size - rc.grasp_offset - limit
         if beyond < rc.gesture_beyond or distance > rc.gesture_range or ahead > rc.gesture_cone_deg:
@@ -169,7 +170,7 @@ class Reach:
         return dict(self.openness)
 
     def _duration(self, delta: np.ndarray) -> float:
-        return (self.config.duration_min + self.config.duration_per_m * float(np.linalg.norm(delta))) / self.speed
+        return (self.config.duration_min + self.config.duration_per_m * float(norm(delta))) / self.speed
 
     def _plan(self, start: np.ndarray, aim: np.ndarray, t: float,
               obstacles: tuple[np.ndarray, np.ndarray]) -> Plan:
@@ -218,7 +219,7 @@ class Reach:
     def _aim(self, shoulder: np.ndarray, target: np.ndarray, size: float) -> np.ndarray:
         """The point the palm goes to: short of the target's surface, within the arm's length."""
         offset = target - shoulder
-        distance = float(np.linalg.norm(offset))
+        distance = float(norm(offset))
         direction = offset / max(distance, 1e-9)
         reach = min(distance - size - self.config.grasp_offset, self.config.max_distance)
         return shoulder + direction * max(reach, 0.0)

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.config import AttentionConfig, Config, TouchConfig
-from app.rotations import cross, quat_to_matrix
+from app.rotations import cross, dot, norm, quat_to_matrix, transposed_times
 from app.rounding import rounded
 from app.senses.items import Episode, Sense, SensedItems
 from app.world.body import Creature, Shape
@@ -80,7 +80,7 @@ class TouchPercept:
 
 def length(v: np.ndarray) -> float:
     """|v| of a vector (3,): numpy's norm (the square root of v.v), without its checks."""
-    return math.sqrt(v.dot(v))
+    return math.sqrt(float(dot(v, v)))
 
 
 def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> float:
@@ -89,7 +89,7 @@ def local_radius(shape: Shape, point_local: np.ndarray, edge_radius: float) -> f
         return shape.radius
     p = point_local - np.asarray(shape.offset)
     if shape.orientation != (0.0, 0.0, 0.0, 1.0):
-        p = quat_to_matrix(np.asarray(shape.orientation)).T @ p
+        p = transposed_times(quat_to_matrix(np.asarray(shape.orientation)), p)
     near = np.abs(np.abs(p) - np.asarray(shape.half_extents)) < ON_FACE
     return edge_radius if int(near.sum()) >= 2 else np.inf
 
@@ -108,12 +108,12 @@ def spanned_area(points: np.ndarray, normal: np.ndarray) -> float:
     if len(points) < 3:
         return 0.0
     u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
-    u /= np.linalg.norm(u)
+    u /= norm(u)
     v = np.cross(normal, u)
-    flat = np.stack([(points - points.mean(0)) @ u, (points - points.mean(0)) @ v], axis=1)
+    flat = np.stack([dot(points - points.mean(0), u), dot(points - points.mean(0), v)], axis=1)
     order = np.argsort(np.arctan2(flat[:, 1], flat[:, 0]))
     x, y = flat[order, 0], flat[order, 1]
-    return float(0.5 * abs(np.dot(x, np.roll(y, 1)) - np.dot(y, np.roll(x, 1))))
+    return float(0.5 * abs(dot(x, np.roll(y, 1)) - dot(y, np.roll(x, 1))))
 
 
 def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPercept:
@@ -132,14 +132,15 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
         total = sum(c.force for c in contacts)
         points = np.asarray([c.position for c in contacts])
         weights = np.asarray([c.force for c in contacts]) / total
-        centre = weights @ points
+        centre = transposed_times(points, weights)
         strongest = max(contacts, key=lambda c: c.force)
-        r_skin = local_radius(creature.shapes[part], rot.T @ (strongest.position - origin), edge)
+        r_skin = local_radius(creature.shapes[part], transposed_times(rot, strongest.position - origin), edge)
         other_shape = state.obj_shapes[oi]
         r_other = other_shape.radius
         if other_shape.kind == "box":
             other_rot = quat_to_matrix(state.obj_orn[oi])
-            r_other = local_radius(other_shape, other_rot.T @ (strongest.other_position - state.obj_pos[oi]), edge)
+            seen = transposed_times(other_rot, strongest.other_position - state.obj_pos[oi])
+            r_other = local_radius(other_shape, seen, edge)
         area = max(hertz_area(total, r_skin, r_other, skin, config.object_modulus),
                    spanned_area(points, strongest.normal))
         parts.append(part)
@@ -149,11 +150,11 @@ def feel(state: WorldState, creature: Creature, config: TouchConfig) -> TouchPer
         force.append(total)
         position.append(centre)
         other_pos.append(state.obj_pos[oi])
-        local.append(rot.T @ (state.obj_pos[oi] - origin))
+        local.append(transposed_times(rot, state.obj_pos[oi] - origin))
         # Where the touch is, as the eyes should see it: the toucher itself when it is small
         # (its centre lies within its radius of the contact: a hand, an apple), else the contact
         # point (a table's centre would be in the lap), so it does not jump between contacts.
-        point = weights @ np.asarray([c.other_position for c in contacts])
+        point = transposed_times(np.asarray([c.other_position for c in contacts]), weights)
         toward = state.obj_pos[oi] - point
         span = length(toward)
         at.append(point + toward * min(1.0, float(state.obj_radius[oi]) / max(span, 1e-9)))

@@ -20,7 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from app.config import AttentionConfig, Config, VisionConfig
-from app.rotations import norm, unit
+from app.rotations import dot, norm, unit
 from app.senses.items import Sense, SensedItems
 from app.senses.vision_kernels import aim_points, flow
 from app.world.body import Creature
@@ -107,7 +107,7 @@ def in_view(state: WorldState, eyes: Eyes, config: VisionConfig) -> np.ndarray:
     """Eq. 3: rows of the bodies whose direction from the eyes is within fov/2 of the gaze."""
     offset = state.obj_pos - eyes.position
     distance = norm(offset)
-    cosine = (offset @ eyes.gaze) / np.maximum(distance, 1e-9)
+    cosine = dot(offset, eyes.gaze) / np.maximum(distance, 1e-9)
     return np.flatnonzero((cosine >= np.cos(np.radians(config.fov_deg) / 2.0)) & (distance <= config.max_range))
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from app.physics import Physics
+from app.rotations import dot, norm
 from app.settings import SettingsError, build, read_toml, rule
 
 ASSET = Path(__file__).resolve().parents[2] / "assets" / "creature.toml"
@@ -97,13 +98,13 @@ def load_body_spec(path: Path = ASSET) -> BodySpec:
 
 def _quat_z_to(direction: np.ndarray) -> list[float]:
     """Quaternion (x, y, z, w) turning +z onto `direction`."""
-    d = direction / np.linalg.norm(direction)
+    d = direction / norm(direction)
     z = np.array([0.0, 0.0, 1.0])
     axis = np.cross(z, d)
-    s = np.linalg.norm(axis)
+    s = norm(axis)
     if s < 1e-9:
         return [0.0, 0.0, 0.0, 1.0] if d[2] > 0 else [1.0, 0.0, 0.0, 0.0]
-    angle = np.arctan2(s, float(np.dot(z, d)))
+    angle = np.arctan2(s, float(dot(z, d)))
     axis = axis / s * np.sin(angle / 2.0)
     return [float(axis[0]), float(axis[1]), float(axis[2]), float(np.cos(angle / 2.0))]
 
@@ -126,7 +127,7 @@ def _shape_of(part: PartSpec) -> Shape:
     if part.shape == "capsule":
         assert part.end is not None
         span = np.asarray(part.end) - np.asarray(part.at)
-        length = max(float(np.linalg.norm(span)) - 2.0 * part.radius, 1e-3)
+        length = max(float(norm(span)) - 2.0 * part.radius, 1e-3)
         orientation = tuple(_quat_z_to(span))
         return Shape("capsule", part.radius, (0.0, 0.0, 0.0), length, tuple(offset), orientation)  # type: ignore[arg-type]
     return Shape(part.shape, part.radius, part.half_extents, 0.0, tuple(offset), (0.0, 0.0, 0.0, 1.0))  # type: ignore[arg-type]
@@ -246,7 +247,7 @@ def build_creature(physics: Physics, spec: BodySpec) -> Creature:
             dof += 2
         elif part.joint == "hinge":
             axis = np.asarray(part.axis, dtype=float)
-            axis /= np.linalg.norm(axis)
+            axis /= norm(axis)
             idx = add_link(mass, _collision_shape(physics, shape), rel, com, parent_link,
                            physics.JOINT_REVOLUTE, tuple(axis))
             link_index[part.name] = idx

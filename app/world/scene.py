@@ -18,7 +18,7 @@ import numpy as np
 from app.bounds import BELOW_FLOOR, OVERLAP_TOLERANCE, RESERVED_NAMES, WORLD_RADIUS
 from app.config import Config, ObjectSpec, SceneConfig, unique_name
 from app.physics import Physics
-from app.rotations import quat_to_matrix
+from app.rotations import dot, norm, quat_to_matrix
 from app.world.body import BodySpec, Creature, Shape, build_creature
 from app.world.limits import JointLimits, LimitSpec
 from app.world.state import ContactReading, WorldState
@@ -452,7 +452,7 @@ class World:
         thing = self._by_name[name]
         a = np.asarray(self.physics.getBasePositionAndOrientation(self.pointer.body_id)[0])
         b = np.asarray(self.physics.getBasePositionAndOrientation(thing.body_id)[0])
-        return float(np.linalg.norm(a - b) - self.pointer.radius - thing.radius)
+        return float(norm(a - b) - self.pointer.radius - thing.radius)
 
     def part_gap(self, part: str) -> float:
         """Distance between the surfaces of the hand and the named body part (m; < 0 pressing in)."""
@@ -587,7 +587,7 @@ class World:
         obj_pos, obj_orn = ph.getBasePositionAndOrientation(thing.body_id)
         inv_pos, inv_orn = ph.invertTransform(ls[0], ls[1])
         rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
-        distance = float(np.linalg.norm(rel_pos))
+        distance = float(norm(rel_pos))
         if distance > thing.radius + self.config.hands.arrive_gap:
             rel_pos = tuple(float(x) * (thing.radius + self.config.reach.grasp_offset) / distance for x in rel_pos)
         cid = ph.createConstraint(cr.body_id, link, thing.body_id, -1, ph.JOINT_FIXED, [0, 0, 0],
@@ -734,13 +734,13 @@ class World:
         pointer = np.asarray(ph.getBasePositionAndOrientation(self.pointer.body_id)[0])
         palm = np.mean([ph.getLinkState(cr.body_id, cr.part_link[f"hand_{h}"])[0] for h in hands], axis=0)
         towards = palm - pointer
-        towards /= max(float(np.linalg.norm(towards)), 1e-9)
+        towards /= max(float(norm(towards)), 1e-9)
         self._tug = tuple(float(v) for v in towards * hc.tug_pull)
         self._tug_for += dt
         if self._tug_for < hc.tug_time:
             return
         creature = sum(ph.getConstraintInfo(self._hand_holds[h][1])[10] for h in hands)
-        away = -float(np.dot(np.asarray(self._force), towards)) - hc.tug_pull
+        away = -float(dot(self._force, towards)) - hc.tug_pull
         player = hc.offered_grip + max(away, 0.0)
         name = self._held.name
         if creature > player:
@@ -760,7 +760,7 @@ class World:
         within `slack` metres of, in front of what it meets, counts as met (a finger's imprecision)."""
         o = np.asarray(origin, dtype=float)
         d = np.asarray(direction, dtype=float)
-        d = d / max(float(np.linalg.norm(d)), 1e-12)
+        d = d / max(float(norm(d)), 1e-12)
         hit = self._ray_hit(o, d, length)
         if slack <= 0.0 or (hit is not None and not hit.part):
             return hit
@@ -769,9 +769,9 @@ class World:
             if thing.label not in self.config.scene.kinds:
                 continue
             centre = np.asarray(self.physics.getBasePositionAndOrientation(thing.body_id)[0])
-            along = float((centre - o) @ d)
+            along = float(dot(centre - o, d))
             nearest = o + d * along
-            off = float(np.linalg.norm(centre - nearest))
+            off = float(norm(centre - nearest))
             if along <= 0.0 or off > thing.radius + slack or (best is not None and along >= best.distance):
                 continue
             toward = (nearest - centre) / off if off > 1e-9 else -d
@@ -1076,8 +1076,8 @@ class World:
         centre = (np.asarray(ph.getLinkState(cr.body_id, link)[0]) if link >= 0
                   else np.asarray(ph.getBasePositionAndOrientation(cr.body_id)[0]))
         normal = centre - hand
-        normal /= max(float(np.linalg.norm(normal)), 1e-9)
-        force = float(np.linalg.norm(ph.getConstraintState(self._grasp)[:3])) if self._grasp is not None else 0.0
+        normal /= max(float(norm(normal)), 1e-9)
+        force = float(norm(ph.getConstraintState(self._grasp)[:3])) if self._grasp is not None else 0.0
         return ContactReading(part=part, link=link, other=POINTER, label=POINTER,
                               position=hand + normal * self.pointer.radius, normal=normal,
                               force=max(force, self.config.touch.min_force), other_position=hand,
