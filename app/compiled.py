@@ -1,12 +1,14 @@
 """`compiled`: the one way the tick's arithmetic kernels are compiled (numba).
 
 A few of the tick's per-joint and per-body computations (`app/motion/ball_kernels.py`,
-`app/senses/vision_kernels.py`, `app/forward_model.py`) work on arrays of a handful of rows,
-where numpy's fixed cost per call is most of their time.  They are written as plain loops and
-compiled: IEEE arithmetic in the written order (no fast-math, so no reordering or fused
-multiply-adds), which gives the bits of the numpy arithmetic they replaced.  Each is compiled
-on its first call and kept on disk beside its module (or in the user's cache where the package
-is read-only), so only the first run after an install pays the compile, about a second.
+`app/motion/damped_least_squares.py`, `app/senses/vision_kernels.py`, `app/forward_model.py`)
+work on arrays of a handful of rows, where numpy's fixed cost per call is most of their time.
+They are written as plain loops and compiled: IEEE arithmetic in the written order (no
+fast-math, so no reordering or fused multiply-adds), so the same bits on every machine; most
+give the bits of the numpy arithmetic they replaced (the IK step replaced BLAS and LAPACK calls,
+whose kernels differ by CPU).  Each is compiled on its first call and kept on disk beside its
+module (or in the user's cache where the package is read-only), so only the first run after an
+install pays the compile, about a second.
 """
 
 from __future__ import annotations
