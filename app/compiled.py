@@ -8,12 +8,23 @@ fast-math, so no reordering or fused multiply-adds), so the same bits on every m
 give the bits of the numpy arithmetic they replaced (the IK step replaced BLAS and LAPACK calls,
 whose kernels differ by CPU).  Each is compiled on its first call and kept on disk beside its
 module (or in the user's cache where the package is read-only), so only the first run after an
-install pays the compile, about a second.
+install pays the compile, about a second (each process, where nothing can be written).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import TypeVar
+
 import numba
 
-#: The decorator for every kernel: compiled in nopython mode, cached, releasing the GIL.
-compiled = numba.njit(cache=True, nogil=True)
+F = TypeVar("F", bound=Callable)
+
+
+def compiled(func: F) -> F:
+    """Compile `func` in nopython mode, releasing the GIL, cached on disk; where no cache
+    folder can be written (a read-only install and home), compiled afresh in each process."""
+    try:
+        return numba.njit(cache=True, nogil=True)(func)
+    except RuntimeError:  # numba: "cannot cache function ...: no locator available"
+        return numba.njit(nogil=True)(func)

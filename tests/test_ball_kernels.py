@@ -56,3 +56,25 @@ def test_a_reference_past_its_limits_is_brought_back_within_them():
     out = advance_reference(ref, np.zeros((1, 3)), ref.copy(), axes, np.array([0.5]), np.array([np.radians(30.0)]),
                             float(np.radians(180.0)))
     assert np.degrees(np.linalg.norm(quat_to_rotvec(out))) == pytest.approx(30.0)
+
+
+def test_the_kernels_still_run_where_no_cache_can_be_written(tmp_path):
+    """With nowhere to keep compiled code (numba finds no cache folder it may write: a read-only
+    install and home, imitated by offering it no usable cache locator), the kernels compile in
+    the process and the creature runs: a scenario gives the same trace as with the cache."""
+    import os
+    import subprocess
+    import sys
+
+    from conftest import ROOT, SCENARIOS
+
+    traces = []
+    for name, extra in (("nowhere", {"NUMBA_CACHE_LOCATOR_CLASSES": "IPythonCacheLocator"}), ("cached", {})):
+        out = tmp_path / f"{name}.jsonl"
+        run = [sys.executable, "-m", "app", "scenario", str(SCENARIOS / "push_head.toml"), "--trace", str(out)]
+        result = subprocess.run(run, capture_output=True, text=True, cwd=ROOT, env={**os.environ, **extra},
+                                timeout=300)
+        assert result.returncode == 0, result.stderr
+        traces.append(out.read_text(encoding="utf-8").splitlines())
+    assert len(traces[0]) > 10
+    assert traces[0] == traces[1]
