@@ -32,7 +32,8 @@ def quat_to_matrix(q: np.ndarray) -> np.ndarray:
 
 def norm(v: np.ndarray, keepdims: bool = False) -> np.ndarray:
     """Euclidean lengths of vectors (..., n) of floats over the last axis: np.linalg.norm's own
-    arithmetic (the same bits) without its argument checks, which cost more than the sum."""
+    arithmetic over an axis (the same bits) without its argument checks, which cost more than the
+    sum.  Of a single vector np.linalg.norm takes BLAS's dot instead, which this avoids (`dot`)."""
     v = np.asarray(v, dtype=float)
     return np.sqrt(np.add.reduce(v * v, axis=-1, keepdims=keepdims))
 
