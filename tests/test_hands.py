@@ -68,6 +68,30 @@ def test_a_paw_that_touches_the_apple_it_reaches_for_takes_it_instead_of_pushing
         assert gap < 0.02, (path.name, gap)
 
 
+
+def test_an_apple_lying_before_its_chest_is_taken_by_one_paw_at_once(tmp_path) -> None:  # noqa: ANN001
+    """Apples on the table 33-55 cm before it, on its midline or near it: one paw closes on each
+    within 2 s, the apple moved at most 2 cm, and the other paw joins once it is lifted.  Two paws
+    closing on one there met over it with both forearms on the table's edge: it was taken after
+    3-6 s, pushed 13 cm, or never taken (55 cm out)."""
+    from app.headless import configure, play
+    from app.scenario import load_scenario
+    from app.trace import trace_line
+
+    text = (SCENARIOS / "take_apple_before_it.toml").read_text().replace("duration = 6.0", "duration = 4.0")
+    for where in ("[0.33, 0.04, -0.26]", "[0.38, -0.02, -0.26]", "[0.46, 0.0, -0.26]", "[0.55, -0.01, -0.26]"):
+        path = tmp_path / "before_its_chest.toml"
+        path.write_text(text.replace("[0.50, -0.05, -0.26]", where))
+        scenario = load_scenario(path)
+        trace = tuple(trace_line(s, r.world.creature) for r, s in play(scenario, configure(scenario)))
+        grasped_at, moved = _pushed_before_grasp(trace, "redapple")
+        assert grasped_at is not None and grasped_at <= 2.0, (where, grasped_at, moved)
+        assert moved <= 0.02, (where, moved)
+        first = next(line for line in trace if "redapple" in line["holding"].values())
+        assert sum(held == "redapple" for held in first["holding"].values()) == 1, (where, "one paw takes it")
+        assert trace[-1]["holding"] == {"left": "redapple", "right": "redapple"}, (where, "and the other joins")
+
+
 def test_after_eating_it_is_sated() -> None:
     trace = trace_of("eat_red_apple")
     later = [line for line in trace if line["t"] >= 10.2]

@@ -92,7 +92,7 @@ class BodyController:
         #: Breathing, blinks, drift and weight shifts; `idle.blink(now)`, `idle.wide_open` and
         #: `idle.breath_rate` are for other code (a startle) to use.
         self.idle = Idle(config.idle, self.dt, rng if rng is not None else np.random.default_rng(config.seed))
-        self.reach = Reach(creature, config.reach, tuple(config.scene.kinds))
+        self.reach = Reach(creature, config.reach, tuple(config.scene.kinds), config.scene.table_top)
         self.edge = EdgeClearance(creature, config.scene, config.ik)
         self.body_joints = [j for j in creature.joints if j.kind != "eye"]
         self.ball = [j for j in self.body_joints if j.kind == "ball"]

@@ -35,8 +35,9 @@ from app.world.body import Creature
 from app.world.state import WorldState
 
 HANDS = ("left", "right")
-#: Targets closer than this to the midline (|y|, m) are reached with both hands.
-BOTH_HANDS_WITHIN = 0.07
+#: A target this close (m) above the table top lies on it: an apple's centre is 4 cm up, the
+#: point touched on it lower; a visitor's hand held out over the table is 10 cm up or more.
+ON_TABLE_HEIGHT = 0.06
 #: After a path has ended, a palm this far (m) from the aim starts a fresh path from where it is.
 REPLAN_FROM_PALM = 0.05
 #: Fractions of a path (F,) at which it is checked for what lies under it: its ends left out, where
@@ -74,8 +75,9 @@ class Plan:
 class Reach:
     """Keeps each hand's plan between control ticks."""
 
-    def __init__(self, creature: Creature, config: ReachConfig, kinds: tuple[str, ...]) -> None:
+    def __init__(self, creature: Creature, config: ReachConfig, kinds: tuple[str, ...], table_top: float) -> None:
         self.config = config
+        self.table_top = table_top
         self.kinds = frozenset(kinds)  # the labels of the things a palm passes over (apples)
         self.palm_rows = {h: creature.part_link[f"hand_{h}"] + 1 for h in HANDS}
         self.shoulder_rows = {h: creature.part_link[f"upper_arm_{h}"] + 1 for h in HANDS}
@@ -108,10 +110,7 @@ class Reach:
             speed = float(norm(target - self.last_target) / (t - self.last_t))
         self.last_target, self.last_t = target.copy(), t
         shoulders = {h: state.frame_pos[r] for h, r in self.shoulder_rows.items()}
-        if abs(target[1]) < BOTH_HANDS_WITHIN:
-            hands = HANDS
-        else:
-            hands = ("left",) if target[1] > 0 else ("right",)
+        hands = self._hands(target)
         # Only what the arm can reach, with the little a lean adds: beyond that a hand would only
         # flail (the eyes and head still follow the target).
         limit = self.config.max_distance + self.config.lean_distance
@@ -142,6 +141,22 @@ class Reach:
                 plan.duration = max(self._duration(plan.delta), t - plan.t0)
             out[hand] = (*plan.at(t), plan.aim)
         return out
+
+    def _hands(self, target: np.ndarray) -> tuple[str, ...]:
+        """The hands that reach: both for a target within `both_hands_width` of the midline (the
+        visitor's hand held out before it), the nearer one otherwise.  With `one_hand_on_table` a
+        target lying on the table gets one hand wherever it is: two paws closing on an apple there
+        met over it, both forearms on the table's edge, and pushed it or took 3-6 s; the nearer paw
+        takes it in about a second and the other joins once it is lifted.  A hand already on its way
+        keeps a target that crosses the midline by less than `both_hands_width` (its paw nudged the
+        apple over): the other paw, starting from rest, caught its forearm on the table's edge."""
+        middle = abs(float(target[1])) < self.config.both_hands_width
+        on_table = self.config.one_hand_on_table and float(target[2]) - self.table_top < ON_TABLE_HEIGHT
+        if middle and not on_table:
+            return HANDS
+        if middle and len(self.plans) == 1:
+            return tuple(self.plans)
+        return ("left",) if target[1] > 0 else ("right",)
 
     def _gesture(self, target: np.ndarray, size: float, limit: float) -> tuple[str, np.ndarray] | None:
         """(hand, palm aim (3,)) of an open hand held out towards a target out of reach in front,

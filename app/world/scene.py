@@ -574,9 +574,9 @@ class World:
     def hand_grasp(self, hand: str, name: str, max_force: float) -> None:
         """Close the creature's `hand` on an object where it is: a fixed constraint from the palm
         with a force limit (the grip), and no collisions between the palm and what it holds.  One
-        farther from the palm's centre than a hand that arrives takes it (`hands.arrive_gap`: a
-        paw that closed where its fingers touched it) is held where a reach puts the palm,
-        `reach.grasp_offset` from its surface: the grip draws it against the palm as the fingers
+        farther from the palm's centre than a reach puts the palm (`reach.grasp_offset` from its
+        surface: a paw that closed where its fingers touched it, or on arriving within
+        `hands.arrive_gap`) is held there: the grip draws it against the palm as the fingers
         close, rather than holding it in the air beside the fist."""
         thing = self._by_name.get(name)
         if thing is None or thing.label in (POINTER, "table") or hand in self._hand_holds or name in self.held_still:
@@ -588,7 +588,7 @@ class World:
         inv_pos, inv_orn = ph.invertTransform(ls[0], ls[1])
         rel_pos, rel_orn = ph.multiplyTransforms(inv_pos, inv_orn, obj_pos, obj_orn)
         distance = float(norm(rel_pos))
-        if distance > thing.radius + self.config.hands.arrive_gap:
+        if distance > thing.radius + self.config.reach.grasp_offset:
             rel_pos = tuple(float(x) * (thing.radius + self.config.reach.grasp_offset) / distance for x in rel_pos)
         cid = ph.createConstraint(cr.body_id, link, thing.body_id, -1, ph.JOINT_FIXED, [0, 0, 0],
                                   rel_pos, [0, 0, 0], parentFrameOrientation=rel_orn)
