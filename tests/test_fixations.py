@@ -25,6 +25,18 @@ def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() ->
     assert all(b - a >= 0.3 for a, b in zip(shifts, shifts[1:], strict=False))  # each fixation lasts
 
 
+
+def test_a_hand_shaken_across_the_midline_band_does_not_flick_its_paws_between_one_and_two() -> None:
+    """The hand shaken hard beside the red apple swings across the edge of the band where both
+    hands reach (|y| < reach.both_hands_width): the set of reaching hands changed 39 times in
+    4 s, the far paw dropped and sent out again on every swing; now at most 10."""
+    trace = trace_of("shake_hard_beside_red")
+    during = [line for line in trace if 1.0 <= line["t"] <= 5.0]
+    hands = [set(line["reach_targets"]) for line in during]
+    flips = sum(1 for a, b in zip(hands, hands[1:], strict=False) if a != b)
+    assert flips <= 10, flips
+
+
 def test_alone_for_a_minute_it_looks_round() -> None:
     trace = trace_of("alone_a_minute")
     seen = Counter(line["focus"] for line in trace)

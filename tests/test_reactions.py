@@ -105,6 +105,30 @@ def test_approaching_hand_is_reached_for_with_both_hands() -> None:
         assert min(_distance(line["hands"][hand], line["pointer"]) for line in lines) < 0.1
 
 
+
+def test_both_paws_come_to_the_players_hand_from_either_side(tmp_path) -> None:  # noqa: ANN001
+    """The visitor's hand held before it, where approach_by_hand holds it and higher up: each paw
+    stays on its own side of the hand (left paw left of the right one) on every tick of the
+    two-handed reach.  Both aimed at one point, they crossed over on 60 % of its ticks (17 % with
+    the hand at (0.45, 0.0, -0.05)), one pushed up before its face."""
+    from app.headless import configure, play
+    from app.scenario import load_scenario
+    from app.trace import trace_line
+
+    text = (SCENARIOS / "approach_by_hand.toml").read_text()
+    for where in (None, "[0.45, 0.0, -0.05]", "[0.35, 0.0, -0.05]"):
+        path = tmp_path / "hand_before_it.toml"
+        path.write_text(text if where is None else text.replace("[0.35, 0.02, -0.15]", where))
+        scenario = load_scenario(path)
+        trace = tuple(trace_line(s, r.world.creature) for r, s in play(scenario, configure(scenario)))
+        both = [line for line in window(trace, 3.5, 6.0) if set(line["reach_targets"]) == {"left", "right"}]
+        assert len(both) > 100, (where, len(both))
+        crossed = [line["t"] for line in both if line["hands"]["left"][1] < line["hands"]["right"][1]]
+        assert not crossed, (where, crossed[:5])
+        for hand in ("left", "right"):
+            assert np.median([_distance(line["hands"][hand], line["pointer"]) for line in both]) < 0.09, (where, hand)
+
+
 def test_pushing_with_an_apple_draws_the_gaze_to_the_apple() -> None:
     lines = window(trace_of("push_with_apple"), 1.0, 3.5)
     touched = [line for line in lines if line["focus"] == "greenapple" and line["focus_kind"] == "touch"]

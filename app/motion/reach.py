@@ -128,7 +128,12 @@ class Reach:
         obstacles = self._obstacles(state, target, size)
         out = {}
         for hand in hands:
-            aim = gesture[1] if gesture is not None else self._aim(shoulders[hand], target, size)
+            if gesture is not None:
+                aim = gesture[1]
+            elif len(hands) == 2 and self.config.both_hands_apart > 0.0:
+                aim = self._aim(shoulders[hand], self._beside(hand, target, size), 0.0)
+            else:
+                aim = self._aim(shoulders[hand], target, size)
             aim = self._over(aim, obstacles)
             plan = self.plans.get(hand)
             if plan is None or (plan.done(t) and norm(aim - palms[hand]) > REPLAN_FROM_PALM):
@@ -149,8 +154,12 @@ class Reach:
         met over it, both forearms on the table's edge, and pushed it or took 3-6 s; the nearer paw
         takes it in about a second and the other joins once it is lifted.  A hand already on its way
         keeps a target that crosses the midline by less than `both_hands_width` (its paw nudged the
-        apple over): the other paw, starting from rest, caught its forearm on the table's edge."""
-        middle = abs(float(target[1])) < self.config.both_hands_width
+        apple over): the other paw, starting from rest, caught its forearm on the table's edge.
+        Both on their way keep on until the target is `both_hands_keep` farther out than that."""
+        width = self.config.both_hands_width
+        if len(self.plans) == 2:  # both on their way: kept a little farther out (no flicker on the band's edge)
+            width += self.config.both_hands_keep
+        middle = abs(float(target[1])) < width
         on_table = self.config.one_hand_on_table and float(target[2]) - self.table_top < ON_TABLE_HEIGHT
         if middle and not on_table:
             return HANDS
@@ -230,6 +239,14 @@ class Reach:
         need = np.where((flat < radii + self.config.pass_width) & (lift > 0.0), lift, 0.0)
         arc = float(np.max(need / (4.0 * f * (1.0 - f))[:, None]))
         return min(arc, self.config.max_arc)
+
+    def _beside(self, hand: str, target: np.ndarray, size: float) -> np.ndarray:
+        """The point (3,) a palm reaching with the other for one target goes to: `both_hands_apart`
+        beyond its surface on the palm's own side (+y left, -y right: the creature faces +x), so
+        the two paws close on it from either side.  Aimed at one point they met there, crossed
+        over and jostled (palms crossed on 40-60 % of the ticks, one pushed up into its face)."""
+        side = 1.0 if hand == "left" else -1.0
+        return target + np.array([0.0, side * (size + self.config.both_hands_apart), 0.0])
 
     def _aim(self, shoulder: np.ndarray, target: np.ndarray, size: float) -> np.ndarray:
         """The point the palm goes to: short of the target's surface, within the arm's length."""
