@@ -291,6 +291,7 @@ class HandsConfig:
     both_hands_mass: float = field(metadata=rule(0.0, 1e4))
     offer_hold: float = field(default=0.0, metadata=rule(0.0, 2.0))
     touch_gap: float = field(default=0.0, metadata=rule(0.0, 0.5))
+    offer_still_speed: float = field(default=0.0, metadata=rule(0.0, 10.0))
 
 
 @dataclass(frozen=True)

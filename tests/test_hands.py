@@ -167,6 +167,30 @@ def test_grabbing_a_body_part_out_of_reach_stops_with_exit_2(tmp_path) -> None: 
     assert "'head'" in result.stderr and "a grasp needs" in result.stderr
 
 
+
+def test_an_apple_held_out_still_a_little_aside_is_taken_where_its_fingers_touch_it(tmp_path) -> None:  # noqa: ANN001
+    """The visitor holds the apple still 25 cm before it and to its left, lower than its face: the
+    paw's fingers touch it first (its palm 6 cm off, never within arrive_gap), and it closes on it
+    there within 1.5 s of the hand stopping, its chest bent less than 25 degrees, and eats it.  It
+    used to press on it for 10 s, its chest bending back to 52 degrees, before taking it."""
+    from app.headless import configure, play
+    from app.scenario import load_scenario
+    from app.trace import trace_line
+
+    path = tmp_path / "held_out_aside.toml"
+    path.write_text((SCENARIOS / "feed_apple.toml").read_text().replace("[0.19, 0.0, 0.0]", "[0.25, 0.10, -0.05]"))
+    scenario = load_scenario(path)
+    trace = tuple(trace_line(s, r.world.creature) for r, s in play(scenario, configure(scenario)))
+    still = next(line["t"] for line in trace if line["t"] > 2.3
+                 and np.linalg.norm(np.subtract(line["pointer"], [0.25, 0.10, -0.05])) < 0.01)
+    grasps = _events(trace, "grasp")
+    assert grasps and grasps[0][1]["subject"] == "greenapple"
+    assert grasps[0][0] - still <= 1.5, (still, grasps[0][0])
+    before = [line for line in trace if still <= line["t"] <= grasps[0][0]]
+    assert max(line["bend"]["chest"] for line in before) < 25.0
+    assert _events(trace, "eat"), "and eats it"
+
+
 def test_a_visitor_who_pulls_the_offered_apple_back_hard_keeps_it() -> None:
     trace = trace_of("pull_apple_back")
     grasps = _events(trace, "grasp")

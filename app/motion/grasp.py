@@ -2,7 +2,8 @@
 lifts it before the eyes, looks at it, and then eats it (edible labels) or puts it down.
 
 The reach rule brings a palm to the focus; when the palm is within `hands.arrive_gap` of an
-object's surface, or the paw touches it with its palm within `hands.touch_gap`, the hand closes
+object's surface, or the paw touches it with its palm within `hands.touch_gap` (a free object,
+or one the visitor holds out slower than `hands.offer_still_speed`), the hand closes
 (the world's grasp constraint, its force limit ramped up over `hands.close_time`: the `grip` of
 0 open .. 1 closed).  The handling then runs in stages, each a minimum-jerk path of every
 holding palm that carries the object to a point:
@@ -136,9 +137,13 @@ class Hands:
             return []
         out = []
         hc = self.config.hands
-        # A paw touching a free object it reaches for pushes it ahead (its fingers come first), so it
-        # closes on it there; one the visitor holds is not pushed away, and is taken at arrive_gap.
-        touching = {c.part for c in state.contacts if c.other == name} if state.held != name else set()
+        # A paw touching an object it reaches for closes on it there: a free one it would push ahead
+        # (its fingers come first), and one the visitor holds out still it would press on with its
+        # fingertips, its palm 6 cm off and never within arrive_gap, bending its trunk back further
+        # and further.  One the visitor is still bringing is taken at arrive_gap: closed on where the
+        # fingers met it, it was pulled out of the paw by the hand moving on and closed on again.
+        held_out = state.held != name or float(norm(state.obj_vel[i])) < self.config.hands.offer_still_speed
+        touching = {c.part for c in state.contacts if c.other == name} if held_out else set()
         for hand in HANDS:
             if state.holding.get(hand) is not None or hand in self.closing:
                 continue
