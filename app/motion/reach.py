@@ -1,6 +1,7 @@
 """Reaching movement controller: minimum-jerk paths of the palms towards the focus.
 
-The nearer hand reaches (both when the target is near the midline).  A path is planned
+The nearer hand reaches (both, one to each side of it, when the target is near the midline
+and not lying on the table: see `Reach._hands`).  A path is planned
 from the palm's current position (arcing up by `arc_height` at mid-movement, over the table's
 edge and down onto what it takes) to a point `grasp_offset` short of the target, clamped to
 the arm's length; a target farther than the arm's length plus `lean_distance` is not reached
