@@ -139,6 +139,11 @@ class Agent:
         moving = decision
         if handling.item is not None and handling.item == decision.focus:
             moving = replace(decision, reach=False)  # the handling carries it; the free hand stays out
+        elif self.hands.put_down_lately(decision.focus, state.t):
+            # What it has just put down it leaves be (looked at, not reached for): a paw was held out
+            # to it, not taking it, from the release to the end of two_hands_put_down (4 s), and
+            # where the paw touched it, it pushed it along the table.
+            moving = replace(decision, reach=False)
         # How much it wants what it reaches for: only a strong want gets a hand held out when out of reach.
         wanted = [a for n, a in zip(attention.names, attention.a_top, strict=True) if n == moving.focus]
         self.body.reach.want = float(max(wanted)) if wanted and moving.reach else 0.0

@@ -169,10 +169,11 @@ def test_grabbing_a_body_part_out_of_reach_stops_with_exit_2(tmp_path) -> None: 
 
 
 def test_an_apple_held_out_still_a_little_aside_is_taken_where_its_fingers_touch_it(tmp_path) -> None:  # noqa: ANN001
-    """The visitor holds the apple still 25 cm before it and to its left, lower than its face: the
-    paw's fingers touch it first (its palm 6 cm off, never within arrive_gap), and it closes on it
-    there within 1.5 s of the hand stopping, its chest bent less than 25 degrees, and eats it.  It
-    used to press on it for 10 s, its chest bending back to 52 degrees, before taking it."""
+    """The visitor holds the apple still 25 cm before it and to its left, lower than its face (the
+    hand sent there at 2.3 s): the paw's fingers touch it first (its palm 6 cm off, never within
+    arrive_gap), and it closes on it within 1.5 s of the offer, its chest bent less than 25
+    degrees, and eats it.  It used to press on it for 10 s, its chest bending back to 52 degrees,
+    before taking it."""
     from app.headless import configure, play
     from app.scenario import load_scenario
     from app.trace import trace_line
@@ -181,12 +182,11 @@ def test_an_apple_held_out_still_a_little_aside_is_taken_where_its_fingers_touch
     path.write_text((SCENARIOS / "feed_apple.toml").read_text().replace("[0.19, 0.0, 0.0]", "[0.25, 0.10, -0.05]"))
     scenario = load_scenario(path)
     trace = tuple(trace_line(s, r.world.creature) for r, s in play(scenario, configure(scenario)))
-    still = next(line["t"] for line in trace if line["t"] > 2.3
-                 and np.linalg.norm(np.subtract(line["pointer"], [0.25, 0.10, -0.05])) < 0.01)
+    offered = 2.3
     grasps = _events(trace, "grasp")
     assert grasps and grasps[0][1]["subject"] == "greenapple"
-    assert grasps[0][0] - still <= 1.5, (still, grasps[0][0])
-    before = [line for line in trace if still <= line["t"] <= grasps[0][0]]
+    assert grasps[0][0] - offered <= 1.5, grasps[0][0]
+    before = [line for line in trace if offered <= line["t"] <= grasps[0][0] + 0.5]
     assert max(line["bend"]["chest"] for line in before) < 25.0
     assert _events(trace, "eat"), "and eats it"
 
@@ -259,4 +259,10 @@ def test_a_thing_it_may_not_eat_is_held_in_both_hands_and_put_back_down() -> Non
     taken = np.array([0.40, -0.10, -0.26])
     print(f"\nput down {np.linalg.norm(np.subtract(end['objects']['greenapple'], taken)):.3f} m from where it was")
     assert abs(end["objects"]["greenapple"][2] - taken[2]) < 0.005, "back on the table"
+    # and left be: no paw goes to it again (one was held out to it, not taking it, from the
+    # release to the end, 4 s); it rests where it was put down.
+    released = let_go[-1][0]
+    after = [line for line in trace if line["t"] > released + 0.02]
+    assert not any(line["reach_targets"] for line in after)
+    assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], after[0]["objects"]["greenapple"])) < 0.01
     assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], taken)[:2]) < 0.10, "near where it was"

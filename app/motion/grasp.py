@@ -289,6 +289,10 @@ class Hands:
         position, velocity = plan.at(t)
         return position, velocity, plan.aim
 
+    def put_down_lately(self, name: str | None, t: float) -> bool:
+        """Whether `name` was put down less than `hands.regrasp_after` ago (it is not taken again yet)."""
+        return name is not None and t < self.rest_until.get(name, -1.0)
+
     def mouth(self, state: WorldState) -> tuple[np.ndarray, np.ndarray]:
         """The mouth (3,) on the head's front and the head's forward axis (3,), world frame."""
         rot = state.frame_rot[self.head_row]
