@@ -129,7 +129,7 @@ class Hands:
         if not decision.reach or name is None or name not in state.names:
             return []
         i = state.index(name)
-        if state.labels[i] not in kinds or t < self.rest_until.get(name, -1.0):
+        if state.labels[i] not in kinds or self.put_down_lately(name, t):
             return []
         if self.item is not None:
             return []  # one hand handles one object; the other may come to it, but does not take it
@@ -142,7 +142,7 @@ class Hands:
         # fingertips, its palm 6 cm off and never within arrive_gap, bending its trunk back further
         # and further.  One the visitor is still bringing is taken at arrive_gap: closed on where the
         # fingers met it, it was pulled out of the paw by the hand moving on and closed on again.
-        held_out = state.held != name or float(norm(state.obj_vel[i])) < self.config.hands.offer_still_speed
+        held_out = state.held != name or float(norm(state.obj_vel[i])) < hc.offer_still_speed
         touching = {c.part for c in state.contacts if c.other == name} if held_out else set()
         for hand in HANDS:
             if state.holding.get(hand) is not None or hand in self.closing:
