@@ -163,7 +163,8 @@ class BodyController:
 
     def _gains(self) -> tuple[np.ndarray, np.ndarray]:
         """PD gains per DOF: each DOF's rest inertia about its own axis (subtree as one rigid
-        body) times its joint's natural frequency squared, so every joint rings alike."""
+        body) times its joint's natural frequency squared, so every joint rings alike; the damping
+        of a joint `actuation.damp_at_largest` names is its largest DOF's for all three."""
         cr, act = self.creature, self.config.actuation
         com = np.zeros((len(self.masses), 3))
         inertia = np.zeros((len(self.masses), 3))
@@ -186,6 +187,8 @@ class BodyController:
                     self.masses[own] * off_axis[np.flatnonzero(moved) == own][0] + dot(inertia[own], axis**2))
                 kp[d] = about * omega**2
                 kd[d] = 2.0 * act.damping_ratio * about * omega
+            if _group(j.name) in act.damp_at_largest:  # pybullet damps a ball joint's three DOFs alike
+                kd[j.dof] = np.max(kd[j.dof])
         return kp, kd
 
     # ------------------------------------------------------------------------------------
@@ -284,7 +287,10 @@ class BodyController:
 
     def joint_damping(self) -> dict[int, float]:
         """Per pybullet joint, the PD's damping (N m s/rad), which pybullet applies inside
-        every physics step: damping held over a 20 ms control tick would be unstable."""
+        every physics step: damping held over a 20 ms control tick would be unstable.  pybullet
+        takes one value for all three DOFs of a ball joint: the smallest of their rates, or for the
+        joints `actuation.damp_at_largest` names the largest (`_gains` then gives every DOF of
+        the joint that rate, so the reference velocity's feed-forward meets the damping it cancels)."""
         return {j.links[0]: float(np.min(self.kd[j.dof])) for j in self.body_joints}
 
     def joint_limits(self, physics_dt: float) -> LimitSpec:
