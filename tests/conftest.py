@@ -105,8 +105,11 @@ XVFB_DISPLAYS_PER_WORKER = 50  # display numbers each pytest-xdist worker draws 
 def _start_xvfb(number: int) -> subprocess.Popen | None:
     """Xvfb on display `number`, once it answers a client; None if it did not come up."""
     read_end, write_end = os.pipe()
+    # -noreset: an X server resets when its last client disconnects, and a client connecting just
+    # then can be refused (1 of 1,100 connections, two clients at a time; none of 1,100 with it).  The
+    # check below is such a last client: a study window once found its display gone right after.
     proc = subprocess.Popen(["Xvfb", f":{number}", "-displayfd", str(write_end), "-screen", "0", "1024x640x24",
-                             "-nolisten", "tcp"], pass_fds=(write_end,),
+                             "-nolisten", "tcp", "-noreset"], pass_fds=(write_end,),
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     os.close(write_end)
     said = b""

@@ -63,7 +63,8 @@ def free_display() -> int:
 def start_xvfb(size: tuple[int, int]) -> tuple[subprocess.Popen[bytes], str]:
     """An Xvfb server big enough for `size`, and its DISPLAY."""
     display = f":{free_display()}"
-    proc = subprocess.Popen(["Xvfb", display, "-screen", "0", f"{size[0]}x{size[1]}x24", "-nolisten", "tcp"],
+    proc = subprocess.Popen(["Xvfb", display, "-screen", "0", f"{size[0]}x{size[1]}x24", "-nolisten", "tcp",
+                             "-noreset"],  # no reset (and refused connections) as the last client leaves
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     for _ in range(100):
         if os.path.exists(f"/tmp/.X11-unix/X{display[1:]}"):
