@@ -435,7 +435,7 @@ def config_from_dict(data: Mapping[str, Any], source: str, origin: str = "") -> 
 #: Keys a running simulation cannot take on: they shape the bodies, the clock or the PD gains,
 #: which are built once at the start (`Runtime.reconfigure` passes the rest to the creature).
 FIXED_WHILE_RUNNING = ("seed", "physics.", "scene.", "pointer.", "actuation.frequency_hz",
-                       "actuation.damping_ratio")
+                       "actuation.damping_ratio", "actuation.damp_at_largest")
 
 
 def check_live(keys: Sequence[str], source: str, prefix: str) -> None:
