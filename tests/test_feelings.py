@@ -22,7 +22,9 @@ def test_a_hand_darting_at_the_face_brings_a_blink_and_draws_the_head_back() -> 
 
 def test_a_hard_push_frightens_it_it_watches_the_pusher_and_calms_down() -> None:
     trace = trace_of("hard_push")
-    hard = [line for line in trace if any(c["other"] == "pointer" and c["force"] > 10.0 for c in line["contacts"])]
+    # The shove is on the chest: a paw bumping the hand on its way (23 N in one run) is no push.
+    hard = [line for line in trace if any(c["other"] == "pointer" and c["part"] == "chest" and c["force"] > 10.0
+                                          for c in line["contacts"])]
     assert hard, "the shove lands"
     t_push = hard[0]["t"]
     assert all(line["mood"]["name"] != "scared" for line in trace if line["t"] < t_push)

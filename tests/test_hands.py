@@ -260,9 +260,10 @@ def test_a_thing_it_may_not_eat_is_held_in_both_hands_and_put_back_down() -> Non
     print(f"\nput down {np.linalg.norm(np.subtract(end['objects']['greenapple'], taken)):.3f} m from where it was")
     assert abs(end["objects"]["greenapple"][2] - taken[2]) < 0.005, "back on the table"
     # and left be: no paw goes to it again (one was held out to it, not taking it, from the
-    # release to the end, 4 s); it rests where it was put down.
+    # release to the end, 4 s); it rests where it was put down (let go `hands.put_down_lift`,
+    # 1 cm, above the table, it drops that: only its way along the table counts).
     released = let_go[-1][0]
     after = [line for line in trace if line["t"] > released + 0.02]
     assert not any(line["reach_targets"] for line in after)
-    assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], after[0]["objects"]["greenapple"])) < 0.01
+    assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], after[0]["objects"]["greenapple"])[:2]) < 0.01
     assert np.linalg.norm(np.subtract(end["objects"]["greenapple"], taken)[:2]) < 0.10, "near where it was"
