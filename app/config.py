@@ -18,8 +18,9 @@ from typing import Any
 from app.bounds import MAX_SEED, MAX_SPEED, OVERLAP_TOLERANCE, RESERVED_NAMES, WORLD_RADIUS
 from app.settings import SettingsError, build, merge, read_toml, rule, set_dotted, to_plain
 
-#: The creature's joint groups, as `actuation.frequency_hz` names them (assets/creature.toml's parts).
-JOINT_GROUPS = ("abdomen", "chest", "neck", "head", "upper_arm", "lower_arm", "hand", "upper_leg", "lower_leg", "foot")
+#: The creature's ball-joint groups, as `actuation.frequency_hz` names them (assets/creature.toml's
+#: parts; the elbows and knees are hinges, one DOF each, damped at their own rate already).
+BALL_JOINT_GROUPS = ("abdomen", "chest", "neck", "head", "upper_arm", "hand", "upper_leg", "foot")
 
 CONFIG_DIR = Path(__file__).resolve().parents[1] / "config"
 DEFAULT_PROFILE = CONFIG_DIR / "default.toml"
@@ -226,7 +227,7 @@ class ActuationConfig:
     limit_stiffness: float = field(metadata=rule(0.0, 1e5))
     limit_damping_ratio: float = field(metadata=rule(0.0, 5.0))
     limit_every_steps: int = field(metadata=rule(1, 100))
-    damp_at_largest: tuple[str, ...] = field(default=(), metadata=rule(choices=JOINT_GROUPS))
+    damp_at_largest: tuple[str, ...] = field(default=(), metadata=rule(choices=BALL_JOINT_GROUPS))
 
 
 @dataclass(frozen=True)

@@ -113,17 +113,20 @@ def test_holding_the_visitors_still_hand_its_head_watches_it_without_nodding() -
     neck and head damped at their twist's rate (`actuation.damp_at_largest` empty) their bends rang
     at 1.8 Hz here, nodding through 44 degrees at a median 104 deg/s."""
     scenario = load_scenario(SCENARIOS / "hold_hands_still.toml")
-    pitch, reach = [], []
-    for runtime, snapshot in play(scenario, configure(scenario)):
+    config = configure(scenario)
+    pitch, reach, rows = [], [], None
+    for runtime, snapshot in play(scenario, config):
         state = snapshot.state
         if state.t < 4.5:  # the paws are on the hand from about 3.2 s
             continue
-        balls = [j.name for j in runtime.world.creature.joints if j.kind == "ball"]
+        if rows is None:
+            balls = [j.name for j in runtime.world.creature.joints if j.kind == "ball"]
+            rows = [balls.index("neck"), balls.index("head")]
         turns = quat_to_rotvec(np.asarray(state.ball_q))
-        pitch.append(float(np.degrees(turns[balls.index("neck"), 1] + turns[balls.index("head"), 1])))
+        pitch.append(float(np.degrees(turns[rows, 1].sum())))
         hand = state.position("pointer")
         reach.append([float(np.linalg.norm(snapshot.thought.motion.palms[h] - hand)) for h in ("left", "right")])
-    rate = np.abs(np.diff(pitch)) / configure(scenario).physics.control_dt
+    rate = np.abs(np.diff(pitch)) / config.physics.control_dt
     assert np.median(rate) < 20.0, np.median(rate)          # a nod, neck and head together
     assert np.all(np.median(reach, axis=0) < 0.10)            # with both paws on the hand all along
 
