@@ -171,7 +171,7 @@ class Attention:
         self._own_bout: dict[str, bool] = {}        # toucher -> its present bout began as its own act
         self._attended_at: dict[str, float] = {}   # thing -> when it was last the focus
         self._flow_held: dict[str, tuple[float, float]] = {}  # seen thing -> (held flow, when)
-        self._changed_at = 0.0      # when the focus key last changed
+        self._changed_at = 0.0      # when the focus last moved to another thing
         self._held_since = 0.0      # when the focused object last changed
         self._held_familiar = 0.0   # the focused object's familiarity then
         self._glance: str | None = None  # what a curious look goes to, until _glance_until
@@ -318,8 +318,11 @@ class Attention:
                     focus = previous_row
         key = keys[focus] if focus >= 0 else None
         if key != self.previous:
-            self._changed_at = t
+            # A new fixation begins only with a new thing: the same thing seen again after a tick
+            # hidden (visual, then remembered, then visual) or felt where it was seen is the look
+            # going on, and restarting `min_dwell` there would hold the eyes on a flickering item.
             if key is None or focus_name != key[1]:
+                self._changed_at = t
                 if focus_name is not None and (key is None or key[0] != TOUCH):  # a touch draws the
                     self.left_at[focus_name] = t  # eyes without inhibiting the way back
                 self._held_since = t
