@@ -78,6 +78,17 @@ def test_a_hand_out_of_reach_behind_it_is_watched_not_flailed_for() -> None:
     assert max(trunk) <= 12.0
 
 
+def test_a_hand_at_the_edge_of_reach_is_not_reached_for_and_given_up_again_and_again() -> None:
+    """A hand resting about arm + lean away, watched: the reach goes on or stays off, it does not
+    send a paw out and call it back with every few millimetres its own lean moves the shoulder (36
+    times in hand_over_apple's 26 s, 36 in alone_a_minute's 60 s; now 2 and 6)."""
+    for name in ("hand_over_apple", "alone_a_minute"):
+        trace = trace_of(name)
+        toggles = sum(1 for a, b in zip(trace, trace[1:], strict=False)
+                      if a["focus"] == b["focus"] and bool(a["reach_targets"]) != bool(b["reach_targets"]))
+        assert toggles / (trace[-1]["t"] - trace[0]["t"]) <= 0.2, (name, toggles)
+
+
 def _quat_of(rot: np.ndarray) -> np.ndarray:
     """Quaternion (1, 4) of a rotation matrix (3, 3) (the chest's tilt from upright)."""
     w = np.sqrt(max(1.0 + np.trace(rot), 1e-12)) / 2.0

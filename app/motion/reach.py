@@ -119,9 +119,9 @@ class Reach:
         gesture = self._gesture(target, size, limit)
         if gesture is not None:
             hands = (gesture[0],)
-        else:
-            hands = tuple(h for h in hands
-                          if norm(target - shoulders[h]) - size - self.config.grasp_offset <= limit)
+        else:  # a hand on its way keeps on a little farther (its own lean brings the shoulder nearer)
+            hands = tuple(h for h in hands if norm(target - shoulders[h]) - size - self.config.grasp_offset
+                          <= limit + (self.config.keep_beyond if h in self.plans else 0.0))
         self.gesturing = {gesture[0]} if gesture is not None else set()
         for hand in [h for h in self.plans if h not in hands]:
             del self.plans[hand]
