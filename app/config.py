@@ -197,6 +197,7 @@ class ReachConfig:
     both_hands_apart: float = field(default=0.0, metadata=rule(0.0, 0.5))
     both_hands_keep: float = field(default=0.0, metadata=rule(0.0, 1.0))
     keep_beyond: float = field(default=0.0, metadata=rule(0.0, 1.0))
+    side_smoothing: float = field(default=0.0, metadata=rule(0.0, 10.0))
     one_hand_on_table: bool = False
 
 

@@ -41,6 +41,9 @@ HANDS = ("left", "right")
 ON_TABLE_HEIGHT = 0.06
 #: After a path has ended, a palm this far (m) from the aim starts a fresh path from where it is.
 REPLAN_FROM_PALM = 0.05
+#: A target this much farther (m) from the last tick's is another one: its side is judged afresh
+#: (a shaken hand moves at most 3 cm a tick).
+NEW_TARGET_JUMP = 0.10
 #: Fractions of a path (F,) at which it is checked for what lies under it: its ends left out, where
 #: no arc lifts it (the start is where the palm is, and the aim is lifted on its own).
 ARC_SAMPLES = np.linspace(0.1, 0.9, 17)
@@ -93,6 +96,7 @@ class Reach:
         self.last_t = 0.0
         self.speed = 1.0  # how quickly it reaches, over the configured speed (the mood sets it)
         self.want = 1.0   # the top-down interest in what it reaches for (the agent sets it each tick)
+        self.side = 0.0   # the target's y (m) smoothed over `side_smoothing`: which hands reach
 
     def palms(self, state: WorldState) -> dict[str, np.ndarray]:
         """Palm centres (3,) of both hands."""
@@ -109,6 +113,11 @@ class Reach:
         speed = 0.0
         if self.last_target is not None and t > self.last_t:
             speed = float(norm(target - self.last_target) / (t - self.last_t))
+        if self.last_target is None or norm(target - self.last_target) > NEW_TARGET_JUMP:
+            self.side = float(target[1])
+        else:
+            tau = self.config.side_smoothing
+            self.side += (float(target[1]) - self.side) * (min(1.0, (t - self.last_t) / tau) if tau > 0.0 else 1.0)
         self.last_target, self.last_t = target.copy(), t
         shoulders = {h: state.frame_pos[r] for h, r in self.shoulder_rows.items()}
         hands = self._hands(target)
@@ -156,17 +165,19 @@ class Reach:
         takes it in about a second and the other joins once it is lifted.  A hand already on its way
         keeps a target that crosses the midline by less than `both_hands_width` (its paw nudged the
         apple over): the other paw, starting from rest, caught its forearm on the table's edge.
-        Both on their way keep on until the target is `both_hands_keep` farther out than that."""
+        Both on their way keep on until the target is `both_hands_keep` farther out than that.  The
+        side is where the target has been over `side_smoothing` s (`self.side`), not where it is this
+        tick: a hand shaken across the band's edge is one held out beside it, not two by turns."""
         width = self.config.both_hands_width
         if len(self.plans) == 2:  # both on their way: kept a little farther out (no flicker on the band's edge)
             width += self.config.both_hands_keep
-        middle = abs(float(target[1])) < width
+        middle = abs(self.side) < width
         on_table = self.config.one_hand_on_table and float(target[2]) - self.table_top < ON_TABLE_HEIGHT
         if middle and not on_table:
             return HANDS
         if middle and len(self.plans) == 1:
             return tuple(self.plans)
-        return ("left",) if target[1] > 0 else ("right",)
+        return ("left",) if self.side > 0 else ("right",)
 
     def _gesture(self, target: np.ndarray, size: float, limit: float) -> tuple[str, np.ndarray] | None:
         """(hand, palm aim (3,)) of an open hand held out towards a target out of reach in front,
