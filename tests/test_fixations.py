@@ -32,16 +32,17 @@ def test_a_hard_fast_shake_beside_the_red_apple_gives_fixations_not_flicker() ->
 
 
 def test_a_hand_shaken_across_the_midline_band_does_not_flick_its_paws_between_one_and_two() -> None:
-    """The hand shaken hard beside the red apple swings across the edge of the band where both
-    hands reach (|y| < reach.both_hands_width): the set of reaching hands changed 39 times in
-    4 s, the far paw dropped and sent out again on every swing; now at most 10 times while the
-    focus holds.  (A look at the red apple between looks at the hand changes the hands too, one
-    paw for it and two for the hand; those changes are fixations, which the test above bounds.)"""
-    trace = trace_of("shake_hard_beside_red")
-    during = [line for line in trace if 1.0 <= line["t"] <= 5.0]
-    flips = sum(1 for a, b in zip(during, during[1:], strict=False)
-                if a["focus"] == b["focus"] and set(a["reach_targets"]) != set(b["reach_targets"]))
-    assert flips <= 10, flips
+    """A hand shaken across the edge of the band where both hands reach (|y| <
+    reach.both_hands_width): beside the red apple the set of reaching hands changed 39 times in
+    4 s, the far paw dropped and sent out again on every swing, and 13 times in shake_hand's 6 s
+    (5 and 13 with `both_hands_keep` alone); now at most 4 while the focus holds.  (A look at the
+    red apple between looks at the hand changes the hands too, one paw for it and two for the
+    hand; those changes are fixations, which the test above bounds.)"""
+    for name in ("shake_hard_beside_red", "shake_hand"):
+        during = [line for line in trace_of(name) if 1.0 <= line["t"]]
+        flips = sum(1 for a, b in zip(during, during[1:], strict=False)
+                    if a["focus"] == b["focus"] and set(a["reach_targets"]) != set(b["reach_targets"]))
+        assert flips <= 4, (name, flips)
 
 
 def test_alone_for_a_minute_it_looks_round() -> None:
