@@ -60,7 +60,11 @@ def button(action: int, mods: int = 0) -> Event:
 
 def test_touch_grabs_the_apple_carries_and_throws_it(app) -> None:
     """A press with no move before it (a touch) on the apple as seen brings the hand to it, at its
-    depth, and grasps it; moving carries the apple; releasing while moving fast throws it."""
+    depth, and grasps it; moving carries the apple; releasing while moving fast throws it.  The
+    creature's own hands are kept from grasping: it reaches for its favourite apple carried past
+    it and, after the tug (`hands.tug_time`), takes it from the visitor's hand, which is the
+    feeding's to show (test_hands), not this one's."""
+    app.sim.reconfigure({"hands.grasp": False}, "test: the visitor's hand alone")
     apple, _ = body(app, "redapple")
     right = app.camera().view[0, :3]
     app.mouse.target = apple + np.array([0.1, 0.0, 0.1]) + 0.25 * right  # nearer the viewer, aside
