@@ -128,7 +128,7 @@ class Reach:
         gesture = self._gesture(target, size, limit)
         if gesture is not None:
             hands = (gesture[0],)
-        else:  # a hand on its way keeps on a little farther (its own lean brings the shoulder nearer)
+        else:  # a hand on its way keeps on a little farther (its own movement shifts the shoulder)
             hands = tuple(h for h in hands if norm(target - shoulders[h]) - size - self.config.grasp_offset
                           <= limit + (self.config.keep_beyond if h in self.plans else 0.0))
         self.gesturing = {gesture[0]} if gesture is not None else set()
