@@ -113,11 +113,11 @@ class Reach:
         speed = 0.0
         if self.last_target is not None and t > self.last_t:
             speed = float(norm(target - self.last_target) / (t - self.last_t))
-        if self.last_target is None or norm(target - self.last_target) > NEW_TARGET_JUMP:
-            self.side = float(target[1])
+        tau = self.config.side_smoothing
+        if self.last_target is None or norm(target - self.last_target) > NEW_TARGET_JUMP or tau <= 0.0:
+            self.side = float(target[1])  # another target (or no smoothing): judged as it is
         else:
-            tau = self.config.side_smoothing
-            self.side += (float(target[1]) - self.side) * (min(1.0, (t - self.last_t) / tau) if tau > 0.0 else 1.0)
+            self.side += (float(target[1]) - self.side) * min(1.0, (t - self.last_t) / tau)
         self.last_target, self.last_t = target.copy(), t
         shoulders = {h: state.frame_pos[r] for h, r in self.shoulder_rows.items()}
         hands = self._hands(target)
@@ -177,7 +177,11 @@ class Reach:
             return HANDS
         if middle and len(self.plans) == 1:
             return tuple(self.plans)
-        return ("left",) if self.side > 0 else ("right",)
+        return (self._nearer(),)
+
+    def _nearer(self) -> str:
+        """The hand on the side the target has been on (`self.side`): +y is the creature's left."""
+        return "left" if self.side > 0.0 else "right"
 
     def _gesture(self, target: np.ndarray, size: float, limit: float) -> tuple[str, np.ndarray] | None:
         """(hand, palm aim (3,)) of an open hand held out towards a target out of reach in front,
@@ -185,7 +189,7 @@ class Reach:
         rc = self.config
         if not rc.gesture or self.want < rc.gesture_interest:
             return None
-        hand = "left" if target[1] > 0.0 else "right"
+        hand = self._nearer()
         offset = target - self.rest_shoulders[hand]
         distance = float(norm(offset))
         ahead = np.degrees(np.arccos(np.clip(offset[0] / max(distance, 1e-9), -1.0, 1.0)))
